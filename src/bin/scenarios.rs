@@ -1,0 +1,123 @@
+//! Run scenarios of SPEC §7 in process and print their metrics.
+//!
+//! ```text
+//! cargo run --release --bin scenarios -- S1 S3 --observer IFSMO --csv target/traces
+//! cargo run --release --bin scenarios -- all --observer all
+//! ```
+
+use ifsmo_fmu::core::ObserverKind;
+use ifsmo_fmu::sim::{self, scenario::NAMES, Metrics, Scenario};
+use std::process::ExitCode;
+
+fn parse_kind(s: &str) -> Option<Vec<ObserverKind>> {
+    Some(match s.to_ascii_uppercase().as_str() {
+        "IFSMO" => vec![ObserverKind::Ifsmo],
+        "FSMO" => vec![ObserverKind::Fsmo],
+        "SMO_LPF" | "SMO+LPF" => vec![ObserverKind::SmoLpf],
+        "ALL" => vec![
+            ObserverKind::Ifsmo,
+            ObserverKind::Fsmo,
+            ObserverKind::SmoLpf,
+        ],
+        _ => return None,
+    })
+}
+
+fn usage() -> ExitCode {
+    eprintln!(
+        "usage: scenarios <S1|S2|...|all>... [--observer IFSMO|FSMO|SMO_LPF|all] [--csv DIR]\n\
+         scenarios: {}",
+        NAMES.join(" ")
+    );
+    ExitCode::from(2)
+}
+
+fn fmt_opt_ms(x: Option<f64>) -> String {
+    x.map_or("never".into(), |v| format!("{:.2}", v * 1e3))
+}
+
+fn main() -> ExitCode {
+    let mut names: Vec<String> = Vec::new();
+    let mut kinds = vec![ObserverKind::Ifsmo];
+    let mut csv_dir: Option<String> = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--observer" => match args.next().as_deref().and_then(parse_kind) {
+                Some(k) => kinds = k,
+                None => return usage(),
+            },
+            "--csv" => match args.next() {
+                Some(d) => csv_dir = Some(d),
+                None => return usage(),
+            },
+            "-h" | "--help" => return usage(),
+            "all" => names.extend(NAMES.iter().map(|s| s.to_string())),
+            s if NAMES.contains(&s) => names.push(s.into()),
+            _ => return usage(),
+        }
+    }
+    if names.is_empty() {
+        return usage();
+    }
+    println!(
+        "{:<5} {:<7} {:>5} {:>8} {:>9} {:>8} {:>9} {:>9} {:>9} {:>9} {:>8} {:>7}",
+        "scen",
+        "observer",
+        "t[s]",
+        "n*[rpm]",
+        "conv[ms]",
+        "fluct",
+        "|dn|tr",
+        "|dn|st",
+        "ang_mean",
+        "ang_max",
+        "drop",
+        "locked"
+    );
+    for name in &names {
+        for &kind in &kinds {
+            let sc = Scenario::named(name, kind).expect("known name");
+            let tr = match sim::run(&sc) {
+                Ok(t) => t,
+                Err(e) => {
+                    eprintln!("{name}: {e}");
+                    return ExitCode::FAILURE;
+                }
+            };
+            let m = Metrics::compute(&sc, &tr);
+            for s in &m.segments {
+                println!(
+                    "{:<5} {:<7} {:>5.3} {:>8.1} {:>9} {:>8.3} {:>9.3} {:>9.3} {:>8.5}r {:>8.5}r {:>8.2} {:>7.2}",
+                    sc.name,
+                    format!("{kind:?}"),
+                    s.t_start,
+                    s.n_ref,
+                    fmt_opt_ms(s.convergence),
+                    s.fluctuation,
+                    s.max_speed_err_transient,
+                    s.max_speed_err_steady,
+                    s.angle_err_mean,
+                    s.angle_err_max,
+                    s.max_drop,
+                    s.locked_fraction
+                );
+            }
+            if !m.finite {
+                println!(
+                    "{:<5} {:<7} diverged (non-finite values)",
+                    sc.name,
+                    format!("{kind:?}")
+                );
+            }
+            if let Some(dir) = &csv_dir {
+                std::fs::create_dir_all(dir).expect("create csv dir");
+                let path = format!("{dir}/{}_{kind:?}.csv", sc.name);
+                let mut f = std::io::BufWriter::new(std::fs::File::create(&path).expect("csv"));
+                let every = ((1e-5 / sc.drive.control.t_s).round() as usize).max(1);
+                tr.write_csv(&mut f, every).expect("write csv");
+            }
+        }
+    }
+    ExitCode::SUCCESS
+}

@@ -1,0 +1,431 @@
+//! The sensorless drive: observer + PLL + speed and current control, sampled at T_s.
+//!
+//! One call of [`Drive::step`] is one controller sample k:
+//!
+//! 1. the measured phase currents i(t_k) are transformed to α-β and, with θ̂(t_k), to d-q;
+//! 2. the speed PI and the current PIs compute the voltage command for the interval
+//!    [t_k+1, t_k+2] (a one-sample computation delay, as in a real drive, SPEC §5);
+//!    the inverse Park angle is θ̂(t_k) + ω̂·(0.5 + n_delay)·T_s when delay compensation is on;
+//! 3. the observer and the PLL advance from t_k to t_k+1 with the voltage applied over
+//!    [t_k, t_k+1], which is the command of the previous sample;
+//! 4. the outputs describe t_k+1: θ̂, ω̂, ê at t_k+1 and the voltage for the next interval.
+//!
+//! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
+//! validates a new configuration and replaces the coefficients, never the state.
+
+use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
+use super::frames::{clarke, inv_park, park, AlphaBeta, CosSin, Dq};
+use super::observer::{ObserverCoeffs, ObserverState};
+use super::params::{DriveParams, ObserverKind, ParamError};
+use super::pll::{PllCoeffs, PllMode, PllState};
+use core::fmt;
+
+/// Inputs of one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveInputs {
+    /// Measured phase currents i_a, i_b, i_c (A).
+    pub i_abc: [f64; 3],
+    /// DC-link voltage u_dc (V).
+    pub u_dc: f64,
+    /// Mechanical speed reference ω_m* (rad/s).
+    pub speed_ref: f64,
+    /// false: zero voltage, controller and observer held in reset.
+    pub enable: bool,
+}
+
+impl Default for DriveInputs {
+    fn default() -> Self {
+        Self {
+            i_abc: [0.0; 3],
+            u_dc: 300.0,
+            speed_ref: 0.0,
+            enable: true,
+        }
+    }
+}
+
+/// A rejected input value (NaN or ±Inf): names the input; the state is left untouched.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputError {
+    pub name: &'static str,
+    pub value: f64,
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "input {} = {} is not a finite number; the sample was not processed",
+            self.name, self.value
+        )
+    }
+}
+
+impl std::error::Error for InputError {}
+
+impl DriveInputs {
+    /// Reject non-finite inputs before anything is computed.
+    pub fn check(&self) -> Result<(), InputError> {
+        let named = [
+            ("i_a", self.i_abc[0]),
+            ("i_b", self.i_abc[1]),
+            ("i_c", self.i_abc[2]),
+            ("u_dc", self.u_dc),
+            ("speed_ref", self.speed_ref),
+        ];
+        for (name, value) in named {
+            if !value.is_finite() {
+                return Err(InputError { name, value });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Phase of the start-up sequence (the `startup_phase` output).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StartupPhase {
+    /// Disabled: zero voltage, everything held in reset.
+    #[default]
+    Stopped = 0,
+    Align = 1,
+    OpenLoop = 2,
+    Handover = 3,
+    ClosedLoop = 4,
+}
+
+/// Everything the drive reports after a sample (SPEC §3 outputs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DriveOutputs {
+    /// Phase voltage commands, star-point referenced (V).
+    pub u_abc: [f64; 3],
+    /// Voltage command in α-β (V).
+    pub u_ab: AlphaBeta,
+    /// Centred SVPWM duty cycles in [0, 1].
+    pub duty: [f64; 3],
+    /// Estimated electrical angle θ̂_e (rad) in [0, 2π).
+    pub theta_est: f64,
+    /// Estimated electrical speed ω̂_e (rad/s).
+    pub omega_est: f64,
+    /// Estimated mechanical speed ω̂_m = ω̂_e/p (rad/s).
+    pub speed_est: f64,
+    /// Estimated back-EMF ê (V).
+    pub e_ab_est: AlphaBeta,
+    /// Measured current in the estimated frame (A).
+    pub i_dq: Dq,
+    /// Current references (A).
+    pub i_dq_ref: Dq,
+    /// The estimate passed the lock check.
+    pub observer_locked: bool,
+    pub startup_phase: StartupPhase,
+}
+
+impl Default for DriveOutputs {
+    fn default() -> Self {
+        Self {
+            u_abc: [0.0; 3],
+            u_ab: AlphaBeta::ZERO,
+            duty: [0.5; 3],
+            theta_est: 0.0,
+            omega_est: 0.0,
+            speed_est: 0.0,
+            e_ab_est: AlphaBeta::ZERO,
+            i_dq: Dq::default(),
+            i_dq_ref: Dq::default(),
+            observer_locked: false,
+            startup_phase: StartupPhase::Stopped,
+        }
+    }
+}
+
+/// All state of the drive (plain data: clone it to save, assign it to restore).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DriveState {
+    /// Samples processed since the start (time = t_start + k·T_s).
+    pub k: u64,
+    pub observer: ObserverState,
+    pub pll: PllState,
+    pub speed_pi: SpeedPiState,
+    pub current_pi: CurrentPiState,
+    /// Voltage applied over the current sample interval (the previous command) (V).
+    pub u_applied: AlphaBeta,
+    /// Consecutive samples for which the lock check passed.
+    pub lock_count: u32,
+    /// Outputs of the last sample.
+    pub out: DriveOutputs,
+}
+
+impl DriveState {
+    /// Everything back to the initial state except the sample counter.
+    fn hold_in_reset(&mut self) {
+        *self = Self {
+            k: self.k,
+            ..Self::default()
+        };
+    }
+}
+
+/// Derived per-sample coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Coeffs {
+    observer: ObserverCoeffs,
+    pll: PllCoeffs,
+    p: f64,
+    /// Samples the lock check must pass before `observer_locked` is set (1 ms worth).
+    lock_samples: u32,
+}
+
+impl Coeffs {
+    fn new(p: &DriveParams) -> Self {
+        let t_s = p.control.t_s;
+        let mode = match p.observer.kind {
+            ObserverKind::Ifsmo => PllMode::Normalised,
+            ObserverKind::Fsmo => PllMode::Fixed,
+            ObserverKind::SmoLpf => PllMode::Atan2,
+        };
+        Self {
+            observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s),
+            pll: PllCoeffs {
+                params: p.pll,
+                mode,
+                psi_f: p.motor.psi_f,
+                t_s,
+            },
+            p: p.motor.pole_pairs as f64,
+            lock_samples: ((1e-3 / t_s).ceil() as u32).max(1),
+        }
+    }
+}
+
+/// The sensorless drive controller.
+#[derive(Clone, Debug)]
+pub struct Drive {
+    params: DriveParams,
+    coeffs: Coeffs,
+    state: DriveState,
+}
+
+impl Drive {
+    /// A drive in its initial state, or the first invalid parameter.
+    pub fn new(params: DriveParams) -> Result<Self, ParamError> {
+        params.validate()?;
+        Ok(Self {
+            coeffs: Coeffs::new(&params),
+            params,
+            state: DriveState::default(),
+        })
+    }
+
+    pub fn params(&self) -> &DriveParams {
+        &self.params
+    }
+
+    /// Replace the configuration (validated first); the state is kept as it is.
+    pub fn set_params(&mut self, params: DriveParams) -> Result<(), ParamError> {
+        params.validate()?;
+        self.coeffs = Coeffs::new(&params);
+        self.params = params;
+        Ok(())
+    }
+
+    pub fn state(&self) -> &DriveState {
+        &self.state
+    }
+
+    /// Restore a saved state (e.g. an FMU state).
+    pub fn set_state(&mut self, state: DriveState) {
+        self.state = state;
+    }
+
+    /// Back to the initial state, sample counter included.
+    pub fn reset(&mut self) {
+        self.state = DriveState::default();
+    }
+
+    /// Outputs of the last processed sample.
+    pub fn outputs(&self) -> &DriveOutputs {
+        &self.state.out
+    }
+
+    /// Samples processed so far.
+    pub fn samples(&self) -> u64 {
+        self.state.k
+    }
+
+    /// Process one sample. Non-finite inputs are rejected and leave the state untouched.
+    pub fn step(&mut self, inp: &DriveInputs) -> Result<&DriveOutputs, InputError> {
+        inp.check()?;
+        let st = &mut self.state;
+        let c = &self.coeffs;
+        let prm = &self.params;
+        let t_s = prm.control.t_s;
+
+        if !inp.enable {
+            st.hold_in_reset();
+            st.k += 1;
+            return Ok(&st.out);
+        }
+
+        // 1. measurement in the estimated frame at t_k
+        let i_ab = clarke(inp.i_abc);
+        let theta_k = st.pll.theta;
+        let omega_k = st.pll.omega;
+        let cs_k = CosSin::of(theta_k);
+        let i_dq = park(i_ab, cs_k);
+        let e_hat_k = st.observer.e_hat;
+
+        // 2. control: speed PI → i_q*, current PI → u_dq*, inverse Park, SVPWM
+        let i_q_ref = speed_pi(
+            &prm.speed,
+            &mut st.speed_pi,
+            inp.speed_ref,
+            omega_k,
+            c.p,
+            t_s,
+        );
+        let i_ref = Dq::new(0.0, i_q_ref);
+        let ff = if prm.current.emf_feedforward {
+            let e_dq = park(e_hat_k, cs_k);
+            let w_l = omega_k * prm.motor.l_s;
+            Dq::new(e_dq.d - w_l * i_dq.q, e_dq.q + w_l * i_dq.d)
+        } else {
+            Dq::default()
+        };
+        let u_max = if prm.control.voltage_limit {
+            svpwm_limit(inp.u_dc)
+        } else {
+            f64::INFINITY
+        };
+        let u_dq = current_pi(
+            &prm.current,
+            &mut st.current_pi,
+            i_ref,
+            i_dq,
+            ff,
+            u_max,
+            t_s,
+        );
+        let cs_inv = if prm.control.delay_comp {
+            CosSin::of(theta_k + omega_k * (0.5 + prm.control.n_delay) * t_s)
+        } else {
+            cs_k
+        };
+        let u_cmd = inv_park(u_dq, cs_inv);
+        let (u_abc, duty) = svpwm(u_cmd, inp.u_dc);
+
+        // 3. observer and PLL from t_k to t_k+1
+        c.observer
+            .step(&mut st.observer, i_ab, st.u_applied, omega_k);
+        let dir_cmd = if inp.speed_ref > 0.0 {
+            1.0
+        } else if inp.speed_ref < 0.0 {
+            -1.0
+        } else {
+            0.0
+        };
+        let w_c = c.observer.lpf_cutoff(omega_k);
+        c.pll.step(&mut st.pll, e_hat_k, dir_cmd, w_c);
+        st.u_applied = u_cmd;
+
+        // 4. supervision
+        let s = &prm.startup;
+        let w_abs = st.pll.omega.abs();
+        let e_expected = prm.motor.psi_f * w_abs;
+        let e_mag = st.observer.e_hat.norm();
+        let ok = w_abs >= s.lock_omega_min
+            && (e_mag - e_expected).abs() <= s.lock_emf_tol * e_expected
+            && st.pll.eps.abs().min(1.0).asin().abs() <= s.lock_angle_tol;
+        st.lock_count = if ok {
+            st.lock_count.saturating_add(1)
+        } else {
+            0
+        };
+
+        st.k += 1;
+        st.out = DriveOutputs {
+            u_abc,
+            u_ab: u_cmd,
+            duty,
+            theta_est: st.pll.theta,
+            omega_est: st.pll.omega,
+            speed_est: st.pll.omega / c.p,
+            e_ab_est: st.observer.e_hat,
+            i_dq,
+            i_dq_ref: i_ref,
+            observer_locked: st.lock_count >= c.lock_samples,
+            startup_phase: StartupPhase::ClosedLoop,
+        };
+        Ok(&st.out)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nan_input_is_rejected_without_touching_state() {
+        let mut d = Drive::new(DriveParams::default()).unwrap();
+        let inp = DriveInputs {
+            speed_ref: 50.0,
+            ..Default::default()
+        };
+        for _ in 0..100 {
+            d.step(&inp).unwrap();
+        }
+        let before = *d.state();
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let mut b = inp;
+            b.i_abc[1] = bad;
+            let e = d.step(&b).unwrap_err();
+            assert_eq!(e.name, "i_b");
+            let mut b = inp;
+            b.u_dc = bad;
+            assert_eq!(d.step(&b).unwrap_err().name, "u_dc");
+        }
+        assert_eq!(*d.state(), before);
+    }
+
+    #[test]
+    fn retuning_keeps_state_and_bad_params_keep_old_config() {
+        let mut d = Drive::new(DriveParams::default()).unwrap();
+        let inp = DriveInputs {
+            speed_ref: 50.0,
+            i_abc: [1.0, -0.5, -0.5],
+            ..Default::default()
+        };
+        for _ in 0..100 {
+            d.step(&inp).unwrap();
+        }
+        let before = *d.state();
+        let mut p = *d.params();
+        p.speed.kp = 1.0;
+        d.set_params(p).unwrap();
+        assert_eq!(*d.state(), before);
+        let mut bad = p;
+        bad.motor.l_s = -1.0;
+        assert_eq!(d.set_params(bad).unwrap_err().name, "motor.L_s");
+        assert_eq!(d.params().speed.kp, 1.0);
+        assert_eq!(d.params().motor.l_s, p.motor.l_s);
+    }
+
+    #[test]
+    fn disable_holds_everything_in_reset_and_counts_time() {
+        let mut d = Drive::new(DriveParams::default()).unwrap();
+        let mut inp = DriveInputs {
+            speed_ref: 50.0,
+            i_abc: [1.0, -0.5, -0.5],
+            ..Default::default()
+        };
+        for _ in 0..10 {
+            d.step(&inp).unwrap();
+        }
+        inp.enable = false;
+        let out = *d.step(&inp).unwrap();
+        assert_eq!(out.u_ab, AlphaBeta::ZERO);
+        assert_eq!(out.duty, [0.5; 3]);
+        assert_eq!(out.startup_phase, StartupPhase::Stopped);
+        assert_eq!(d.samples(), 11);
+        assert_eq!(d.state().observer, ObserverState::default());
+    }
+}

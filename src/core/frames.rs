@@ -1,0 +1,250 @@
+//! Reference frames and angle arithmetic (SPEC §1).
+//!
+//! * Clarke is amplitude-invariant with α on phase a:
+//!   x_α = (2/3)(x_a − x_b/2 − x_c/2), x_β = (x_b − x_c)/√3.
+//! * Park rotates α-β into a frame whose d axis is at angle θ from α:
+//!   x_d = cos θ x_α + sin θ x_β, x_q = −sin θ x_α + cos θ x_β.
+//! * Angles are electrical, in radians.
+
+use core::f64::consts::{PI, TAU};
+use core::ops::{Add, Mul, Neg, Sub};
+
+/// 1/√3.
+pub const FRAC_1_SQRT_3: f64 = 0.577_350_269_189_625_8;
+/// √3/2.
+pub const SQRT_3_2: f64 = 0.866_025_403_784_438_6;
+
+/// A vector in the stationary α-β frame (unit of the quantity it holds: A, V, Wb …).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AlphaBeta {
+    pub alpha: f64,
+    pub beta: f64,
+}
+
+/// A vector in a rotating d-q frame.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Dq {
+    pub d: f64,
+    pub q: f64,
+}
+
+impl AlphaBeta {
+    pub const ZERO: Self = Self {
+        alpha: 0.0,
+        beta: 0.0,
+    };
+
+    #[inline]
+    pub const fn new(alpha: f64, beta: f64) -> Self {
+        Self { alpha, beta }
+    }
+
+    /// Euclidean magnitude.
+    #[inline]
+    pub fn norm(self) -> f64 {
+        self.alpha.hypot(self.beta)
+    }
+
+    /// J₂·x, the rotation by +90° (the paper's "I" matrix, SPEC §1).
+    #[inline]
+    pub fn j2(self) -> Self {
+        Self::new(-self.beta, self.alpha)
+    }
+
+    /// Rotation by the angle whose cosine and sine are given.
+    #[inline]
+    pub fn rotate(self, cs: CosSin) -> Self {
+        Self::new(
+            cs.cos * self.alpha - cs.sin * self.beta,
+            cs.sin * self.alpha + cs.cos * self.beta,
+        )
+    }
+
+    /// Apply `f` to both components.
+    #[inline]
+    pub fn map(self, mut f: impl FnMut(f64) -> f64) -> Self {
+        Self::new(f(self.alpha), f(self.beta))
+    }
+
+    #[inline]
+    pub fn is_finite(self) -> bool {
+        self.alpha.is_finite() && self.beta.is_finite()
+    }
+}
+
+impl Add for AlphaBeta {
+    type Output = Self;
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.alpha + o.alpha, self.beta + o.beta)
+    }
+}
+
+impl Sub for AlphaBeta {
+    type Output = Self;
+    #[inline]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.alpha - o.alpha, self.beta - o.beta)
+    }
+}
+
+impl Neg for AlphaBeta {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        Self::new(-self.alpha, -self.beta)
+    }
+}
+
+impl Mul<f64> for AlphaBeta {
+    type Output = Self;
+    #[inline]
+    fn mul(self, k: f64) -> Self {
+        Self::new(self.alpha * k, self.beta * k)
+    }
+}
+
+impl Dq {
+    #[inline]
+    pub const fn new(d: f64, q: f64) -> Self {
+        Self { d, q }
+    }
+
+    #[inline]
+    pub fn norm(self) -> f64 {
+        self.d.hypot(self.q)
+    }
+}
+
+/// cos θ and sin θ of one angle, computed once and reused by Park and inverse Park.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CosSin {
+    pub cos: f64,
+    pub sin: f64,
+}
+
+impl CosSin {
+    #[inline]
+    pub fn of(theta: f64) -> Self {
+        let (sin, cos) = theta.sin_cos();
+        Self { cos, sin }
+    }
+}
+
+/// Amplitude-invariant Clarke transform of phase quantities (a, b, c).
+#[inline]
+pub fn clarke(abc: [f64; 3]) -> AlphaBeta {
+    let [a, b, c] = abc;
+    AlphaBeta::new(
+        (2.0 / 3.0) * (a - 0.5 * b - 0.5 * c),
+        (b - c) * FRAC_1_SQRT_3,
+    )
+}
+
+/// Inverse amplitude-invariant Clarke transform (zero sequence = 0).
+#[inline]
+pub fn inv_clarke(ab: AlphaBeta) -> [f64; 3] {
+    let a = ab.alpha;
+    let b = -0.5 * ab.alpha + SQRT_3_2 * ab.beta;
+    let c = -0.5 * ab.alpha - SQRT_3_2 * ab.beta;
+    [a, b, c]
+}
+
+/// Park transform into the frame at angle θ (given as cos/sin).
+#[inline]
+pub fn park(ab: AlphaBeta, cs: CosSin) -> Dq {
+    Dq::new(
+        cs.cos * ab.alpha + cs.sin * ab.beta,
+        -cs.sin * ab.alpha + cs.cos * ab.beta,
+    )
+}
+
+/// Inverse Park transform from the frame at angle θ (given as cos/sin).
+#[inline]
+pub fn inv_park(dq: Dq, cs: CosSin) -> AlphaBeta {
+    AlphaBeta::new(cs.cos * dq.d - cs.sin * dq.q, cs.sin * dq.d + cs.cos * dq.q)
+}
+
+/// Wrap an angle to [0, 2π).
+#[inline]
+pub fn wrap_2pi(x: f64) -> f64 {
+    let y = x.rem_euclid(TAU);
+    // rem_euclid can round up to exactly TAU for tiny negative inputs.
+    if y >= TAU {
+        0.0
+    } else {
+        y
+    }
+}
+
+/// Wrap an angle to [−π, π).
+#[inline]
+pub fn wrap_pi(x: f64) -> f64 {
+    wrap_2pi(x + PI) - PI
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clarke_round_trip_and_amplitude_invariance() {
+        for k in 0..36 {
+            let th = k as f64 * 0.1745;
+            let amp = 7.5;
+            let abc = [
+                amp * th.cos(),
+                amp * (th - TAU / 3.0).cos(),
+                amp * (th + TAU / 3.0).cos(),
+            ];
+            let ab = clarke(abc);
+            assert!((ab.norm() - amp).abs() < 1e-12, "amplitude invariant");
+            assert!((ab.alpha - amp * th.cos()).abs() < 1e-12);
+            let back = inv_clarke(ab);
+            for i in 0..3 {
+                assert!((back[i] - abc[i]).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn park_round_trip_and_alignment() {
+        let th = 1.234;
+        let cs = CosSin::of(th);
+        // A vector along the d axis at θ has only a d component.
+        let v = AlphaBeta::new(th.cos(), th.sin()) * 3.0;
+        let dq = park(v, cs);
+        assert!((dq.d - 3.0).abs() < 1e-12 && dq.q.abs() < 1e-12);
+        let w = AlphaBeta::new(0.3, -2.0);
+        let r = inv_park(park(w, cs), cs);
+        assert!((r - w).norm() < 1e-12);
+        // The back-EMF of SPEC §1 lies on +q for positive speed.
+        let e = AlphaBeta::new(-th.sin(), th.cos()) * 10.0;
+        let e_dq = park(e, cs);
+        assert!(e_dq.d.abs() < 1e-12 && (e_dq.q - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn j2_is_plus_90_degrees() {
+        let v = AlphaBeta::new(1.0, 0.0).j2();
+        assert_eq!(v, AlphaBeta::new(0.0, 1.0));
+        let r = AlphaBeta::new(1.0, 0.0).rotate(CosSin::of(PI / 2.0));
+        assert!((r - v).norm() < 1e-15);
+    }
+
+    #[test]
+    fn wrapping() {
+        assert_eq!(wrap_2pi(0.0), 0.0);
+        assert!((wrap_2pi(-0.1) - (TAU - 0.1)).abs() < 1e-15);
+        assert!((wrap_2pi(7.0) - (7.0 - TAU)).abs() < 1e-15);
+        assert!(wrap_2pi(-1e-300) < TAU);
+        assert!((wrap_pi(PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
+        assert!((wrap_pi(-0.2) + 0.2).abs() < 1e-15);
+        for k in -50..50 {
+            let x = k as f64 * 0.77;
+            let w = wrap_pi(x);
+            assert!((-PI..PI).contains(&w));
+            assert!(((x - w) / TAU - ((x - w) / TAU).round()).abs() < 1e-9);
+        }
+    }
+}

@@ -1,0 +1,461 @@
+//! Configuration of the drive: plain data, validated as a whole, separate from all state.
+//!
+//! Every field is documented with its unit. Defaults are the `paper` profile (SPEC §6), with the
+//! values the paper does not give chosen by the tuning study in `docs/tuning.md`.
+
+use core::fmt;
+
+/// A parameter that failed validation: names the variable (as in the FMU), the value and the limit.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamError {
+    /// Variable name as the FMU exposes it, e.g. `motor.L_s`.
+    pub name: &'static str,
+    pub value: f64,
+    /// The violated requirement in words, e.g. `"> 0"` or `"in [0, 1]"`.
+    pub requirement: String,
+}
+
+impl fmt::Display for ParamError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "parameter {} = {} is invalid: it must be {}",
+            self.name, self.value, self.requirement
+        )
+    }
+}
+
+impl std::error::Error for ParamError {}
+
+fn err(name: &'static str, value: f64, requirement: impl Into<String>) -> ParamError {
+    ParamError {
+        name,
+        value,
+        requirement: requirement.into(),
+    }
+}
+
+/// `value` must be finite and strictly positive.
+fn positive(name: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(err(name, value, "finite and > 0"))
+    }
+}
+
+/// `value` must be finite and ≥ 0.
+fn non_negative(name: &'static str, value: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(err(name, value, "finite and >= 0"))
+    }
+}
+
+fn in_range(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
+    if value.is_finite() && value >= lo && value <= hi {
+        Ok(())
+    } else {
+        Err(err(name, value, format!("finite and in [{lo}, {hi}]")))
+    }
+}
+
+/// Machine data the controller assumes (may differ from the plant: mismatch studies).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MotorParams {
+    /// Stator resistance R_s (Ω).
+    pub r_s: f64,
+    /// Stator inductance L_s (H), surface-mounted: L_d = L_q = L_s.
+    pub l_s: f64,
+    /// Permanent-magnet flux linkage ψ_f (Wb); the paper's λ_f.
+    pub psi_f: f64,
+    /// Pole pairs p (ω_e = p·ω_m).
+    pub pole_pairs: u32,
+}
+
+impl Default for MotorParams {
+    /// Table 1 of the paper.
+    fn default() -> Self {
+        Self {
+            r_s: 0.205,
+            l_s: 0.1e-3,
+            psi_f: 0.25,
+            pole_pairs: 4,
+        }
+    }
+}
+
+impl MotorParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("motor.R_s", self.r_s)?;
+        positive("motor.L_s", self.l_s)?;
+        positive("motor.psi_f", self.psi_f)?;
+        if !(1..=100).contains(&self.pole_pairs) {
+            return Err(err(
+                "motor.pole_pairs",
+                self.pole_pairs as f64,
+                "an integer in [1, 100]",
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Which back-EMF observer runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObserverKind {
+    /// The paper's improved full-order SMO, eqs. (5)–(7).
+    Ifsmo = 1,
+    /// The paper's baseline full-order SMO (s = ĩ) with a fixed-gain PLL.
+    Fsmo = 2,
+    /// Reduced SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078 style).
+    SmoLpf = 3,
+}
+
+/// Switching function of the FSMO baseline.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FsmoSwitch {
+    /// sat(ĩ/Δ): the same boundary layer width as IFSMO (a fair comparison).
+    Saturation = 1,
+    /// sgn(ĩ): the textbook discontinuous form (chatters at any sampling rate).
+    Sign = 2,
+}
+
+/// Observer gains (the paper's Table 2 and the boundary layer it omits).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ObserverParams {
+    pub kind: ObserverKind,
+    /// Current-observer switching gain k (V). Must exceed the back-EMF amplitude (paper-notes 16).
+    pub k: f64,
+    /// EMF-observer gain m (V); with k it sets the tracking bandwidth M = m/(k·L_s) (1/s).
+    pub m: f64,
+    /// IFSMO sliding-surface weight χ (A^(1−γ)), eq. (7).
+    pub chi: f64,
+    /// IFSMO sliding-surface exponent γ (1), eq. (7), 0 < γ ≤ 1.
+    pub gamma: f64,
+    /// Boundary layer thickness Δ (A), eq. (6). Not in the paper; chosen by the tuning study.
+    pub delta: f64,
+    /// FSMO switching function.
+    pub fsmo_switch: FsmoSwitch,
+    /// SMO+LPF: low-pass cut-off as a multiple of |ω̂_e| (1).
+    pub lpf_ratio: f64,
+    /// SMO+LPF: lowest low-pass cut-off (rad/s).
+    pub lpf_min: f64,
+}
+
+impl Default for ObserverParams {
+    fn default() -> Self {
+        Self {
+            kind: ObserverKind::Ifsmo,
+            k: 200.0,
+            m: 125.0,
+            chi: 2.0,
+            gamma: 0.6,
+            delta: 20.0,
+            fsmo_switch: FsmoSwitch::Saturation,
+            lpf_ratio: 2.0,
+            lpf_min: 200.0,
+        }
+    }
+}
+
+impl ObserverParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("observer.k", self.k)?;
+        positive("observer.m", self.m)?;
+        non_negative("observer.chi", self.chi)?;
+        if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
+            return Err(err("observer.gamma", self.gamma, "in (0, 1]"));
+        }
+        positive("observer.Delta", self.delta)?;
+        positive("observer.lpf_ratio", self.lpf_ratio)?;
+        positive("observer.lpf_min", self.lpf_min)?;
+        Ok(())
+    }
+}
+
+/// Phase-error shaping of the PLL (paper-notes 6).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PllShaping {
+    /// ε + ε³/3, eq. (27) as printed (the paper's "signal suppressor").
+    Paper = 1,
+    /// asin(ε): the exact inverse of the normalised phase detector.
+    Asin = 2,
+    /// ε.
+    Linear = 3,
+}
+
+/// PLL that turns the EMF estimate into angle and speed (eqs. 25–31, corrected).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PllParams {
+    /// Bandwidth λ0 (rad/s) above the critical speed: poles s² + 2λs + λ².
+    pub lambda0: f64,
+    /// Critical electrical speed ω_Δ (rad/s) below which λ is scheduled down (Table 2: 10).
+    pub omega_crit: f64,
+    /// Floor of the scheduled bandwidth λ_min (rad/s), so the PLL can leave zero speed.
+    pub lambda_min: f64,
+    pub shaping: PllShaping,
+    /// Design electrical speed (rad/s) of the FSMO baseline's fixed-gain PLL.
+    pub omega_design: f64,
+}
+
+impl Default for PllParams {
+    fn default() -> Self {
+        Self {
+            lambda0: 2000.0,
+            omega_crit: 10.0,
+            lambda_min: 200.0,
+            shaping: PllShaping::Asin,
+            // 1000 r/min, 4 pole pairs.
+            omega_design: 1000.0 * core::f64::consts::TAU / 60.0 * 4.0,
+        }
+    }
+}
+
+impl PllParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        positive("pll.lambda0", self.lambda0)?;
+        positive("pll.omega_crit", self.omega_crit)?;
+        positive("pll.lambda_min", self.lambda_min)?;
+        if self.lambda_min > self.lambda0 {
+            return Err(err(
+                "pll.lambda_min",
+                self.lambda_min,
+                format!("<= pll.lambda0 = {}", self.lambda0),
+            ));
+        }
+        positive("pll.omega_design", self.omega_design)?;
+        Ok(())
+    }
+}
+
+/// PI current controllers in the estimated d-q frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CurrentCtrlParams {
+    /// Proportional gain k_pc (V/A).
+    pub kp: f64,
+    /// Integral gain k_ic (V/(A·s)).
+    pub ki: f64,
+    /// Add the estimated back-EMF and the ω̂·L_s cross-coupling as feed-forward (paper-notes 25).
+    pub emf_feedforward: bool,
+}
+
+impl Default for CurrentCtrlParams {
+    fn default() -> Self {
+        Self {
+            kp: 0.3,
+            ki: 400.0,
+            emf_feedforward: true,
+        }
+    }
+}
+
+impl CurrentCtrlParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("current_ctrl.kp", self.kp)?;
+        non_negative("current_ctrl.ki", self.ki)?;
+        Ok(())
+    }
+}
+
+/// Which speed the speed PI's error is measured in (paper-notes 13).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SpeedErrorUnit {
+    /// x₁ = ω_m* − ω̂_m (rad/s mechanical).
+    Mechanical = 1,
+    /// x₁ = ω_e* − ω̂_e (rad/s electrical), eq. (32) as printed.
+    Electrical = 2,
+}
+
+/// Speed PI, eq. (32), output i_q*.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpeedCtrlParams {
+    /// Proportional gain K₁ (A per rad/s of speed error).
+    pub kp: f64,
+    /// Integral gain K₂ (A per rad of integrated speed error, i.e. A/(rad/s·s)).
+    pub ki: f64,
+    /// Limit of |i_q*| (A).
+    pub i_max: f64,
+    pub error_unit: SpeedErrorUnit,
+    /// The integrator acts only while |x₁| ≤ this band (rad/s, in the unit of `error_unit`), so it
+    /// does not wind up during a start or a large step (conditional integration).
+    pub int_band: f64,
+}
+
+impl Default for SpeedCtrlParams {
+    fn default() -> Self {
+        Self {
+            kp: 0.5,
+            ki: 25.0,
+            i_max: 100.0,
+            error_unit: SpeedErrorUnit::Mechanical,
+            int_band: 10.0,
+        }
+    }
+}
+
+impl SpeedCtrlParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        non_negative("speed_ctrl.kp", self.kp)?;
+        non_negative("speed_ctrl.ki", self.ki)?;
+        positive("speed_ctrl.i_max", self.i_max)?;
+        positive("speed_ctrl.int_band", self.int_band)?;
+        Ok(())
+    }
+}
+
+/// Sampling and modulation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlParams {
+    /// Sample period T_s (s) of observer, PLL and controllers.
+    pub t_s: f64,
+    /// Limit |u_αβ| ≤ u_dc/√3 (linear SVPWM range).
+    pub voltage_limit: bool,
+    /// Rotate the inverse-Park angle by ω̂·(0.5 + n_delay)·T_s.
+    pub delay_comp: bool,
+    /// Computation delay in samples between measurement and applied voltage (1 for this FMU).
+    pub n_delay: f64,
+}
+
+impl Default for ControlParams {
+    fn default() -> Self {
+        Self {
+            t_s: 1e-6,
+            voltage_limit: true,
+            delay_comp: false,
+            n_delay: 1.0,
+        }
+    }
+}
+
+impl ControlParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        in_range("control.Ts", self.t_s, 1e-9, 1e-2)?;
+        in_range("control.n_delay", self.n_delay, 0.0, 10.0)?;
+        Ok(())
+    }
+}
+
+/// How the drive starts (SPEC §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StartupMode {
+    /// The paper's: closed loop from standstill with θ̂(0) = 0.
+    Direct = 1,
+    /// Align, open-loop I/f ramp, convergence check, blended handover.
+    IfRamp = 2,
+}
+
+/// Start-up and lock supervision.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartupParams {
+    pub mode: StartupMode,
+    /// Lock check: |ω̂_e| must exceed this (rad/s electrical) for the estimate to be trusted.
+    pub lock_omega_min: f64,
+    /// Lock check: allowed relative mismatch between |ê| and ψ_f·|ω̂_e| (1).
+    pub lock_emf_tol: f64,
+    /// Lock check: allowed |PLL phase error| (rad).
+    pub lock_angle_tol: f64,
+}
+
+impl Default for StartupParams {
+    fn default() -> Self {
+        Self {
+            mode: StartupMode::Direct,
+            lock_omega_min: 20.0,
+            lock_emf_tol: 0.25,
+            lock_angle_tol: 0.2,
+        }
+    }
+}
+
+impl StartupParams {
+    pub fn validate(&self) -> Result<(), ParamError> {
+        if self.mode == StartupMode::IfRamp {
+            return Err(err(
+                "startup.mode",
+                self.mode as i32 as f64,
+                "direct (= 1): if_ramp is not implemented in this release",
+            ));
+        }
+        non_negative("startup.lock_omega_min", self.lock_omega_min)?;
+        positive("startup.lock_emf_tol", self.lock_emf_tol)?;
+        positive("startup.lock_angle_tol", self.lock_angle_tol)?;
+        Ok(())
+    }
+}
+
+/// The whole configuration of the drive.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DriveParams {
+    pub motor: MotorParams,
+    pub observer: ObserverParams,
+    pub pll: PllParams,
+    pub current: CurrentCtrlParams,
+    pub speed: SpeedCtrlParams,
+    pub control: ControlParams,
+    pub startup: StartupParams,
+}
+
+impl DriveParams {
+    /// Check every parameter and their coherence; the first violation is returned.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.motor.validate()?;
+        self.observer.validate()?;
+        self.pll.validate()?;
+        self.current.validate()?;
+        self.speed.validate()?;
+        self.control.validate()?;
+        self.startup.validate()?;
+        Ok(())
+    }
+
+    /// The `digital-10k` profile (SPEC §6): T_s = 100 µs, boundary layer above the sampled stability
+    /// limit π·k·T_s/(2·L_s), PLL re-tuned, delay compensation on.
+    pub fn digital_10k() -> Self {
+        let mut p = Self::default();
+        p.control.t_s = 100e-6;
+        p.control.delay_comp = true;
+        p.observer.delta = 1000.0;
+        p.pll.lambda0 = 400.0;
+        p.pll.lambda_min = 100.0;
+        p
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        DriveParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn errors_name_the_parameter_the_value_and_the_limit() {
+        let mut p = DriveParams::default();
+        p.motor.l_s = -1e-3;
+        let e = p.validate().unwrap_err();
+        assert_eq!(e.name, "motor.L_s");
+        let msg = e.to_string();
+        assert!(msg.contains("motor.L_s") && msg.contains("-0.001") && msg.contains("> 0"));
+
+        let cases: Vec<(fn(&mut DriveParams), &str)> = vec![
+            (|p| p.control.t_s = 0.0, "control.Ts"),
+            (|p| p.control.t_s = f64::NAN, "control.Ts"),
+            (|p| p.observer.k = -1.0, "observer.k"),
+            (|p| p.observer.delta = 0.0, "observer.Delta"),
+            (|p| p.observer.gamma = 1.5, "observer.gamma"),
+            (|p| p.motor.pole_pairs = 0, "motor.pole_pairs"),
+            (|p| p.motor.psi_f = f64::INFINITY, "motor.psi_f"),
+            (|p| p.speed.kp = -0.5, "speed_ctrl.kp"),
+            (|p| p.pll.lambda_min = 1e6, "pll.lambda_min"),
+        ];
+        for (mutate, name) in cases {
+            let mut p = DriveParams::default();
+            mutate(&mut p);
+            assert_eq!(p.validate().unwrap_err().name, name);
+        }
+    }
+}

@@ -1,0 +1,222 @@
+//! Angle and speed from the back-EMF estimate (SPEC §2, eqs. 25–31 corrected).
+//!
+//! Phase detector (eq. 25, with the sign of SPEC §1, paper-notes 1):
+//! Δe = −ê_α cos θ̂ − ê_β sin θ̂ = Ê sin(θ_e − θ̂_e), Ê = ψ_f ω_e.
+//!
+//! Normalised PLL (IFSMO): ε = Δe / Ê_n, Ê_n = ψ_f·σ·max(|ω̂|, ω_Δ); Δθ = shaping(ε);
+//! dω̂/dt = λ²·Δθ, dθ̂/dt = ω̂ + 2λ·Δθ (the "differential link" is an integrator, paper-notes 7),
+//! so the linearised loop has the poles s² + 2λs + λ² (paper-notes 8) at every speed above ω_Δ.
+//! λ = λ0 for |ω̂| ≥ ω_Δ, max(λ0·|ω̂|/ω_Δ, λ_min) below (eqs. 29–31, paper-notes 9).
+//!
+//! σ is the direction of rotation: sgn(ω̂) above ω_Δ. Below ω_Δ the sign of ω̂ is noise, so σ
+//! follows the commanded direction (sign of the speed reference) and keeps its last value when
+//! the reference is zero.
+//!
+//! Fixed-gain PLL (the FSMO baseline): the same loop without normalisation, gains designed at
+//! ω_design: ε = σ·Δe/(ψ_f·ω_design), linear shaping, λ = λ0 at every speed. Its bandwidth and
+//! damping therefore fall with speed (ω_n = λ0·√(|ω|/ω_design)).
+//!
+//! Angle tracker (SMO+LPF): a type-2 loop with the same dynamics on the angle error
+//! wrap(θ_atan − θ̂), where θ_atan = atan2(−ê_α, ê_β) + σ·atan(|ω̂|/ω_c) compensates the low-pass lag.
+
+use super::frames::{wrap_2pi, wrap_pi, AlphaBeta};
+use super::params::{PllParams, PllShaping};
+
+/// PLL state: the estimates themselves.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PllState {
+    /// Estimated electrical angle θ̂_e (rad), wrapped to [0, 2π).
+    pub theta: f64,
+    /// Estimated electrical speed ω̂_e (rad/s).
+    pub omega: f64,
+    /// Direction of rotation σ ∈ {−1, +1}.
+    pub sigma: f64,
+    /// Last normalised phase error ε (1), for supervision.
+    pub eps: f64,
+}
+
+impl Default for PllState {
+    fn default() -> Self {
+        Self {
+            theta: 0.0,
+            omega: 0.0,
+            sigma: 1.0,
+            eps: 0.0,
+        }
+    }
+}
+
+/// How the angle error is obtained from ê.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PllMode {
+    /// Normalised phase detector with speed-scheduled λ (the paper's PLL, IFSMO).
+    Normalised,
+    /// Fixed-gain phase detector designed at ω_design (the FSMO baseline).
+    Fixed,
+    /// Angle tracker on atan2 of a low-passed EMF with lag compensation (SMO+LPF).
+    Atan2,
+}
+
+/// Raw phase-detector output Δe = −ê_α cos θ̂ − ê_β sin θ̂ (V) = Ê·sin(θ − θ̂).
+#[inline]
+pub fn phase_detector(e_hat: AlphaBeta, cos_t: f64, sin_t: f64) -> f64 {
+    -e_hat.alpha * cos_t - e_hat.beta * sin_t
+}
+
+/// Error shaping Δθ = f(ε) (paper-notes 6). ε is clamped to [−1, 1] first.
+#[inline]
+pub fn shape(shaping: PllShaping, eps: f64) -> f64 {
+    let e = eps.clamp(-1.0, 1.0);
+    match shaping {
+        PllShaping::Paper => e + e * e * e / 3.0,
+        PllShaping::Asin => e.asin(),
+        PllShaping::Linear => e,
+    }
+}
+
+/// Scheduled PLL bandwidth λ(|ω̂|) (rad/s), eqs. 29–31 corrected.
+#[inline]
+pub fn scheduled_lambda(p: &PllParams, omega_abs: f64) -> f64 {
+    if omega_abs >= p.omega_crit {
+        p.lambda0
+    } else {
+        (p.lambda0 * omega_abs / p.omega_crit).max(p.lambda_min)
+    }
+}
+
+/// Per-sample PLL coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PllCoeffs {
+    pub params: PllParams,
+    pub mode: PllMode,
+    pub psi_f: f64,
+    pub t_s: f64,
+}
+
+impl PllCoeffs {
+    /// Update σ from the speed estimate and the commanded direction (−1, 0, +1).
+    #[inline]
+    fn update_sigma(&self, st: &mut PllState, dir_cmd: f64) {
+        if st.omega.abs() >= self.params.omega_crit {
+            st.sigma = if st.omega > 0.0 { 1.0 } else { -1.0 };
+        } else if dir_cmd != 0.0 {
+            st.sigma = dir_cmd;
+        }
+    }
+
+    /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
+    #[inline]
+    pub fn step(&self, st: &mut PllState, e_hat: AlphaBeta, dir_cmd: f64, lpf_cutoff: f64) {
+        self.update_sigma(st, dir_cmd);
+        let p = &self.params;
+        let (sin_t, cos_t) = st.theta.sin_cos();
+        let (dtheta, lambda) = match self.mode {
+            PllMode::Normalised => {
+                let e_n = self.psi_f * st.sigma * st.omega.abs().max(p.omega_crit);
+                let eps = phase_detector(e_hat, cos_t, sin_t) / e_n;
+                st.eps = eps;
+                (shape(p.shaping, eps), scheduled_lambda(p, st.omega.abs()))
+            }
+            PllMode::Fixed => {
+                let eps =
+                    st.sigma * phase_detector(e_hat, cos_t, sin_t) / (self.psi_f * p.omega_design);
+                st.eps = eps;
+                (eps, p.lambda0)
+            }
+            PllMode::Atan2 => {
+                let lag = (st.omega.abs() / lpf_cutoff).atan();
+                let theta_m = f64::atan2(-e_hat.alpha, e_hat.beta) + st.sigma * lag;
+                // Weight by the EMF magnitude so that noise at standstill does not steer the loop.
+                let w = (e_hat.norm() / (self.psi_f * p.omega_crit)).min(1.0);
+                let err = wrap_pi(theta_m - st.theta) * w;
+                st.eps = err.sin();
+                (err, scheduled_lambda(p, st.omega.abs()))
+            }
+        };
+        let omega_k = st.omega;
+        st.omega += self.t_s * lambda * lambda * dtheta;
+        st.theta = wrap_2pi(st.theta + self.t_s * (omega_k + 2.0 * lambda * dtheta));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use core::f64::consts::TAU;
+
+    /// Paper-notes 1: the phase detector must have the sign of θ − θ̂ for both speed signs once
+    /// normalised by the signed speed, otherwise the PLL has positive feedback.
+    #[test]
+    fn phase_detector_sign_for_both_speed_signs() {
+        let psi = 0.25;
+        for &omega in &[400.0, -400.0] {
+            for k in 0..12 {
+                let theta = k as f64 * TAU / 12.0;
+                let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
+                for &d in &[0.3, -0.3] {
+                    let th_hat = theta - d; // θ − θ̂ = d
+                    let de = phase_detector(e, th_hat.cos(), th_hat.sin());
+                    let eps = de / (psi * omega);
+                    assert!((eps - d.sin()).abs() < 1e-12, "ε = sin(θ − θ̂)");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn shaping_options() {
+        assert!((shape(PllShaping::Asin, 0.5) - 0.5f64.asin()).abs() < 1e-15);
+        assert!((shape(PllShaping::Paper, 0.5) - (0.5 + 0.125 / 3.0)).abs() < 1e-15);
+        assert_eq!(shape(PllShaping::Linear, 0.5), 0.5);
+        assert_eq!(shape(PllShaping::Asin, 7.0), core::f64::consts::FRAC_PI_2);
+    }
+
+    #[test]
+    fn schedule_has_a_floor_and_reaches_lambda0() {
+        let p = PllParams::default();
+        assert_eq!(scheduled_lambda(&p, 0.0), p.lambda_min);
+        assert_eq!(scheduled_lambda(&p, p.omega_crit), p.lambda0);
+        assert_eq!(scheduled_lambda(&p, 1e4), p.lambda0);
+    }
+
+    /// With an ideal EMF rotating at constant speed the normalised PLL locks in both directions,
+    /// from any initial angle error below 90°, with zero steady-state error.
+    #[test]
+    fn normalised_pll_locks_forward_and_reverse() {
+        let t_s = 1e-6;
+        let psi = 0.25;
+        for &omega in &[418.9, -418.9, 41.89, -41.89] {
+            for &shaping in &[PllShaping::Paper, PllShaping::Asin, PllShaping::Linear] {
+                let c = PllCoeffs {
+                    params: PllParams {
+                        shaping,
+                        ..Default::default()
+                    },
+                    mode: PllMode::Normalised,
+                    psi_f: psi,
+                    t_s,
+                };
+                let mut st = PllState {
+                    theta: 1.0,
+                    omega: 0.0,
+                    sigma: 1.0,
+                    eps: 0.0,
+                };
+                let n = 100_000;
+                let mut theta: f64 = 0.0;
+                for _ in 0..n {
+                    let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
+                    c.step(&mut st, e, omega.signum(), 0.0);
+                    theta += omega * t_s;
+                }
+                let err = wrap_pi(st.theta - theta);
+                assert!(err.abs() < 1e-4, "ω={omega} {shaping:?}: angle error {err}");
+                assert!(
+                    (st.omega - omega).abs() < 1e-2 * omega.abs(),
+                    "ω={omega} {shaping:?}: speed {}",
+                    st.omega
+                );
+            }
+        }
+    }
+}

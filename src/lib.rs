@@ -1,0 +1,10 @@
+//! Sensorless control of a surface-mounted PMSM: the improved full-order sliding-mode observer
+//! (IFSMO) of Xu et al. (IEEE Access 9, 2021), its FSMO baseline and an SMO+LPF baseline, a
+//! normalised gain-scheduled PLL, PI current and speed control, and a reference plant.
+//!
+//! * [`core`]: the numeric core (safe Rust, no FFI, no I/O, no allocation per sample).
+//! * [`sim`]: in-process closed loop, scenarios and metrics of SPEC §7.
+#![forbid(unsafe_code)]
+
+pub mod core;
+pub mod sim;

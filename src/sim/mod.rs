@@ -1,0 +1,150 @@
+//! In-process closed loop of drive + reference plant, the scenarios of SPEC §7 and their metrics.
+//!
+//! The loop emulates a co-simulation master stepping both units from t_k to t_k+1 with the
+//! outputs of t_k (Jacobi): the drive reads i(t_k) and returns the command for the next interval,
+//! while the plant integrates over [t_k, t_k+1] with the previous command. This is exactly what an
+//! FMI master does with the two FMUs at h = T_s.
+
+pub mod metrics;
+pub mod scenario;
+
+pub use metrics::{Metrics, SegmentMetrics};
+pub use scenario::{Event, Scenario};
+
+use crate::core::drive::{Drive, DriveInputs};
+use crate::core::frames::{wrap_pi, AlphaBeta};
+use crate::core::params::ParamError;
+use crate::core::plant::Plant;
+use core::f64::consts::TAU;
+
+/// rad/s → r/min.
+pub const RAD_S_TO_RPM: f64 = 60.0 / TAU;
+
+/// Trace of one run, one entry per controller sample (time t_k+1 after sample k).
+#[derive(Clone, Debug, Default)]
+pub struct Trace {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Speed reference n* (r/min).
+    pub n_ref: Vec<f64>,
+    /// True mechanical speed n (r/min).
+    pub n: Vec<f64>,
+    /// Estimated mechanical speed n̂ (r/min).
+    pub n_est: Vec<f64>,
+    /// True electrical angle θ_e (rad, wrapped).
+    pub theta: Vec<f64>,
+    /// Estimated electrical angle θ̂_e (rad, wrapped).
+    pub theta_est: Vec<f64>,
+    /// Estimated back-EMF (V).
+    pub e_alpha: Vec<f64>,
+    pub e_beta: Vec<f64>,
+    /// q-current and its reference in the estimated frame (A).
+    pub i_q: Vec<f64>,
+    pub i_q_ref: Vec<f64>,
+    /// Load torque (N·m).
+    pub load: Vec<f64>,
+    /// Lock flag.
+    pub locked: Vec<bool>,
+    /// Largest phase current magnitude seen (A).
+    pub i_peak: f64,
+    /// Whether any NaN/Inf appeared.
+    pub non_finite: bool,
+}
+
+impl Trace {
+    fn with_capacity(n: usize) -> Self {
+        let v = || Vec::with_capacity(n);
+        Self {
+            t: v(),
+            n_ref: v(),
+            n: v(),
+            n_est: v(),
+            theta: v(),
+            theta_est: v(),
+            e_alpha: v(),
+            e_beta: v(),
+            i_q: v(),
+            i_q_ref: v(),
+            load: v(),
+            locked: Vec::with_capacity(n),
+            i_peak: 0.0,
+            non_finite: false,
+        }
+    }
+
+    /// wrap(θ̂ − θ) at sample `k` (rad).
+    pub fn angle_error(&self, k: usize) -> f64 {
+        wrap_pi(self.theta_est[k] - self.theta[k])
+    }
+
+    /// Write the trace as CSV, keeping every `every`-th sample.
+    pub fn write_csv(&self, w: &mut impl std::io::Write, every: usize) -> std::io::Result<()> {
+        writeln!(
+            w,
+            "t,n_ref_rpm,n_rpm,n_est_rpm,theta_rad,theta_est_rad,angle_err_rad,e_alpha_est,e_beta_est,i_q,i_q_ref,load_torque,observer_locked"
+        )?;
+        for k in (0..self.t.len()).step_by(every.max(1)) {
+            writeln!(
+                w,
+                "{:.7},{:.6},{:.6},{:.6},{:.6},{:.6},{:.7},{:.5},{:.5},{:.5},{:.5},{:.4},{}",
+                self.t[k],
+                self.n_ref[k],
+                self.n[k],
+                self.n_est[k],
+                self.theta[k],
+                self.theta_est[k],
+                self.angle_error(k),
+                self.e_alpha[k],
+                self.e_beta[k],
+                self.i_q[k],
+                self.i_q_ref[k],
+                self.load[k],
+                self.locked[k] as u8
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Run a scenario in process. Returns the trace (every sample).
+pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
+    let mut drive = Drive::new(sc.drive)?;
+    let mut plant = Plant::new(sc.plant)?;
+    let t_s = sc.drive.control.t_s;
+    let n = (sc.duration / t_s).round() as usize;
+    let mut tr = Trace::with_capacity(n);
+    let mut u_applied = AlphaBeta::ZERO;
+    let mut inp = DriveInputs {
+        u_dc: sc.u_dc,
+        ..Default::default()
+    };
+    for k in 0..n {
+        let t = k as f64 * t_s;
+        let (n_ref, load) = sc.references_at(t);
+        inp.i_abc = plant.i_abc();
+        inp.speed_ref = n_ref / RAD_S_TO_RPM;
+        let out = *drive.step(&inp).expect("plant outputs are finite");
+        plant.step_ab(u_applied, load, t_s);
+        u_applied = out.u_ab;
+
+        let ps = plant.state();
+        tr.t.push((k + 1) as f64 * t_s);
+        tr.n_ref.push(n_ref);
+        tr.n.push(ps.omega_m * RAD_S_TO_RPM);
+        tr.n_est.push(out.speed_est * RAD_S_TO_RPM);
+        tr.theta.push(plant.theta_e());
+        tr.theta_est.push(out.theta_est);
+        tr.e_alpha.push(out.e_ab_est.alpha);
+        tr.e_beta.push(out.e_ab_est.beta);
+        tr.i_q.push(out.i_dq.q);
+        tr.i_q_ref.push(out.i_dq_ref.q);
+        tr.load.push(load);
+        tr.locked.push(out.observer_locked);
+        tr.i_peak = tr.i_peak.max(ps.i_ab.norm());
+        if !(ps.omega_m.is_finite() && out.theta_est.is_finite() && out.u_ab.is_finite()) {
+            tr.non_finite = true;
+            break;
+        }
+    }
+    Ok(tr)
+}
