@@ -7,4 +7,5 @@
 #![forbid(unsafe_code)]
 
 pub mod core;
+pub mod model;
 pub mod sim;

@@ -3,9 +3,14 @@
 //! ```text
 //! cargo run --release --bin scenarios -- S1 S3 --observer IFSMO --csv target/traces
 //! cargo run --release --bin scenarios -- all --observer all
+//! cargo run --release --bin scenarios -- S2 --set pll.lambda0=5000 --set pll.shaping=paper
 //! ```
+//!
+//! `--set NAME=VALUE` changes a controller parameter by its FMU name (enumerations by item name
+//! or value) on top of the scenario's profile; values are range-checked as the FMU checks them.
 
 use ifsmo_fmu::core::ObserverKind;
+use ifsmo_fmu::model::{controller::Controller, set_by_name, var_by_name, VarType};
 use ifsmo_fmu::sim::{self, scenario::NAMES, Metrics, Scenario};
 use std::process::ExitCode;
 
@@ -23,9 +28,28 @@ fn parse_kind(s: &str) -> Option<Vec<ObserverKind>> {
     })
 }
 
+/// `name=value`, with enumeration items accepted by name.
+fn parse_assignment(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("--set {s}: expected NAME=VALUE"))?;
+    let var = var_by_name::<Controller>(name)
+        .ok_or_else(|| format!("--set {s}: unknown variable {name}"))?;
+    let v = match (var.ty, value) {
+        (VarType::Enumeration(e), v) if e.value_of(v).is_some() => e.value_of(v).unwrap() as f64,
+        (VarType::Boolean, "true") => 1.0,
+        (VarType::Boolean, "false") => 0.0,
+        (_, v) => v
+            .parse::<f64>()
+            .map_err(|_| format!("--set {s}: {value} is not a number"))?,
+    };
+    Ok((name.to_string(), v))
+}
+
 fn usage() -> ExitCode {
     eprintln!(
         "usage: scenarios <S1|S2|...|all>... [--observer IFSMO|FSMO|SMO_LPF|all] [--csv DIR]\n\
+         \x20                [--set NAME=VALUE]...\n\
          scenarios: {}",
         NAMES.join(" ")
     );
@@ -40,6 +64,7 @@ fn main() -> ExitCode {
     let mut names: Vec<String> = Vec::new();
     let mut kinds = vec![ObserverKind::Ifsmo];
     let mut csv_dir: Option<String> = None;
+    let mut sets: Vec<(String, f64)> = Vec::new();
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -49,6 +74,14 @@ fn main() -> ExitCode {
             },
             "--csv" => match args.next() {
                 Some(d) => csv_dir = Some(d),
+                None => return usage(),
+            },
+            "--set" => match args.next().as_deref().map(parse_assignment) {
+                Some(Ok(a)) => sets.push(a),
+                Some(Err(e)) => {
+                    eprintln!("{e}");
+                    return ExitCode::from(2);
+                }
                 None => return usage(),
             },
             "-h" | "--help" => return usage(),
@@ -77,7 +110,19 @@ fn main() -> ExitCode {
     );
     for name in &names {
         for &kind in &kinds {
-            let sc = Scenario::named(name, kind).expect("known name");
+            let mut sc = Scenario::named(name, kind).expect("known name");
+            if !sets.is_empty() {
+                let mut m = Controller {
+                    params: sc.drive,
+                    ..Default::default()
+                };
+                let a: Vec<(&str, f64)> = sets.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+                if let Err(e) = set_by_name(&mut m, &a) {
+                    eprintln!("--set: {e}");
+                    return ExitCode::from(2);
+                }
+                sc.drive = m.params;
+            }
             let tr = match sim::run(&sc) {
                 Ok(t) => t,
                 Err(e) => {

@@ -1,0 +1,383 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{64a060f6-c212-801d-129f-38fdf8b1e412}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="H">
+      <BaseUnit kg="1" m="2" s="-2" A="-2"/>
+      <DisplayUnit name="mH" factor="1000.0"/>
+    </Unit>
+    <Unit name="Wb">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.54929658551372"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="us" factor="1000000.0"/>
+    </Unit>
+    <Unit name="V/A">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="V/(A.s)">
+      <BaseUnit kg="1" m="2" s="-4" A="-2"/>
+    </Unit>
+    <Unit name="A.s/rad">
+      <BaseUnit s="1" A="1" rad="-1"/>
+    </Unit>
+    <Unit name="A/rad">
+      <BaseUnit A="1" rad="-1"/>
+    </Unit>
+    <Unit name="1">
+      <BaseUnit/>
+    </Unit>
+  </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="StartupPhase" description="phase of the start-up sequence">
+      <Enumeration>
+        <Item name="stopped" value="0" description="disabled: zero voltage"/>
+        <Item name="align" value="1" description="d-axis alignment"/>
+        <Item name="open_loop" value="2" description="open-loop I/f ramp"/>
+        <Item name="handover" value="3" description="blend to closed loop"/>
+        <Item name="closed_loop" value="4" description="sensorless closed loop"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="ObserverKind" description="back-EMF observer">
+      <Enumeration>
+        <Item name="IFSMO" value="1" description="improved full-order sliding-mode observer (the paper&apos;s)"/>
+        <Item name="FSMO" value="2" description="conventional full-order SMO with fixed-gain PLL (the paper&apos;s baseline)"/>
+        <Item name="SMO_LPF" value="3" description="SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="FsmoSwitch" description="FSMO switching function">
+      <Enumeration>
+        <Item name="saturation" value="1" description="sat(i_err/Delta)"/>
+        <Item name="sign" value="2" description="sgn(i_err)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="PllShaping" description="PLL phase-error shaping">
+      <Enumeration>
+        <Item name="paper" value="1" description="eps + eps^3/3 (eq. 27 as printed)"/>
+        <Item name="asin" value="2" description="asin(eps): exact inverse of the normalised phase detector"/>
+        <Item name="linear" value="3" description="eps"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="SpeedErrorUnit" description="unit of the speed PI&apos;s error (paper-notes 13)">
+      <Enumeration>
+        <Item name="mechanical" value="1" description="rad/s mechanical"/>
+        <Item name="electrical" value="2" description="rad/s electrical (eq. 32 as printed)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="StartupMode" description="start-up sequence">
+      <Enumeration>
+        <Item name="direct" value="1" description="closed loop from standstill with estimated angle 0 (the paper&apos;s)"/>
+        <Item name="if_ramp" value="2" description="align, I/f ramp, convergence check, handover (not yet implemented)"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="FMI calls and events"/>
+    <Category name="logStatusWarning" description="warnings"/>
+    <Category name="logStatusError" description="errors"/>
+    <Category name="logStatusFatal" description="fatal errors"/>
+    <Category name="logAll" description="everything"/>
+    <Category name="logController" description="controller supervision: lock, start-up, parameter changes"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="0.1" stepSize="1e-6"/>
+  <ModelVariables>
+    <!-- index 1 -->
+    <ScalarVariable name="i_a" valueReference="1" description="measured phase current a" causality="input" variability="continuous">
+      <Real unit="A" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 2 -->
+    <ScalarVariable name="i_b" valueReference="2" description="measured phase current b" causality="input" variability="continuous">
+      <Real unit="A" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 3 -->
+    <ScalarVariable name="i_c" valueReference="3" description="measured phase current c" causality="input" variability="continuous">
+      <Real unit="A" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 4 -->
+    <ScalarVariable name="u_dc" valueReference="4" description="DC-link voltage: sets the voltage limit u_dc/sqrt(3) and the duty cycles" causality="input" variability="continuous">
+      <Real unit="V" min="0.0" start="300.0"/>
+    </ScalarVariable>
+    <!-- index 5 -->
+    <ScalarVariable name="speed_ref" valueReference="5" description="mechanical speed reference" causality="input" variability="continuous">
+      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 6 -->
+    <ScalarVariable name="enable" valueReference="6" description="false: zero voltage, controller and observer held in reset" causality="input" variability="discrete">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="u_a" valueReference="20" description="phase voltage command a (phase to star point, average over the next sample)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 8 -->
+    <ScalarVariable name="u_b" valueReference="21" description="phase voltage command b (phase to star point)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="u_c" valueReference="22" description="phase voltage command c (phase to star point)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="u_alpha" valueReference="23" description="voltage command, alpha axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 11 -->
+    <ScalarVariable name="u_beta" valueReference="24" description="voltage command, beta axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 12 -->
+    <ScalarVariable name="duty_a" valueReference="25" description="PWM duty cycle of phase a in [0, 1] (centred SVPWM)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 13 -->
+    <ScalarVariable name="duty_b" valueReference="26" description="PWM duty cycle of phase b in [0, 1] (centred SVPWM)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 14 -->
+    <ScalarVariable name="duty_c" valueReference="27" description="PWM duty cycle of phase c in [0, 1] (centred SVPWM)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="1"/>
+    </ScalarVariable>
+    <!-- index 15 -->
+    <ScalarVariable name="theta_est" valueReference="28" description="estimated electrical rotor angle (d axis from alpha), wrapped to [0, 2pi)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- index 16 -->
+    <ScalarVariable name="omega_est" valueReference="29" description="estimated electrical speed" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s"/>
+    </ScalarVariable>
+    <!-- index 17 -->
+    <ScalarVariable name="speed_est" valueReference="30" description="estimated mechanical speed" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <!-- index 18 -->
+    <ScalarVariable name="e_alpha_est" valueReference="31" description="estimated back-EMF, alpha axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 19 -->
+    <ScalarVariable name="e_beta_est" valueReference="32" description="estimated back-EMF, beta axis" causality="output" variability="continuous" initial="calculated">
+      <Real unit="V"/>
+    </ScalarVariable>
+    <!-- index 20 -->
+    <ScalarVariable name="i_d" valueReference="33" description="measured current, d axis of the estimated frame" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 21 -->
+    <ScalarVariable name="i_q" valueReference="34" description="measured current, q axis of the estimated frame" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 22 -->
+    <ScalarVariable name="i_d_ref" valueReference="35" description="d-current reference (0)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 23 -->
+    <ScalarVariable name="i_q_ref" valueReference="36" description="q-current reference from the speed controller" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 24 -->
+    <ScalarVariable name="observer_locked" valueReference="37" description="true while the estimate is trusted: speed above startup.lock_omega_min, EMF magnitude consistent with psi_f*speed, PLL error small, for 1 ms" causality="output" variability="discrete" initial="calculated">
+      <Boolean/>
+    </ScalarVariable>
+    <!-- index 25 -->
+    <ScalarVariable name="startup_phase" valueReference="38" description="phase of the start-up sequence" causality="output" variability="discrete" initial="calculated">
+      <Enumeration declaredType="StartupPhase"/>
+    </ScalarVariable>
+    <!-- index 26 -->
+    <ScalarVariable name="motor.R_s" valueReference="100" description="stator resistance assumed by the controller" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="Ohm" min="0.0" max="1000.0" start="0.205"/>
+    </ScalarVariable>
+    <!-- index 27 -->
+    <ScalarVariable name="motor.L_s" valueReference="101" description="stator inductance assumed by the controller (must be &gt; 0)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="H" min="1e-9" max="10.0" start="0.0001"/>
+    </ScalarVariable>
+    <!-- index 28 -->
+    <ScalarVariable name="motor.psi_f" valueReference="102" description="permanent-magnet flux linkage assumed by the controller" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="Wb" min="1e-6" max="100.0" start="0.25"/>
+    </ScalarVariable>
+    <!-- index 29 -->
+    <ScalarVariable name="motor.pole_pairs" valueReference="103" description="pole pairs p (omega_e = p*omega_m)" causality="parameter" variability="tunable" initial="exact">
+      <Integer min="1" max="100" start="4"/>
+    </ScalarVariable>
+    <!-- index 30 -->
+    <ScalarVariable name="observer.kind" valueReference="110" description="back-EMF observer: IFSMO, FSMO or SMO_LPF" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="ObserverKind" start="1"/>
+    </ScalarVariable>
+    <!-- index 31 -->
+    <ScalarVariable name="observer.k" valueReference="111" description="current-observer switching gain k (Table 2); must exceed the back-EMF amplitude" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="V" min="1e-6" max="100000.0" start="200.0"/>
+    </ScalarVariable>
+    <!-- index 32 -->
+    <ScalarVariable name="observer.m" valueReference="112" description="EMF-observer gain m (Table 2); tracking bandwidth M = m/(k*L_s)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="V" min="1e-6" max="100000.0" start="125.0"/>
+    </ScalarVariable>
+    <!-- index 33 -->
+    <ScalarVariable name="observer.chi" valueReference="113" description="IFSMO sliding-surface weight chi, eq. (7) (unit A^(1-gamma))" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.0" max="1000.0" start="2.0"/>
+    </ScalarVariable>
+    <!-- index 34 -->
+    <ScalarVariable name="observer.gamma" valueReference="114" description="IFSMO sliding-surface exponent gamma, eq. (7), 0 &lt; gamma &lt;= 1" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.001" max="1.0" start="0.6"/>
+    </ScalarVariable>
+    <!-- index 35 -->
+    <ScalarVariable name="observer.Delta" valueReference="115" description="boundary-layer thickness Delta, eq. (6) (not in the paper; see docs/tuning.md)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="1e-6" max="1000000.0" start="20.0"/>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="observer.fsmo_switch" valueReference="116" description="FSMO switching function: saturation sat(i_err/Delta) or sign" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="FsmoSwitch" start="1"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="observer.lpf_ratio" valueReference="117" description="SMO_LPF: low-pass cut-off as a multiple of the estimated electrical speed" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.001" max="1000.0" start="2.0"/>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="observer.lpf_min" valueReference="118" description="SMO_LPF: lowest low-pass cut-off" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="1000000.0" start="200.0"/>
+    </ScalarVariable>
+    <!-- index 39 -->
+    <ScalarVariable name="pll.lambda0" valueReference="120" description="PLL bandwidth lambda0 above the critical speed (poles s^2 + 2 lambda s + lambda^2)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="10000000.0" start="2000.0"/>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="pll.omega_crit" valueReference="121" description="critical electrical speed omega_Delta below which lambda is scheduled down (Table 2: 10)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="100000.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 41 -->
+    <ScalarVariable name="pll.lambda_min" valueReference="122" description="floor of the scheduled PLL bandwidth (&lt;= pll.lambda0)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="10000000.0" start="200.0"/>
+    </ScalarVariable>
+    <!-- index 42 -->
+    <ScalarVariable name="pll.shaping" valueReference="123" description="phase-error shaping: paper (eps + eps^3/3), asin or linear" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="PllShaping" start="2"/>
+    </ScalarVariable>
+    <!-- index 43 -->
+    <ScalarVariable name="pll.omega_design" valueReference="124" description="FSMO fixed-gain PLL: electrical speed its gains are designed at" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="1000000.0" start="418.87902047863906"/>
+    </ScalarVariable>
+    <!-- index 44 -->
+    <ScalarVariable name="current_ctrl.kp" valueReference="130" description="current PI proportional gain k_pc (Table 2)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="V/A" min="0.0" max="10000.0" start="0.3"/>
+    </ScalarVariable>
+    <!-- index 45 -->
+    <ScalarVariable name="current_ctrl.ki" valueReference="131" description="current PI integral gain k_ic (Table 2)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="V/(A.s)" min="0.0" max="1000000000.0" start="400.0"/>
+    </ScalarVariable>
+    <!-- index 46 -->
+    <ScalarVariable name="current_ctrl.emf_feedforward" valueReference="132" description="add the estimated back-EMF and the omega*L_s cross-coupling as voltage feed-forward" causality="parameter" variability="tunable" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <!-- index 47 -->
+    <ScalarVariable name="speed_ctrl.kp" valueReference="140" description="speed PI proportional gain K1 (A per rad/s of speed error)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A.s/rad" min="0.0" max="10000.0" start="0.5"/>
+    </ScalarVariable>
+    <!-- index 48 -->
+    <ScalarVariable name="speed_ctrl.ki" valueReference="141" description="speed PI integral gain K2 (A per rad of integrated speed error)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A/rad" min="0.0" max="1000000000.0" start="25.0"/>
+    </ScalarVariable>
+    <!-- index 49 -->
+    <ScalarVariable name="speed_ctrl.i_max" valueReference="142" description="limit of the q-current reference" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="1e-6" max="100000.0" start="100.0"/>
+    </ScalarVariable>
+    <!-- index 50 -->
+    <ScalarVariable name="speed_ctrl.error_unit" valueReference="143" description="speed error in mechanical or electrical rad/s (paper-notes 13)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="SpeedErrorUnit" start="1"/>
+    </ScalarVariable>
+    <!-- index 51 -->
+    <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="the speed integrator runs only while |speed error| is within this band (anti-windup)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="1e-9" max="1000000.0" start="10.0"/>
+    </ScalarVariable>
+    <!-- index 52 -->
+    <ScalarVariable name="control.Ts" valueReference="150" description="sample period T_s of observer, PLL and controllers" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="s" displayUnit="us" min="1e-9" max="0.01" start="1e-6"/>
+    </ScalarVariable>
+    <!-- index 53 -->
+    <ScalarVariable name="control.voltage_limit" valueReference="151" description="limit |u_alpha_beta| to u_dc/sqrt(3) (linear SVPWM)" causality="parameter" variability="tunable" initial="exact">
+      <Boolean start="true"/>
+    </ScalarVariable>
+    <!-- index 54 -->
+    <ScalarVariable name="control.delay_comp" valueReference="152" description="rotate the inverse-Park angle by omega_est*(0.5 + n_delay)*T_s" causality="parameter" variability="tunable" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- index 55 -->
+    <ScalarVariable name="control.n_delay" valueReference="153" description="computation delay in samples for the delay compensation (1 for this FMU)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="0.0" max="10.0" start="1.0"/>
+    </ScalarVariable>
+    <!-- index 56 -->
+    <ScalarVariable name="startup.mode" valueReference="160" description="start-up sequence: direct (the paper&apos;s) or if_ramp" causality="parameter" variability="fixed" initial="exact">
+      <Enumeration declaredType="StartupMode" start="1"/>
+    </ScalarVariable>
+    <!-- index 57 -->
+    <ScalarVariable name="startup.lock_omega_min" valueReference="161" description="lock check: minimum |omega_est| (electrical)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.0" max="100000.0" start="20.0"/>
+    </ScalarVariable>
+    <!-- index 58 -->
+    <ScalarVariable name="startup.lock_emf_tol" valueReference="162" description="lock check: allowed relative mismatch of |e_est| and psi_f*|omega_est|" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="1e-6" max="10.0" start="0.25"/>
+    </ScalarVariable>
+    <!-- index 59 -->
+    <ScalarVariable name="startup.lock_angle_tol" valueReference="163" description="lock check: allowed PLL phase error" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad" displayUnit="deg" min="1e-6" max="1.6" start="0.2"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies=""/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
+      <Unknown index="25" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+      <Unknown index="11" dependencies=""/>
+      <Unknown index="12" dependencies=""/>
+      <Unknown index="13" dependencies=""/>
+      <Unknown index="14" dependencies=""/>
+      <Unknown index="15" dependencies=""/>
+      <Unknown index="16" dependencies=""/>
+      <Unknown index="17" dependencies=""/>
+      <Unknown index="18" dependencies=""/>
+      <Unknown index="19" dependencies=""/>
+      <Unknown index="20" dependencies=""/>
+      <Unknown index="21" dependencies=""/>
+      <Unknown index="22" dependencies=""/>
+      <Unknown index="23" dependencies=""/>
+      <Unknown index="24" dependencies=""/>
+      <Unknown index="25" dependencies=""/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

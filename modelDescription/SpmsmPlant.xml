@@ -1,0 +1,147 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{dd0584b3-7f26-79bf-eb1d-13952458ba92}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
+  <UnitDefinitions>
+    <Unit name="A">
+      <BaseUnit A="1"/>
+    </Unit>
+    <Unit name="V">
+      <BaseUnit kg="1" m="2" s="-3" A="-1"/>
+    </Unit>
+    <Unit name="Ohm">
+      <BaseUnit kg="1" m="2" s="-3" A="-2"/>
+    </Unit>
+    <Unit name="H">
+      <BaseUnit kg="1" m="2" s="-2" A="-2"/>
+      <DisplayUnit name="mH" factor="1000.0"/>
+    </Unit>
+    <Unit name="Wb">
+      <BaseUnit kg="1" m="2" s="-2" A="-1"/>
+    </Unit>
+    <Unit name="rad">
+      <BaseUnit rad="1"/>
+      <DisplayUnit name="deg" factor="57.29577951308232"/>
+    </Unit>
+    <Unit name="rad/s">
+      <BaseUnit s="-1" rad="1"/>
+      <DisplayUnit name="rpm" factor="9.54929658551372"/>
+    </Unit>
+    <Unit name="s">
+      <BaseUnit s="1"/>
+      <DisplayUnit name="us" factor="1000000.0"/>
+    </Unit>
+    <Unit name="N.m">
+      <BaseUnit kg="1" m="2" s="-2"/>
+    </Unit>
+    <Unit name="kg.m2">
+      <BaseUnit kg="1" m="2"/>
+    </Unit>
+    <Unit name="N.m.s/rad">
+      <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
+    </Unit>
+  </UnitDefinitions>
+  <LogCategories>
+    <Category name="logEvents" description="FMI calls and events"/>
+    <Category name="logStatusWarning" description="warnings"/>
+    <Category name="logStatusError" description="errors"/>
+    <Category name="logStatusFatal" description="fatal errors"/>
+    <Category name="logAll" description="everything"/>
+  </LogCategories>
+  <DefaultExperiment startTime="0.0" stopTime="0.1" stepSize="1e-6"/>
+  <ModelVariables>
+    <!-- index 1 -->
+    <ScalarVariable name="u_a" valueReference="1" description="phase voltage a (to star point), held over the step" causality="input" variability="continuous">
+      <Real unit="V" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 2 -->
+    <ScalarVariable name="u_b" valueReference="2" description="phase voltage b (to star point), held over the step" causality="input" variability="continuous">
+      <Real unit="V" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 3 -->
+    <ScalarVariable name="u_c" valueReference="3" description="phase voltage c (to star point), held over the step" causality="input" variability="continuous">
+      <Real unit="V" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 4 -->
+    <ScalarVariable name="load_torque" valueReference="4" description="load torque T_L opposing positive rotation" causality="input" variability="continuous">
+      <Real unit="N.m" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 5 -->
+    <ScalarVariable name="i_a" valueReference="20" description="phase current a" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 6 -->
+    <ScalarVariable name="i_b" valueReference="21" description="phase current b" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 7 -->
+    <ScalarVariable name="i_c" valueReference="22" description="phase current c" causality="output" variability="continuous" initial="calculated">
+      <Real unit="A"/>
+    </ScalarVariable>
+    <!-- index 8 -->
+    <ScalarVariable name="theta_e" valueReference="23" description="electrical rotor angle (d axis from alpha), wrapped to [0, 2pi)" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad" displayUnit="deg"/>
+    </ScalarVariable>
+    <!-- index 9 -->
+    <ScalarVariable name="omega_m" valueReference="24" description="mechanical rotor speed" causality="output" variability="continuous" initial="calculated">
+      <Real unit="rad/s" displayUnit="rpm"/>
+    </ScalarVariable>
+    <!-- index 10 -->
+    <ScalarVariable name="torque" valueReference="25" description="electromagnetic torque 1.5*p*psi_f*i_q" causality="output" variability="continuous" initial="calculated">
+      <Real unit="N.m"/>
+    </ScalarVariable>
+    <!-- index 11 -->
+    <ScalarVariable name="R_s" valueReference="100" description="stator resistance" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="Ohm" min="0.0" max="1000.0" start="0.205"/>
+    </ScalarVariable>
+    <!-- index 12 -->
+    <ScalarVariable name="L_s" valueReference="101" description="stator inductance (surface magnets: L_d = L_q)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="H" min="1e-9" max="10.0" start="0.0001"/>
+    </ScalarVariable>
+    <!-- index 13 -->
+    <ScalarVariable name="psi_f" valueReference="102" description="permanent-magnet flux linkage" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="Wb" min="0.0" max="100.0" start="0.25"/>
+    </ScalarVariable>
+    <!-- index 14 -->
+    <ScalarVariable name="pole_pairs" valueReference="103" description="pole pairs" causality="parameter" variability="fixed" initial="exact">
+      <Integer min="1" max="100" start="4"/>
+    </ScalarVariable>
+    <!-- index 15 -->
+    <ScalarVariable name="J" valueReference="104" description="rotor and load inertia" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="kg.m2" min="1e-12" max="1000000.0" start="0.0015"/>
+    </ScalarVariable>
+    <!-- index 16 -->
+    <ScalarVariable name="B" valueReference="105" description="viscous friction coefficient" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="N.m.s/rad" min="0.0" max="1000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 17 -->
+    <ScalarVariable name="theta0" valueReference="106" description="initial electrical angle" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad" displayUnit="deg" min="-1000.0" max="1000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 18 -->
+    <ScalarVariable name="omega0" valueReference="107" description="initial mechanical speed" causality="parameter" variability="fixed" initial="exact">
+      <Real unit="rad/s" displayUnit="rpm" min="-100000.0" max="100000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 19 -->
+    <ScalarVariable name="integration_step" valueReference="108" description="longest internal RK4 step; each communication step is split into equal sub-steps" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="us" min="1e-9" max="0.001" start="1e-6"/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure>
+    <Outputs>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+    </Outputs>
+    <InitialUnknowns>
+      <Unknown index="5" dependencies=""/>
+      <Unknown index="6" dependencies=""/>
+      <Unknown index="7" dependencies=""/>
+      <Unknown index="8" dependencies=""/>
+      <Unknown index="9" dependencies=""/>
+      <Unknown index="10" dependencies=""/>
+    </InitialUnknowns>
+  </ModelStructure>
+</fmiModelDescription>

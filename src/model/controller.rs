@@ -1,0 +1,471 @@
+//! IfsmoController: the variable table (SPEC §3) and the model behind it (timing of SPEC §5).
+
+use super::var::{Causality, EnumType, Var, VarType, Variability};
+use super::{Model, ModelInfo, StepError};
+use crate::core::{
+    Drive, DriveInputs, DriveParams, DriveState, FsmoSwitch, ObserverKind, PllShaping,
+    SpeedErrorUnit, StartupMode,
+};
+
+pub static OBSERVER_KIND: EnumType = EnumType {
+    name: "ObserverKind",
+    description: "back-EMF observer",
+    items: &[
+        (
+            "IFSMO",
+            1,
+            "improved full-order sliding-mode observer (the paper's)",
+        ),
+        (
+            "FSMO",
+            2,
+            "conventional full-order SMO with fixed-gain PLL (the paper's baseline)",
+        ),
+        (
+            "SMO_LPF",
+            3,
+            "SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078)",
+        ),
+    ],
+};
+
+pub static STARTUP_MODE: EnumType = EnumType {
+    name: "StartupMode",
+    description: "start-up sequence",
+    items: &[
+        (
+            "direct",
+            1,
+            "closed loop from standstill with estimated angle 0 (the paper's)",
+        ),
+        (
+            "if_ramp",
+            2,
+            "align, I/f ramp, convergence check, handover (not yet implemented)",
+        ),
+    ],
+};
+
+pub static PLL_SHAPING: EnumType = EnumType {
+    name: "PllShaping",
+    description: "PLL phase-error shaping",
+    items: &[
+        ("paper", 1, "eps + eps^3/3 (eq. 27 as printed)"),
+        (
+            "asin",
+            2,
+            "asin(eps): exact inverse of the normalised phase detector",
+        ),
+        ("linear", 3, "eps"),
+    ],
+};
+
+pub static FSMO_SWITCH: EnumType = EnumType {
+    name: "FsmoSwitch",
+    description: "FSMO switching function",
+    items: &[
+        ("saturation", 1, "sat(i_err/Delta)"),
+        ("sign", 2, "sgn(i_err)"),
+    ],
+};
+
+pub static SPEED_ERROR_UNIT: EnumType = EnumType {
+    name: "SpeedErrorUnit",
+    description: "unit of the speed PI's error (paper-notes 13)",
+    items: &[
+        ("mechanical", 1, "rad/s mechanical"),
+        ("electrical", 2, "rad/s electrical (eq. 32 as printed)"),
+    ],
+};
+
+pub static STARTUP_PHASE: EnumType = EnumType {
+    name: "StartupPhase",
+    description: "phase of the start-up sequence",
+    items: &[
+        ("stopped", 0, "disabled: zero voltage"),
+        ("align", 1, "d-axis alignment"),
+        ("open_loop", 2, "open-loop I/f ramp"),
+        ("handover", 3, "blend to closed loop"),
+        ("closed_loop", 4, "sensorless closed loop"),
+    ],
+};
+
+/// The model behind the IfsmoController FMU.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    /// Parameters as set through the interface; copied into `drive` when validated.
+    pub params: DriveParams,
+    /// Inputs as set through the interface, read by every sample of the next step.
+    pub inputs: DriveInputs,
+    pub drive: Drive,
+    /// Communication point of the first step (t_start).
+    pub t_start: f64,
+}
+
+impl Default for Controller {
+    fn default() -> Self {
+        let params = DriveParams::default();
+        Self {
+            params,
+            inputs: DriveInputs::default(),
+            drive: Drive::new(params).expect("defaults are valid"),
+            t_start: 0.0,
+        }
+    }
+}
+
+fn b(x: bool) -> f64 {
+    x as u8 as f64
+}
+
+fn observer_kind(v: f64) -> ObserverKind {
+    match v as i32 {
+        2 => ObserverKind::Fsmo,
+        3 => ObserverKind::SmoLpf,
+        _ => ObserverKind::Ifsmo,
+    }
+}
+fn shaping(v: f64) -> PllShaping {
+    match v as i32 {
+        1 => PllShaping::Paper,
+        3 => PllShaping::Linear,
+        _ => PllShaping::Asin,
+    }
+}
+fn fsmo_switch(v: f64) -> FsmoSwitch {
+    if v as i32 == 2 {
+        FsmoSwitch::Sign
+    } else {
+        FsmoSwitch::Saturation
+    }
+}
+fn error_unit(v: f64) -> SpeedErrorUnit {
+    if v as i32 == 2 {
+        SpeedErrorUnit::Electrical
+    } else {
+        SpeedErrorUnit::Mechanical
+    }
+}
+fn startup_mode(v: f64) -> StartupMode {
+    if v as i32 == 2 {
+        StartupMode::IfRamp
+    } else {
+        StartupMode::Direct
+    }
+}
+
+const RPM: Option<&str> = Some("rpm");
+const DEG: Option<&str> = Some("deg");
+
+macro_rules! param {
+    ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
+     $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: $ty,
+            causality: Causality::Parameter,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: $disp,
+            min: $min,
+            max: $max,
+            description: $desc,
+            get: |m: &Controller| {
+                let $p = &m.params;
+                $get
+            },
+            set: Some(|m: &mut Controller, $v: f64| {
+                let $q = &mut m.params;
+                $set
+            }),
+        }
+    };
+}
+
+macro_rules! input {
+    ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
+     $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: $ty,
+            causality: Causality::Input,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: $disp,
+            min: $min,
+            max: $max,
+            description: $desc,
+            get: |m: &Controller| {
+                let $p = &m.inputs;
+                $get
+            },
+            set: Some(|m: &mut Controller, $v: f64| {
+                let $q = &mut m.inputs;
+                $set
+            }),
+        }
+    };
+}
+
+macro_rules! output {
+    ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $desc:expr,
+     |$o:ident| $get:expr) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: $ty,
+            causality: Causality::Output,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: $disp,
+            min: None,
+            max: None,
+            description: $desc,
+            get: |m: &Controller| {
+                let $o = m.drive.outputs();
+                $get
+            },
+            set: None,
+        }
+    };
+}
+
+use VarType::{Boolean as BOOL, Integer as INT, Real as REAL};
+
+/// The variables of IfsmoController, in value-reference order.
+pub static VARS: &[Var<Controller>] = &[
+    // ---- inputs ----
+    input!(1, "i_a", REAL, Continuous, Some("A"), None, None, None,
+        "measured phase current a", |i| i.i_abc[0], |i, v| i.i_abc[0] = v),
+    input!(2, "i_b", REAL, Continuous, Some("A"), None, None, None,
+        "measured phase current b", |i| i.i_abc[1], |i, v| i.i_abc[1] = v),
+    input!(3, "i_c", REAL, Continuous, Some("A"), None, None, None,
+        "measured phase current c", |i| i.i_abc[2], |i, v| i.i_abc[2] = v),
+    input!(4, "u_dc", REAL, Continuous, Some("V"), None, Some(0.0), None,
+        "DC-link voltage: sets the voltage limit u_dc/sqrt(3) and the duty cycles",
+        |i| i.u_dc, |i, v| i.u_dc = v),
+    input!(5, "speed_ref", REAL, Continuous, Some("rad/s"), RPM, None, None,
+        "mechanical speed reference", |i| i.speed_ref, |i, v| i.speed_ref = v),
+    input!(6, "enable", BOOL, Discrete, None, None, None, None,
+        "false: zero voltage, controller and observer held in reset",
+        |i| b(i.enable), |i, v| i.enable = v != 0.0),
+    // ---- outputs ----
+    output!(20, "u_a", REAL, Continuous, Some("V"), None,
+        "phase voltage command a (phase to star point, average over the next sample)", |o| o.u_abc[0]),
+    output!(21, "u_b", REAL, Continuous, Some("V"), None,
+        "phase voltage command b (phase to star point)", |o| o.u_abc[1]),
+    output!(22, "u_c", REAL, Continuous, Some("V"), None,
+        "phase voltage command c (phase to star point)", |o| o.u_abc[2]),
+    output!(23, "u_alpha", REAL, Continuous, Some("V"), None,
+        "voltage command, alpha axis", |o| o.u_ab.alpha),
+    output!(24, "u_beta", REAL, Continuous, Some("V"), None,
+        "voltage command, beta axis", |o| o.u_ab.beta),
+    output!(25, "duty_a", REAL, Continuous, Some("1"), None,
+        "PWM duty cycle of phase a in [0, 1] (centred SVPWM)", |o| o.duty[0]),
+    output!(26, "duty_b", REAL, Continuous, Some("1"), None,
+        "PWM duty cycle of phase b in [0, 1] (centred SVPWM)", |o| o.duty[1]),
+    output!(27, "duty_c", REAL, Continuous, Some("1"), None,
+        "PWM duty cycle of phase c in [0, 1] (centred SVPWM)", |o| o.duty[2]),
+    output!(28, "theta_est", REAL, Continuous, Some("rad"), DEG,
+        "estimated electrical rotor angle (d axis from alpha), wrapped to [0, 2pi)", |o| o.theta_est),
+    output!(29, "omega_est", REAL, Continuous, Some("rad/s"), None,
+        "estimated electrical speed", |o| o.omega_est),
+    output!(30, "speed_est", REAL, Continuous, Some("rad/s"), RPM,
+        "estimated mechanical speed", |o| o.speed_est),
+    output!(31, "e_alpha_est", REAL, Continuous, Some("V"), None,
+        "estimated back-EMF, alpha axis", |o| o.e_ab_est.alpha),
+    output!(32, "e_beta_est", REAL, Continuous, Some("V"), None,
+        "estimated back-EMF, beta axis", |o| o.e_ab_est.beta),
+    output!(33, "i_d", REAL, Continuous, Some("A"), None,
+        "measured current, d axis of the estimated frame", |o| o.i_dq.d),
+    output!(34, "i_q", REAL, Continuous, Some("A"), None,
+        "measured current, q axis of the estimated frame", |o| o.i_dq.q),
+    output!(35, "i_d_ref", REAL, Continuous, Some("A"), None,
+        "d-current reference (0)", |o| o.i_dq_ref.d),
+    output!(36, "i_q_ref", REAL, Continuous, Some("A"), None,
+        "q-current reference from the speed controller", |o| o.i_dq_ref.q),
+    output!(37, "observer_locked", BOOL, Discrete, None, None,
+        "true while the estimate is trusted: speed above startup.lock_omega_min, EMF magnitude consistent with psi_f*speed, PLL error small, for 1 ms",
+        |o| b(o.observer_locked)),
+    output!(38, "startup_phase", VarType::Enumeration(&STARTUP_PHASE), Discrete, None, None,
+        "phase of the start-up sequence", |o| o.startup_phase as i32 as f64),
+    // ---- parameters: motor data the controller assumes ----
+    param!(100, "motor.R_s", REAL, Tunable, Some("Ohm"), None, Some(0.0), Some(1e3),
+        "stator resistance assumed by the controller", |p| p.motor.r_s, |p, v| p.motor.r_s = v),
+    param!(101, "motor.L_s", REAL, Tunable, Some("H"), None, Some(1e-9), Some(10.0),
+        "stator inductance assumed by the controller (must be > 0)", |p| p.motor.l_s, |p, v| p.motor.l_s = v),
+    param!(102, "motor.psi_f", REAL, Tunable, Some("Wb"), None, Some(1e-6), Some(100.0),
+        "permanent-magnet flux linkage assumed by the controller", |p| p.motor.psi_f, |p, v| p.motor.psi_f = v),
+    param!(103, "motor.pole_pairs", INT, Tunable, None, None, Some(1.0), Some(100.0),
+        "pole pairs p (omega_e = p*omega_m)", |p| p.motor.pole_pairs as f64, |p, v| p.motor.pole_pairs = v as u32),
+    // ---- observer ----
+    param!(110, "observer.kind", VarType::Enumeration(&OBSERVER_KIND), Fixed, None, None, None, None,
+        "back-EMF observer: IFSMO, FSMO or SMO_LPF",
+        |p| p.observer.kind as i32 as f64, |p, v| p.observer.kind = observer_kind(v)),
+    param!(111, "observer.k", REAL, Tunable, Some("V"), None, Some(1e-6), Some(1e5),
+        "current-observer switching gain k (Table 2); must exceed the back-EMF amplitude",
+        |p| p.observer.k, |p, v| p.observer.k = v),
+    param!(112, "observer.m", REAL, Tunable, Some("V"), None, Some(1e-6), Some(1e5),
+        "EMF-observer gain m (Table 2); tracking bandwidth M = m/(k*L_s)",
+        |p| p.observer.m, |p, v| p.observer.m = v),
+    param!(113, "observer.chi", REAL, Tunable, Some("1"), None, Some(0.0), Some(1e3),
+        "IFSMO sliding-surface weight chi, eq. (7) (unit A^(1-gamma))", |p| p.observer.chi, |p, v| p.observer.chi = v),
+    param!(114, "observer.gamma", REAL, Tunable, Some("1"), None, Some(1e-3), Some(1.0),
+        "IFSMO sliding-surface exponent gamma, eq. (7), 0 < gamma <= 1", |p| p.observer.gamma, |p, v| p.observer.gamma = v),
+    param!(115, "observer.Delta", REAL, Tunable, Some("A"), None, Some(1e-6), Some(1e6),
+        "boundary-layer thickness Delta, eq. (6) (not in the paper; see docs/tuning.md)",
+        |p| p.observer.delta, |p, v| p.observer.delta = v),
+    param!(116, "observer.fsmo_switch", VarType::Enumeration(&FSMO_SWITCH), Tunable, None, None, None, None,
+        "FSMO switching function: saturation sat(i_err/Delta) or sign",
+        |p| p.observer.fsmo_switch as i32 as f64, |p, v| p.observer.fsmo_switch = fsmo_switch(v)),
+    param!(117, "observer.lpf_ratio", REAL, Tunable, Some("1"), None, Some(1e-3), Some(1e3),
+        "SMO_LPF: low-pass cut-off as a multiple of the estimated electrical speed",
+        |p| p.observer.lpf_ratio, |p, v| p.observer.lpf_ratio = v),
+    param!(118, "observer.lpf_min", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e6),
+        "SMO_LPF: lowest low-pass cut-off", |p| p.observer.lpf_min, |p, v| p.observer.lpf_min = v),
+    // ---- PLL ----
+    param!(120, "pll.lambda0", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e7),
+        "PLL bandwidth lambda0 above the critical speed (poles s^2 + 2 lambda s + lambda^2)",
+        |p| p.pll.lambda0, |p, v| p.pll.lambda0 = v),
+    param!(121, "pll.omega_crit", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e5),
+        "critical electrical speed omega_Delta below which lambda is scheduled down (Table 2: 10)",
+        |p| p.pll.omega_crit, |p, v| p.pll.omega_crit = v),
+    param!(122, "pll.lambda_min", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e7),
+        "floor of the scheduled PLL bandwidth (<= pll.lambda0)", |p| p.pll.lambda_min, |p, v| p.pll.lambda_min = v),
+    param!(123, "pll.shaping", VarType::Enumeration(&PLL_SHAPING), Tunable, None, None, None, None,
+        "phase-error shaping: paper (eps + eps^3/3), asin or linear",
+        |p| p.pll.shaping as i32 as f64, |p, v| p.pll.shaping = shaping(v)),
+    param!(124, "pll.omega_design", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e6),
+        "FSMO fixed-gain PLL: electrical speed its gains are designed at",
+        |p| p.pll.omega_design, |p, v| p.pll.omega_design = v),
+    // ---- current control ----
+    param!(130, "current_ctrl.kp", REAL, Tunable, Some("V/A"), None, Some(0.0), Some(1e4),
+        "current PI proportional gain k_pc (Table 2)", |p| p.current.kp, |p, v| p.current.kp = v),
+    param!(131, "current_ctrl.ki", REAL, Tunable, Some("V/(A.s)"), None, Some(0.0), Some(1e9),
+        "current PI integral gain k_ic (Table 2)", |p| p.current.ki, |p, v| p.current.ki = v),
+    param!(132, "current_ctrl.emf_feedforward", BOOL, Tunable, None, None, None, None,
+        "add the estimated back-EMF and the omega*L_s cross-coupling as voltage feed-forward",
+        |p| b(p.current.emf_feedforward), |p, v| p.current.emf_feedforward = v != 0.0),
+    // ---- speed control ----
+    param!(140, "speed_ctrl.kp", REAL, Tunable, Some("A.s/rad"), None, Some(0.0), Some(1e4),
+        "speed PI proportional gain K1 (A per rad/s of speed error)", |p| p.speed.kp, |p, v| p.speed.kp = v),
+    param!(141, "speed_ctrl.ki", REAL, Tunable, Some("A/rad"), None, Some(0.0), Some(1e9),
+        "speed PI integral gain K2 (A per rad of integrated speed error)", |p| p.speed.ki, |p, v| p.speed.ki = v),
+    param!(142, "speed_ctrl.i_max", REAL, Tunable, Some("A"), None, Some(1e-6), Some(1e5),
+        "limit of the q-current reference", |p| p.speed.i_max, |p, v| p.speed.i_max = v),
+    param!(143, "speed_ctrl.error_unit", VarType::Enumeration(&SPEED_ERROR_UNIT), Tunable, None, None, None, None,
+        "speed error in mechanical or electrical rad/s (paper-notes 13)",
+        |p| p.speed.error_unit as i32 as f64, |p, v| p.speed.error_unit = error_unit(v)),
+    param!(144, "speed_ctrl.int_band", REAL, Tunable, Some("rad/s"), None, Some(1e-9), Some(1e6),
+        "the speed integrator runs only while |speed error| is within this band (anti-windup)",
+        |p| p.speed.int_band, |p, v| p.speed.int_band = v),
+    // ---- sampling and modulation ----
+    param!(150, "control.Ts", REAL, Fixed, Some("s"), Some("us"), Some(1e-9), Some(1e-2),
+        "sample period T_s of observer, PLL and controllers", |p| p.control.t_s, |p, v| p.control.t_s = v),
+    param!(151, "control.voltage_limit", BOOL, Tunable, None, None, None, None,
+        "limit |u_alpha_beta| to u_dc/sqrt(3) (linear SVPWM)",
+        |p| b(p.control.voltage_limit), |p, v| p.control.voltage_limit = v != 0.0),
+    param!(152, "control.delay_comp", BOOL, Tunable, None, None, None, None,
+        "rotate the inverse-Park angle by omega_est*(0.5 + n_delay)*T_s",
+        |p| b(p.control.delay_comp), |p, v| p.control.delay_comp = v != 0.0),
+    param!(153, "control.n_delay", REAL, Tunable, Some("1"), None, Some(0.0), Some(10.0),
+        "computation delay in samples for the delay compensation (1 for this FMU)",
+        |p| p.control.n_delay, |p, v| p.control.n_delay = v),
+    // ---- start-up and supervision ----
+    param!(160, "startup.mode", VarType::Enumeration(&STARTUP_MODE), Fixed, None, None, None, None,
+        "start-up sequence: direct (the paper's) or if_ramp",
+        |p| p.startup.mode as i32 as f64, |p, v| p.startup.mode = startup_mode(v)),
+    param!(161, "startup.lock_omega_min", REAL, Tunable, Some("rad/s"), None, Some(0.0), Some(1e5),
+        "lock check: minimum |omega_est| (electrical)", |p| p.startup.lock_omega_min, |p, v| p.startup.lock_omega_min = v),
+    param!(162, "startup.lock_emf_tol", REAL, Tunable, Some("1"), None, Some(1e-6), Some(10.0),
+        "lock check: allowed relative mismatch of |e_est| and psi_f*|omega_est|",
+        |p| p.startup.lock_emf_tol, |p, v| p.startup.lock_emf_tol = v),
+    param!(163, "startup.lock_angle_tol", REAL, Tunable, Some("rad"), DEG, Some(1e-6), Some(1.6),
+        "lock check: allowed PLL phase error", |p| p.startup.lock_angle_tol, |p, v| p.startup.lock_angle_tol = v),
+];
+
+impl Controller {
+    fn t_s(&self) -> f64 {
+        self.drive.params().control.t_s
+    }
+}
+
+impl Model for Controller {
+    fn info() -> &'static ModelInfo {
+        static INFO: ModelInfo = ModelInfo {
+            model_identifier: "IfsmoController",
+            model_name: "IfsmoController",
+            description: "Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM",
+            default_step: 1e-6,
+            default_stop: 0.1,
+            log_categories: &[
+                ("logEvents", "FMI calls and events"),
+                ("logStatusWarning", "warnings"),
+                ("logStatusError", "errors"),
+                ("logStatusFatal", "fatal errors"),
+                ("logAll", "everything"),
+                ("logController", "controller supervision: lock, start-up, parameter changes"),
+            ],
+        };
+        &INFO
+    }
+
+    fn vars() -> &'static [Var<Self>] {
+        VARS
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.params.validate().map_err(|e| e.to_string())
+    }
+
+    fn start(&mut self, t_start: f64) -> Result<(), String> {
+        self.drive = Drive::new(self.params).map_err(|e| e.to_string())?;
+        self.t_start = t_start;
+        Ok(())
+    }
+
+    fn apply_params(&mut self) -> Result<(), String> {
+        self.drive
+            .set_params(self.params)
+            .map_err(|e| e.to_string())
+    }
+
+    fn check_inputs(&self) -> Result<(), String> {
+        self.inputs.check().map_err(|e| e.to_string())
+    }
+
+    fn time_resolution(&self) -> f64 {
+        self.t_s()
+    }
+
+    /// Process every sample instant t_k = t_start + k·T_s in [t, t+h) (SPEC §5).
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
+        let t_s = self.t_s();
+        let x = (t + h - self.t_start) / t_s;
+        // Sample instants strictly before t+h; a relative 1e-6 of T_s absorbs rounding of t+h.
+        let target = (x - 1e-6).ceil().max(0.0) as u64;
+        let done = self.drive.samples();
+        for _ in done..target {
+            self.drive
+                .step(&self.inputs)
+                .map_err(|e| StepError::Error(e.to_string()))?;
+        }
+        Ok(())
+    }
+
+    fn save_state(&self, w: &mut Vec<u8>) {
+        super::state_io::put_drive_state(w, self.drive.state());
+        w.extend_from_slice(&self.t_start.to_le_bytes());
+    }
+
+    fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
+        let s: DriveState = super::state_io::get_drive_state(r)?;
+        let t_start = r.f64()?;
+        self.drive = Drive::new(self.params).map_err(|e| e.to_string())?;
+        self.drive.set_state(s);
+        self.t_start = t_start;
+        Ok(())
+    }
+}

@@ -1,0 +1,95 @@
+//! The models behind the FMUs, described by one table of variables each, and the generic
+//! pieces that come from a table: start values, range checks, modelDescription.xml and the GUID.
+//!
+//! Plain safe Rust: the C boundary lives in `fmi2` (in the FMU crates).
+
+pub mod controller;
+pub mod plant;
+pub mod state_io;
+pub mod var;
+pub mod xml;
+
+pub use var::{AccessType, Causality, Var, VarType, Variability};
+
+/// Static facts about a model.
+pub struct ModelInfo {
+    pub model_identifier: &'static str,
+    pub model_name: &'static str,
+    pub description: &'static str,
+    /// DefaultExperiment stepSize and stopTime (s).
+    pub default_step: f64,
+    pub default_stop: f64,
+    /// LogCategories (name, description).
+    pub log_categories: &'static [(&'static str, &'static str)],
+}
+
+/// How a step failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum StepError {
+    /// The step was refused; the state is as before the call (fmi2Error).
+    Error(String),
+    /// The simulation cannot go on (fmi2Discard with Terminated = true).
+    Terminate(String),
+}
+
+/// A model the generic FMI glue can serve.
+pub trait Model: Clone + Default + Send + 'static {
+    fn info() -> &'static ModelInfo;
+    /// The one table of variables.
+    fn vars() -> &'static [Var<Self>];
+    /// Check the parameters as a whole (coherence, beyond per-variable ranges).
+    fn validate(&self) -> Result<(), String>;
+    /// Build the numeric core from the parameters (at the end of initialization).
+    fn start(&mut self, t_start: f64) -> Result<(), String>;
+    /// Pass changed tunable parameters to the running core (state kept).
+    fn apply_params(&mut self) -> Result<(), String>;
+    /// Check the inputs before a step (NaN/Inf are refused without touching the state).
+    fn check_inputs(&self) -> Result<(), String>;
+    /// Time resolution (s) of the model, for the communication-point tolerance.
+    fn time_resolution(&self) -> f64;
+    /// Advance from t to t+h.
+    fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
+    /// Append the dynamic state (not the parameters and inputs) as little-endian bytes.
+    fn save_state(&self, w: &mut Vec<u8>);
+    /// Restore what `save_state` wrote; parameters have been restored already.
+    fn load_state(&mut self, r: &mut state_io::Reader) -> Result<(), String>;
+
+    /// The GUID: a hash of the variable table.
+    fn guid() -> String {
+        var::guid_of(Self::info().model_identifier, Self::vars())
+    }
+
+    /// Start value of a variable (its value in the default model).
+    fn start_value(v: &Var<Self>) -> f64 {
+        (v.get)(&Self::default())
+    }
+}
+
+/// Find a variable by value reference and access type.
+pub fn find_var<M: Model>(vr: u32, ty: AccessType) -> Option<&'static Var<M>> {
+    M::vars()
+        .iter()
+        .find(|v| v.vr == vr && v.ty.access_type() == ty)
+}
+
+/// Find a variable by name.
+pub fn var_by_name<M: Model>(name: &str) -> Option<&'static Var<M>> {
+    M::vars().iter().find(|v| v.name == name)
+}
+
+/// Set parameters by name on a model (for tools and profiles): all values are checked and the
+/// model validated before anything changes.
+pub fn set_by_name<M: Model>(m: &mut M, assignments: &[(&str, f64)]) -> Result<(), String> {
+    let mut trial = m.clone();
+    for &(name, value) in assignments {
+        let v = var_by_name::<M>(name).ok_or_else(|| format!("unknown variable {name}"))?;
+        let set = v
+            .set
+            .ok_or_else(|| format!("{name} is an output and cannot be set"))?;
+        v.check_value(value)?;
+        set(&mut trial, value);
+    }
+    trial.validate()?;
+    *m = trial;
+    Ok(())
+}

@@ -1,0 +1,363 @@
+//! SpmsmPlant: the reference plant (SPEC §4) as a model with one table of variables.
+
+use super::var::{Causality, Var, VarType, Variability};
+use super::{Model, ModelInfo, StepError};
+use crate::core::frames::AlphaBeta;
+use crate::core::{Plant, PlantParams, PlantState};
+
+/// The model behind the SpmsmPlant FMU.
+#[derive(Clone, Debug)]
+pub struct PlantModel {
+    pub params: PlantParams,
+    /// Phase voltages u_a, u_b, u_c (V), held over a step.
+    pub u_abc: [f64; 3],
+    /// Load torque (N·m), held over a step.
+    pub load_torque: f64,
+    pub plant: Plant,
+}
+
+impl Default for PlantModel {
+    fn default() -> Self {
+        let params = PlantParams::default();
+        Self {
+            params,
+            u_abc: [0.0; 3],
+            load_torque: 0.0,
+            plant: Plant::new(params).expect("defaults are valid"),
+        }
+    }
+}
+
+macro_rules! param {
+    ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
+     $desc:expr, $($field:ident)+) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: $ty,
+            causality: Causality::Parameter,
+            variability: Variability::$var,
+            unit: $unit,
+            display_unit: $disp,
+            min: $min,
+            max: $max,
+            description: $desc,
+            get: |m: &PlantModel| param!(@get m.params, $($field)+),
+            set: Some(|m: &mut PlantModel, v: f64| param!(@set m.params, v, $($field)+)),
+        }
+    };
+    (@get $p:expr, pole_pairs) => { $p.pole_pairs as f64 };
+    (@get $p:expr, $f:ident) => { $p.$f };
+    (@set $p:expr, $v:ident, pole_pairs) => { $p.pole_pairs = $v as u32 };
+    (@set $p:expr, $v:ident, $f:ident) => { $p.$f = $v };
+}
+
+macro_rules! output {
+    ($vr:expr, $name:expr, $unit:expr, $disp:expr, $desc:expr, |$m:ident| $get:expr) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: VarType::Real,
+            causality: Causality::Output,
+            variability: Variability::Continuous,
+            unit: $unit,
+            display_unit: $disp,
+            min: None,
+            max: None,
+            description: $desc,
+            get: |$m: &PlantModel| $get,
+            set: None,
+        }
+    };
+}
+
+macro_rules! input {
+    ($vr:expr, $name:expr, $unit:expr, $desc:expr, |$m:ident| $get:expr, |$n:ident, $v:ident| $set:expr) => {
+        Var {
+            name: $name,
+            vr: $vr,
+            ty: VarType::Real,
+            causality: Causality::Input,
+            variability: Variability::Continuous,
+            unit: $unit,
+            display_unit: None,
+            min: None,
+            max: None,
+            description: $desc,
+            get: |$m: &PlantModel| $get,
+            set: Some(|$n: &mut PlantModel, $v: f64| $set),
+        }
+    };
+}
+
+const REAL: VarType = VarType::Real;
+
+/// The variables of SpmsmPlant, in value-reference order.
+pub static VARS: &[Var<PlantModel>] = &[
+    input!(
+        1,
+        "u_a",
+        Some("V"),
+        "phase voltage a (to star point), held over the step",
+        |m| m.u_abc[0],
+        |m, v| m.u_abc[0] = v
+    ),
+    input!(
+        2,
+        "u_b",
+        Some("V"),
+        "phase voltage b (to star point), held over the step",
+        |m| m.u_abc[1],
+        |m, v| m.u_abc[1] = v
+    ),
+    input!(
+        3,
+        "u_c",
+        Some("V"),
+        "phase voltage c (to star point), held over the step",
+        |m| m.u_abc[2],
+        |m, v| m.u_abc[2] = v
+    ),
+    input!(
+        4,
+        "load_torque",
+        Some("N.m"),
+        "load torque T_L opposing positive rotation",
+        |m| m.load_torque,
+        |m, v| m.load_torque = v
+    ),
+    output!(20, "i_a", Some("A"), None, "phase current a", |m| m
+        .plant
+        .i_abc()[0]),
+    output!(21, "i_b", Some("A"), None, "phase current b", |m| m
+        .plant
+        .i_abc()[1]),
+    output!(22, "i_c", Some("A"), None, "phase current c", |m| m
+        .plant
+        .i_abc()[2]),
+    output!(
+        23,
+        "theta_e",
+        Some("rad"),
+        Some("deg"),
+        "electrical rotor angle (d axis from alpha), wrapped to [0, 2pi)",
+        |m| m.plant.theta_e()
+    ),
+    output!(
+        24,
+        "omega_m",
+        Some("rad/s"),
+        Some("rpm"),
+        "mechanical rotor speed",
+        |m| m.plant.state().omega_m
+    ),
+    output!(
+        25,
+        "torque",
+        Some("N.m"),
+        None,
+        "electromagnetic torque 1.5*p*psi_f*i_q",
+        |m| m.plant.torque()
+    ),
+    param!(
+        100,
+        "R_s",
+        REAL,
+        Tunable,
+        Some("Ohm"),
+        None,
+        Some(0.0),
+        Some(1e3),
+        "stator resistance",
+        r_s
+    ),
+    param!(
+        101,
+        "L_s",
+        REAL,
+        Tunable,
+        Some("H"),
+        None,
+        Some(1e-9),
+        Some(10.0),
+        "stator inductance (surface magnets: L_d = L_q)",
+        l_s
+    ),
+    param!(
+        102,
+        "psi_f",
+        REAL,
+        Tunable,
+        Some("Wb"),
+        None,
+        Some(0.0),
+        Some(100.0),
+        "permanent-magnet flux linkage",
+        psi_f
+    ),
+    param!(
+        103,
+        "pole_pairs",
+        VarType::Integer,
+        Fixed,
+        None,
+        None,
+        Some(1.0),
+        Some(100.0),
+        "pole pairs",
+        pole_pairs
+    ),
+    param!(
+        104,
+        "J",
+        REAL,
+        Tunable,
+        Some("kg.m2"),
+        None,
+        Some(1e-12),
+        Some(1e6),
+        "rotor and load inertia",
+        j
+    ),
+    param!(
+        105,
+        "B",
+        REAL,
+        Tunable,
+        Some("N.m.s/rad"),
+        None,
+        Some(0.0),
+        Some(1e3),
+        "viscous friction coefficient",
+        b
+    ),
+    param!(
+        106,
+        "theta0",
+        REAL,
+        Fixed,
+        Some("rad"),
+        Some("deg"),
+        Some(-1e3),
+        Some(1e3),
+        "initial electrical angle",
+        theta0
+    ),
+    param!(
+        107,
+        "omega0",
+        REAL,
+        Fixed,
+        Some("rad/s"),
+        Some("rpm"),
+        Some(-1e5),
+        Some(1e5),
+        "initial mechanical speed",
+        omega0
+    ),
+    param!(
+        108,
+        "integration_step",
+        REAL,
+        Tunable,
+        Some("s"),
+        Some("us"),
+        Some(1e-9),
+        Some(1e-3),
+        "longest internal RK4 step; each communication step is split into equal sub-steps",
+        h_int
+    ),
+];
+
+impl Model for PlantModel {
+    fn info() -> &'static ModelInfo {
+        static INFO: ModelInfo = ModelInfo {
+            model_identifier: "SpmsmPlant",
+            model_name: "SpmsmPlant",
+            description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages",
+            default_step: 1e-6,
+            default_stop: 0.1,
+            log_categories: &[
+                ("logEvents", "FMI calls and events"),
+                ("logStatusWarning", "warnings"),
+                ("logStatusError", "errors"),
+                ("logStatusFatal", "fatal errors"),
+                ("logAll", "everything"),
+            ],
+        };
+        &INFO
+    }
+
+    fn vars() -> &'static [Var<Self>] {
+        VARS
+    }
+
+    fn validate(&self) -> Result<(), String> {
+        self.params.validate().map_err(|e| e.to_string())
+    }
+
+    fn start(&mut self, _t_start: f64) -> Result<(), String> {
+        self.plant = Plant::new(self.params).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+
+    fn apply_params(&mut self) -> Result<(), String> {
+        self.plant
+            .set_params(self.params)
+            .map_err(|e| e.to_string())
+    }
+
+    fn check_inputs(&self) -> Result<(), String> {
+        let names = ["u_a", "u_b", "u_c", "load_torque"];
+        let vals = [
+            self.u_abc[0],
+            self.u_abc[1],
+            self.u_abc[2],
+            self.load_torque,
+        ];
+        for (n, v) in names.iter().zip(vals) {
+            if !v.is_finite() {
+                return Err(format!(
+                    "input {n} = {v} is not a finite number; the step was not taken"
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn time_resolution(&self) -> f64 {
+        self.params.h_int
+    }
+
+    fn do_step(&mut self, _t: f64, h: f64) -> Result<(), StepError> {
+        let before = *self.plant.state();
+        self.plant.step(self.u_abc, self.load_torque, h);
+        let s = self.plant.state();
+        if !(s.i_ab.is_finite() && s.theta_e.is_finite() && s.omega_m.is_finite()) {
+            self.plant.set_state(before);
+            return Err(StepError::Terminate(
+                "the plant state became non-finite (integration step too long for the inputs?)"
+                    .into(),
+            ));
+        }
+        Ok(())
+    }
+
+    fn save_state(&self, w: &mut Vec<u8>) {
+        let s = self.plant.state();
+        for x in [s.i_ab.alpha, s.i_ab.beta, s.theta_e, s.omega_m] {
+            w.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+
+    fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
+        let s = PlantState {
+            i_ab: AlphaBeta::new(r.f64()?, r.f64()?),
+            theta_e: r.f64()?,
+            omega_m: r.f64()?,
+        };
+        self.plant = Plant::new(self.params).map_err(|e| e.to_string())?;
+        self.plant.set_state(s);
+        Ok(())
+    }
+}
