@@ -4,8 +4,11 @@
 //!
 //! * [`core`]: the numeric core (safe Rust, no FFI, no I/O, no allocation per sample).
 //! * [`sim`]: in-process closed loop, scenarios and metrics of SPEC §7.
-#![forbid(unsafe_code)]
+//! * [`model`]: the two FMU models and their tables of variables (safe code).
+//! * [`fmi2`]: the FMI 2.0 C boundary, the only module with `unsafe`.
+#![deny(unsafe_code)]
 
 pub mod core;
+pub mod fmi2;
 pub mod model;
 pub mod sim;

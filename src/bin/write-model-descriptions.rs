@@ -1,22 +1,40 @@
-//! Write `modelDescription/<modelIdentifier>.xml` for both models from their variable tables.
-//! A unit test fails while the committed files differ from what this writes.
+//! Write `<modelIdentifier>.xml` for both models from their variable tables (default directory:
+//! `modelDescription/`, which a unit test keeps fresh), and with `--html DIR` also the
+//! `documentation/index.html` pages as `DIR/<modelIdentifier>.html`.
 
-use ifsmo_fmu::model::{controller::Controller, plant::PlantModel, xml::model_description, Model};
-use std::path::PathBuf;
+use ifsmo_fmu::model::{
+    controller::Controller, doc::index_html, plant::PlantModel, xml::model_description, Model,
+};
+use std::path::{Path, PathBuf};
 
-fn write<M: Model>(dir: &PathBuf) -> std::io::Result<()> {
-    let path = dir.join(format!("{}.xml", M::info().model_identifier));
+fn write<M: Model>(xml_dir: &Path, html_dir: Option<&Path>) -> std::io::Result<()> {
+    let id = M::info().model_identifier;
+    let path = xml_dir.join(format!("{id}.xml"));
     std::fs::write(&path, model_description::<M>())?;
     println!("wrote {}", path.display());
+    if let Some(d) = html_dir {
+        let path = d.join(format!("{id}.html"));
+        std::fs::write(&path, index_html::<M>())?;
+        println!("wrote {}", path.display());
+    }
     Ok(())
 }
 
 fn main() -> std::io::Result<()> {
-    let dir = std::env::args()
-        .nth(1)
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription"));
-    std::fs::create_dir_all(&dir)?;
-    write::<Controller>(&dir)?;
-    write::<PlantModel>(&dir)
+    let mut xml_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
+    let mut html_dir: Option<PathBuf> = None;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        if a == "--html" {
+            html_dir = args.next().map(PathBuf::from);
+        } else {
+            xml_dir = PathBuf::from(a);
+        }
+    }
+    std::fs::create_dir_all(&xml_dir)?;
+    if let Some(d) = &html_dir {
+        std::fs::create_dir_all(d)?;
+    }
+    write::<Controller>(&xml_dir, html_dir.as_deref())?;
+    write::<PlantModel>(&xml_dir, html_dir.as_deref())
 }

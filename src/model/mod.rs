@@ -4,6 +4,7 @@
 //! Plain safe Rust: the C boundary lives in `fmi2` (in the FMU crates).
 
 pub mod controller;
+pub mod doc;
 pub mod plant;
 pub mod state_io;
 pub mod var;

@@ -1,0 +1,1100 @@
+//! The generic FMI 2.0 Co-Simulation implementation for any [`Model`]: argument checks, the
+//! state machine, logging, variable access through the table, time keeping, FMU states.
+//!
+//! Every entry point runs inside `catch_unwind`; a panic becomes fmi2Fatal with a logged
+//! message and the instance enters the Fatal state. Every refused call returns fmi2Error with a
+//! message through the importer's logger and leaves the instance as it was.
+
+use super::state::{allowed, Func, State};
+use super::types::*;
+use crate::model::state_io::Reader;
+use crate::model::{AccessType, Causality, Model, StepError, Var, Variability};
+use core::ffi::{c_char, c_int, CStr};
+use std::any::Any;
+use std::ffi::CString;
+use std::panic::{catch_unwind, AssertUnwindSafe};
+
+const INSTANCE_MAGIC: u64 = 0x4946_534d_4f5f_494e; // "IFSMO_IN"
+const SNAPSHOT_MAGIC: u64 = 0x4946_534d_4f5f_534e; // "IFSMO_SN"
+/// Header of the serialized FMU state.
+const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
+const SER_VERSION: u32 = 1;
+
+/// Why a call failed.
+pub enum Fail {
+    /// fmi2Error: the call was refused, nothing changed.
+    Error(String),
+    /// fmi2Discard.
+    Discard(String),
+}
+
+type R = Result<Status, Fail>;
+
+fn err<T>(msg: impl Into<String>) -> Result<T, Fail> {
+    Err(Fail::Error(msg.into()))
+}
+
+/// Everything of an instance that an FMU state captures besides the model.
+#[derive(Clone)]
+struct Sim<M> {
+    model: M,
+    state: State,
+    /// Current communication point (s).
+    time: f64,
+    start_time: f64,
+    stop_time: Option<f64>,
+    terminated: bool,
+}
+
+impl<M: Model> Sim<M> {
+    fn new() -> Self {
+        Self {
+            model: M::default(),
+            state: State::Instantiated,
+            time: 0.0,
+            start_time: 0.0,
+            stop_time: None,
+            terminated: false,
+        }
+    }
+}
+
+/// A saved FMU state (fmi2GetFMUstate).
+struct Snapshot<M> {
+    magic: u64,
+    sim: Sim<M>,
+}
+
+/// One FMU instance.
+pub struct Instance<M> {
+    magic: u64,
+    name: CString,
+    env: fmi2ComponentEnvironment,
+    logger: fmi2CallbackLogger,
+    logging_on: bool,
+    /// Enabled log categories, bit i = `ModelInfo::log_categories[i]`.
+    categories: u64,
+    sim: Sim<M>,
+    /// Index into the variable table by value reference.
+    by_vr: Vec<Option<u16>>,
+}
+
+fn cstr_lossy(s: &str) -> CString {
+    CString::new(s.replace('\0', "\u{fffd}")).expect("NULs replaced")
+}
+
+fn panic_message(p: &(dyn Any + Send)) -> String {
+    if let Some(s) = p.downcast_ref::<&str>() {
+        s.to_string()
+    } else if let Some(s) = p.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "unknown panic".into()
+    }
+}
+
+impl<M: Model> Instance<M> {
+    fn category_index(name: &str) -> Option<usize> {
+        M::info().log_categories.iter().position(|c| c.0 == name)
+    }
+
+    fn category_enabled(&self, cat: &str) -> bool {
+        let all = Self::category_index("logAll").is_some_and(|i| self.categories & (1 << i) != 0);
+        all || Self::category_index(cat).is_some_and(|i| self.categories & (1 << i) != 0)
+    }
+
+    /// Send a message to the importer. Errors and fatal errors are always sent; other messages
+    /// when logging is on and their category is enabled.
+    pub fn log(&self, status: Status, category: &str, msg: &str) {
+        let forced = status >= Status::Error;
+        if !forced && !(self.logging_on && self.category_enabled(category)) {
+            return;
+        }
+        let cat = cstr_lossy(category);
+        let text = cstr_lossy(msg);
+        // SAFETY: the logger comes from the importer's callback struct and was checked non-NULL
+        // at instantiation; the format "%s" consumes exactly the one string argument passed.
+        unsafe {
+            (self.logger)(
+                self.env,
+                self.name.as_ptr(),
+                status as c_int,
+                cat.as_ptr(),
+                c"%s".as_ptr(),
+                text.as_ptr(),
+            );
+        }
+    }
+
+    fn log_fail(&self, func: &str, f: &Fail) {
+        match f {
+            Fail::Error(m) => self.log(Status::Error, "logStatusError", &format!("{func}: {m}")),
+            Fail::Discard(m) => {
+                self.log(Status::Warning, "logStatusWarning", &format!("{func}: {m}"));
+            }
+        }
+    }
+
+    fn var(&self, vr: u32, ty: AccessType) -> Result<&'static Var<M>, Fail> {
+        lookup::<M>(&self.by_vr, vr, ty)
+    }
+}
+
+/// The variable with value reference `vr` served by the Get/Set family `ty`.
+fn lookup<M: Model>(
+    by_vr: &[Option<u16>],
+    vr: u32,
+    ty: AccessType,
+) -> Result<&'static Var<M>, Fail> {
+    let vars = M::vars();
+    match by_vr.get(vr as usize).copied().flatten() {
+        Some(i) if vars[i as usize].ty.access_type() == ty => Ok(&vars[i as usize]),
+        Some(i) => err(format!(
+            "value reference {vr} is {} of type {}, not {}",
+            vars[i as usize].name,
+            vars[i as usize].ty.access_type().name(),
+            ty.name()
+        )),
+        None => err(format!(
+            "unknown value reference {vr} for type {}",
+            ty.name()
+        )),
+    }
+}
+
+/// Run `body` on the instance behind `c` if `func` is legal in its state; map the result and
+/// any panic to an fmi2Status.
+///
+/// # Safety
+/// `c` must be NULL or a pointer returned by [`instantiate`] for the same `M` and not freed.
+unsafe fn call<M: Model>(
+    c: fmi2Component,
+    func: Func,
+    name: &str,
+    body: impl FnOnce(&mut Instance<M>) -> R,
+) -> fmi2Status {
+    if c.is_null() {
+        return Status::Error as c_int;
+    }
+    // SAFETY: per the contract above.
+    let inst = unsafe { &mut *(c as *mut Instance<M>) };
+    if inst.magic != INSTANCE_MAGIC {
+        return Status::Error as c_int;
+    }
+    let result = catch_unwind(AssertUnwindSafe(|| {
+        if !allowed(func, inst.sim.state) {
+            return err(format!("illegal call in state {}", inst.sim.state.name()));
+        }
+        body(&mut *inst)
+    }));
+    match result {
+        Ok(Ok(s)) => s as c_int,
+        Ok(Err(f)) => {
+            inst.log_fail(name, &f);
+            match f {
+                Fail::Error(_) => Status::Error as c_int,
+                Fail::Discard(_) => Status::Discard as c_int,
+            }
+        }
+        Err(p) => {
+            inst.sim.state = State::Fatal;
+            let msg = format!("{name}: internal error (panic): {}", panic_message(&*p));
+            // Logging itself must not unwind into the importer.
+            let _ = catch_unwind(AssertUnwindSafe(|| {
+                inst.log(Status::Fatal, "logStatusFatal", &msg)
+            }));
+            Status::Fatal as c_int
+        }
+    }
+}
+
+/// Check a (pointer, count) pair: NULL is fine only for a count of 0.
+fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
+    if n == 0 {
+        Ok(&[])
+    } else if p.is_null() {
+        err(format!("{what} is NULL but nvr = {n}"))
+    } else {
+        // SAFETY: non-NULL, and the FMI contract says it points to n elements.
+        Ok(unsafe { core::slice::from_raw_parts(p, n) })
+    }
+}
+
+fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
+    if n == 0 {
+        Ok(&mut [])
+    } else if p.is_null() {
+        err(format!("{what} is NULL but nvr = {n}"))
+    } else {
+        // SAFETY: non-NULL, and the FMI contract says it points to n writable elements.
+        Ok(unsafe { core::slice::from_raw_parts_mut(p, n) })
+    }
+}
+
+/// A C string argument as UTF-8 (lossy), None for NULL.
+fn opt_str(p: *const c_char) -> Option<String> {
+    if p.is_null() {
+        None
+    } else {
+        // SAFETY: non-NULL C strings from the importer are NUL-terminated per the FMI contract.
+        Some(unsafe { CStr::from_ptr(p) }.to_string_lossy().into_owned())
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Instantiation
+// ---------------------------------------------------------------------------------------------
+
+/// fmi2Instantiate.
+///
+/// # Safety
+/// Pointer arguments must be NULL or valid per the FMI 2.0 contract.
+pub unsafe fn instantiate<M: Model>(
+    instance_name: fmi2String,
+    fmu_type: fmi2Type,
+    guid: fmi2String,
+    resource_location: fmi2String,
+    functions: *const fmi2CallbackFunctions,
+    _visible: fmi2Boolean,
+    logging_on: fmi2Boolean,
+) -> fmi2Component {
+    let r = catch_unwind(|| {
+        if functions.is_null() {
+            return core::ptr::null_mut();
+        }
+        // SAFETY: non-NULL; copied so that the importer's struct need not outlive this call.
+        let cb = unsafe { *functions };
+        let Some(logger) = cb.logger else {
+            return core::ptr::null_mut();
+        };
+        let name = opt_str(instance_name).unwrap_or_default();
+        let all_categories = (1u64 << M::info().log_categories.len()) - 1;
+        let inst = Instance::<M> {
+            magic: INSTANCE_MAGIC,
+            name: cstr_lossy(if name.is_empty() { "?" } else { &name }),
+            env: cb.componentEnvironment,
+            logger,
+            logging_on: logging_on != fmi2False,
+            categories: all_categories,
+            sim: Sim::new(),
+            by_vr: Vec::new(),
+        };
+        let refuse = |msg: String| {
+            inst.log(
+                Status::Error,
+                "logStatusError",
+                &format!("fmi2Instantiate: {msg}"),
+            );
+            core::ptr::null_mut()
+        };
+        if name.is_empty() {
+            return refuse("the instance name is NULL or empty".into());
+        }
+        if fmu_type != fmi2CoSimulation {
+            return refuse(format!(
+                "fmuType = {fmu_type}: {} supports Co-Simulation (fmi2CoSimulation = 1) only",
+                M::info().model_identifier
+            ));
+        }
+        let expected = M::guid();
+        match opt_str(guid) {
+            None => return refuse(format!("the GUID is NULL; expected {expected}")),
+            Some(g) if g != expected => {
+                return refuse(format!(
+                    "wrong GUID {g}: this binary is {} with GUID {expected} (modelDescription.xml and binary do not match)",
+                    M::info().model_identifier
+                ))
+            }
+            Some(_) => {}
+        }
+        let mut inst = inst;
+        let vars = M::vars();
+        let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
+        inst.by_vr = vec![None; max_vr + 1];
+        for (i, v) in vars.iter().enumerate() {
+            inst.by_vr[v.vr as usize] = Some(i as u16);
+        }
+        // The models use no resources; the location is accepted in any form, or NULL.
+        inst.log(
+            Status::Ok,
+            "logEvents",
+            &format!(
+                "fmi2Instantiate: {} (GUID {expected}), resources {:?}",
+                M::info().model_identifier,
+                opt_str(resource_location)
+            ),
+        );
+        Box::into_raw(Box::new(inst)) as fmi2Component
+    });
+    r.unwrap_or(core::ptr::null_mut())
+}
+
+/// fmi2FreeInstance; NULL is a no-op.
+///
+/// # Safety
+/// `c` must be NULL or a live instance of `M`.
+pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
+    if c.is_null() {
+        return;
+    }
+    let _ = catch_unwind(|| {
+        // SAFETY: per the contract.
+        let inst = unsafe { &mut *(c as *mut Instance<M>) };
+        if inst.magic != INSTANCE_MAGIC {
+            return;
+        }
+        inst.magic = 0;
+        // SAFETY: created by Box::into_raw in `instantiate`.
+        drop(unsafe { Box::from_raw(c as *mut Instance<M>) });
+    });
+}
+
+/// fmi2SetDebugLogging.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_debug_logging<M: Model>(
+    c: fmi2Component,
+    logging_on: fmi2Boolean,
+    n: usize,
+    categories: *const fmi2String,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::SetDebugLogging, "fmi2SetDebugLogging", |inst| {
+            let on = logging_on != fmi2False;
+            let cats = slice(categories, n, "categories")?;
+            let mut mask = 0u64;
+            for &p in cats {
+                let name = opt_str(p).ok_or_else(|| Fail::Error("a category is NULL".into()))?;
+                let i = Instance::<M>::category_index(&name).ok_or_else(|| {
+                    let known: Vec<&str> = M::info().log_categories.iter().map(|c| c.0).collect();
+                    Fail::Error(format!(
+                        "unknown log category {name:?}; known: {}",
+                        known.join(", ")
+                    ))
+                })?;
+                mask |= 1 << i;
+            }
+            if n == 0 {
+                inst.logging_on = on;
+                inst.categories = (1u64 << M::info().log_categories.len()) - 1;
+            } else if on {
+                inst.logging_on = true;
+                inst.categories |= mask;
+            } else {
+                inst.categories &= !mask;
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Initialization, termination, reset
+// ---------------------------------------------------------------------------------------------
+
+/// fmi2SetupExperiment.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn setup_experiment<M: Model>(
+    c: fmi2Component,
+    _tolerance_defined: fmi2Boolean,
+    _tolerance: fmi2Real,
+    start_time: fmi2Real,
+    stop_time_defined: fmi2Boolean,
+    stop_time: fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::SetupExperiment, "fmi2SetupExperiment", |inst| {
+            if !start_time.is_finite() {
+                return err(format!("startTime = {start_time} is not finite"));
+            }
+            let stop = if stop_time_defined != fmi2False {
+                if !(stop_time.is_finite() && stop_time >= start_time) {
+                    return err(format!(
+                        "stopTime = {stop_time} must be finite and >= startTime = {start_time}"
+                    ));
+                }
+                Some(stop_time)
+            } else {
+                None
+            };
+            inst.sim.start_time = start_time;
+            inst.sim.time = start_time;
+            inst.sim.stop_time = stop;
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// fmi2EnterInitializationMode.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn enter_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call::<M>(
+            c,
+            Func::EnterInitializationMode,
+            "fmi2EnterInitializationMode",
+            |inst| {
+                inst.sim.state = State::InitializationMode;
+                Ok(Status::Ok)
+            },
+        )
+    }
+}
+
+/// fmi2ExitInitializationMode: the parameters are validated as a whole and the core is built.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn exit_initialization_mode<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call::<M>(
+            c,
+            Func::ExitInitializationMode,
+            "fmi2ExitInitializationMode",
+            |inst| {
+                inst.sim.model.validate().map_err(Fail::Error)?;
+                let t0 = inst.sim.start_time;
+                inst.sim.model.start(t0).map_err(Fail::Error)?;
+                inst.sim.time = t0;
+                inst.sim.state = State::StepComplete;
+                Ok(Status::Ok)
+            },
+        )
+    }
+}
+
+/// fmi2Terminate.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn terminate<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::Terminate, "fmi2Terminate", |inst| {
+            inst.sim.state = State::Terminated;
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// fmi2Reset: back to the state after fmi2Instantiate, start values included.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn reset<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::Reset, "fmi2Reset", |inst| {
+            inst.sim = Sim::new();
+            Ok(Status::Ok)
+        })
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Variable access
+// ---------------------------------------------------------------------------------------------
+
+/// Read variables of one access type into `out` via `conv`.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+unsafe fn get<M: Model, T>(
+    c: fmi2Component,
+    name: &str,
+    ty: AccessType,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *mut T,
+    conv: fn(f64) -> T,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::Get, name, |inst| {
+            let vrs = slice(vr, n, "vr")?;
+            let out = slice_mut(value, n, "value")?;
+            // Resolve every reference before writing anything.
+            for &r in vrs {
+                inst.var(r, ty)?;
+            }
+            for (o, &r) in out.iter_mut().zip(vrs) {
+                *o = conv((inst.var(r, ty)?.get)(&inst.sim.model));
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// May `v` be set in state `s`?
+fn settable<M>(v: &Var<M>, s: State) -> Result<(), Fail> {
+    match (v.causality, v.variability, s) {
+        (Causality::Output, _, _) => err(format!("{} is an output and cannot be set", v.name)),
+        (Causality::Parameter, Variability::Fixed, State::StepComplete) => err(format!(
+            "{} is a fixed parameter: it can only be set before fmi2ExitInitializationMode",
+            v.name
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// Write variables of one access type; all references and values are checked first, and
+/// parameters changed after initialization are validated as a set before the model sees them.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+unsafe fn set<M: Model, T: Copy>(
+    c: fmi2Component,
+    name: &str,
+    ty: AccessType,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    value: *const T,
+    conv: fn(T) -> f64,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::Set, name, |inst| {
+            let vrs = slice(vr, n, "vr")?;
+            let vals = slice(value, n, "value")?;
+            let state = inst.sim.state;
+            let mut any_param = false;
+            for (&r, &x) in vrs.iter().zip(vals) {
+                let v = inst.var(r, ty)?;
+                settable(v, state)?;
+                v.check_value(conv(x)).map_err(Fail::Error)?;
+                any_param |= v.causality == Causality::Parameter;
+            }
+            let by_vr = &inst.by_vr;
+            let apply = |m: &mut M| {
+                for (&r, &x) in vrs.iter().zip(vals) {
+                    if let Ok(v) = lookup::<M>(by_vr, r, ty) {
+                        (v.set.expect("checked settable"))(m, conv(x));
+                    }
+                }
+            };
+            if any_param && state == State::StepComplete {
+                let mut trial = inst.sim.model.clone();
+                apply(&mut trial);
+                trial.validate().map_err(Fail::Error)?;
+                trial.apply_params().map_err(Fail::Error)?;
+                inst.sim.model = trial;
+                inst.log(
+                    Status::Ok,
+                    "logEvents",
+                    &format!("{name}: parameters changed"),
+                );
+            } else {
+                apply(&mut inst.sim.model);
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+fn real_out(x: f64) -> f64 {
+    x
+}
+fn int_out(x: f64) -> c_int {
+    x as c_int
+}
+fn bool_out(x: f64) -> c_int {
+    if x != 0.0 {
+        fmi2True
+    } else {
+        fmi2False
+    }
+}
+fn real_in(x: f64) -> f64 {
+    x
+}
+fn int_in(x: c_int) -> f64 {
+    x as f64
+}
+fn bool_in(x: c_int) -> f64 {
+    (x != fmi2False) as u8 as f64
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe { get::<M, f64>(c, "fmi2GetReal", AccessType::Real, vr, n, v, real_out) }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *mut fmi2Integer,
+) -> fmi2Status {
+    unsafe { get::<M, c_int>(c, "fmi2GetInteger", AccessType::Integer, vr, n, v, int_out) }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe { get::<M, c_int>(c, "fmi2GetBoolean", AccessType::Boolean, vr, n, v, bool_out) }
+}
+
+/// There are no String variables: only n = 0 succeeds.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *mut fmi2String,
+) -> fmi2Status {
+    unsafe {
+        get::<M, fmi2String>(c, "fmi2GetString", AccessType::String, vr, n, v, |_| {
+            core::ptr::null()
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_real<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *const fmi2Real,
+) -> fmi2Status {
+    unsafe { set::<M, f64>(c, "fmi2SetReal", AccessType::Real, vr, n, v, real_in) }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_integer<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *const fmi2Integer,
+) -> fmi2Status {
+    unsafe { set::<M, c_int>(c, "fmi2SetInteger", AccessType::Integer, vr, n, v, int_in) }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_boolean<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *const fmi2Boolean,
+) -> fmi2Status {
+    unsafe { set::<M, c_int>(c, "fmi2SetBoolean", AccessType::Boolean, vr, n, v, bool_in) }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_string<M: Model>(
+    c: fmi2Component,
+    vr: *const fmi2ValueReference,
+    n: usize,
+    v: *const fmi2String,
+) -> fmi2Status {
+    unsafe { set::<M, fmi2String>(c, "fmi2SetString", AccessType::String, vr, n, v, |_| 0.0) }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Co-Simulation
+// ---------------------------------------------------------------------------------------------
+
+/// fmi2DoStep: the communication point must be the FMU's time, h > 0, not past the stop time.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn do_step<M: Model>(
+    c: fmi2Component,
+    t: fmi2Real,
+    h: fmi2Real,
+    _no_set_prior: fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::DoStep, "fmi2DoStep", |inst| {
+            let sim = &mut inst.sim;
+            if !(h.is_finite() && h > 0.0) {
+                return err(format!(
+                    "communicationStepSize = {h} must be > 0 and finite"
+                ));
+            }
+            let res = sim.model.time_resolution();
+            let tol = 1e-4 * res + 1e-12 * sim.time.abs();
+            if !t.is_finite() || (t - sim.time).abs() > tol {
+                return err(format!(
+                    "currentCommunicationPoint = {t} does not match the FMU's time {} (tolerance {tol:e} s)",
+                    sim.time
+                ));
+            }
+            if let Some(stop) = sim.stop_time {
+                if t + h > stop + tol {
+                    return err(format!("the step to {} passes the stop time {stop}", t + h));
+                }
+            }
+            sim.model.check_inputs().map_err(Fail::Error)?;
+            match sim.model.do_step(sim.time, h) {
+                Ok(()) => {
+                    sim.time = t + h;
+                    Ok(Status::Ok)
+                }
+                Err(StepError::Error(m)) => err(m),
+                Err(StepError::Terminate(m)) => {
+                    sim.state = State::StepFailed;
+                    sim.terminated = true;
+                    Err(Fail::Discard(format!(
+                        "{m}; the simulation cannot go on (Terminated = true)"
+                    )))
+                }
+            }
+        })
+    }
+}
+
+/// fmi2CancelStep: steps are never asynchronous, so there is nothing to cancel.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn cancel_step<M: Model>(c: fmi2Component) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::CancelStep, "fmi2CancelStep", |_| {
+            err("not supported")
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_real_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Real,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::GetStatus, "fmi2GetRealStatus", |inst| {
+            if value.is_null() {
+                return err("value is NULL");
+            }
+            if kind != fmi2LastSuccessfulTime {
+                return Err(Fail::Discard(format!(
+                    "status kind {kind} is not available as Real (only fmi2LastSuccessfulTime = 2)"
+                )));
+            }
+            *value = inst.sim.time;
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_boolean_status<M: Model>(
+    c: fmi2Component,
+    kind: fmi2StatusKind,
+    value: *mut fmi2Boolean,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::GetStatus, "fmi2GetBooleanStatus", |inst| {
+            if value.is_null() {
+                return err("value is NULL");
+            }
+            if kind != fmi2Terminated {
+                return Err(Fail::Discard(format!(
+                    "status kind {kind} is not available as Boolean (only fmi2Terminated = 3)"
+                )));
+            }
+            *value = if inst.sim.terminated {
+                fmi2True
+            } else {
+                fmi2False
+            };
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// fmi2GetStatus, fmi2GetIntegerStatus, fmi2GetStringStatus: nothing to report (no
+/// asynchronous steps): fmi2Discard with a log line.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_other_status<M: Model>(c: fmi2Component, name: &str) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::GetStatus, name, |_| {
+            Err(Fail::Discard(
+                "no status of this kind is provided (steps are never asynchronous)".into(),
+            ))
+        })
+    }
+}
+
+/// Functions of capabilities the FMUs do not declare: fmi2Error with a log line.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn unsupported<M: Model>(
+    c: fmi2Component,
+    func: Func,
+    name: &str,
+    why: &str,
+) -> fmi2Status {
+    unsafe { call::<M>(c, func, name, |_| err(why.to_string())) }
+}
+
+// ---------------------------------------------------------------------------------------------
+// FMU state
+// ---------------------------------------------------------------------------------------------
+
+fn snapshot<'a, M: Model>(s: fmi2FMUstate) -> Result<&'a mut Snapshot<M>, Fail> {
+    if s.is_null() {
+        return err("FMUstate is NULL");
+    }
+    // SAFETY: FMU states are created by this module with Box::into_raw; the magic number
+    // catches some pointers that are not.
+    let snap = unsafe { &mut *(s as *mut Snapshot<M>) };
+    if snap.magic != SNAPSHOT_MAGIC {
+        return err("FMUstate was not created by this FMU or has been freed");
+    }
+    Ok(snap)
+}
+
+/// fmi2GetFMUstate: a new state, or the one in `*state` overwritten.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2GetFMUstate", |inst| {
+            if state.is_null() {
+                return err("FMUstate pointer is NULL");
+            }
+            if (*state).is_null() {
+                let b = Box::new(Snapshot {
+                    magic: SNAPSHOT_MAGIC,
+                    sim: inst.sim.clone(),
+                });
+                *state = Box::into_raw(b) as fmi2FMUstate;
+            } else {
+                snapshot::<M>(*state)?.sim = inst.sim.clone();
+            }
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn set_fmu_state<M: Model>(c: fmi2Component, state: fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2SetFMUstate", |inst| {
+            inst.sim = snapshot::<M>(state)?.sim.clone();
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// Frees `*state` and sets it to NULL; NULL or `*state == NULL` is a no-op, so freeing twice
+/// through the same pointer is harmless.
+///
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn free_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2FreeFMUstate", |_| {
+            if state.is_null() || (*state).is_null() {
+                return Ok(Status::Ok);
+            }
+            let snap = snapshot::<M>(*state)?;
+            snap.magic = 0;
+            drop(Box::from_raw(*state as *mut Snapshot<M>));
+            *state = core::ptr::null_mut();
+            Ok(Status::Ok)
+        })
+    }
+}
+
+fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Byte format (little-endian): magic "IFSMOFMU", format version u32, GUID length u32 and
+/// bytes, state u8, terminated u8, time, start time f64, stop-time flag u8 and f64, the number of
+/// settable variables u32 and their values as f64 in table order, the model's dynamic state,
+/// and an FNV-1a 64 checksum of everything before it.
+fn serialize_sim<M: Model>(sim: &Sim<M>) -> Vec<u8> {
+    let mut w = Vec::with_capacity(1024);
+    w.extend_from_slice(SER_MAGIC);
+    w.extend_from_slice(&SER_VERSION.to_le_bytes());
+    let guid = M::guid();
+    w.extend_from_slice(&(guid.len() as u32).to_le_bytes());
+    w.extend_from_slice(guid.as_bytes());
+    w.push(sim.state as u8);
+    w.push(sim.terminated as u8);
+    w.extend_from_slice(&sim.time.to_le_bytes());
+    w.extend_from_slice(&sim.start_time.to_le_bytes());
+    w.push(sim.stop_time.is_some() as u8);
+    w.extend_from_slice(&sim.stop_time.unwrap_or(0.0).to_le_bytes());
+    let settable: Vec<&Var<M>> = M::vars().iter().filter(|v| v.set.is_some()).collect();
+    w.extend_from_slice(&(settable.len() as u32).to_le_bytes());
+    for v in settable {
+        w.extend_from_slice(&(v.get)(&sim.model).to_le_bytes());
+    }
+    sim.model.save_state(&mut w);
+    let sum = fnv64(&w);
+    w.extend_from_slice(&sum.to_le_bytes());
+    w
+}
+
+fn deserialize_sim<M: Model>(buf: &[u8]) -> Result<Sim<M>, String> {
+    if buf.len() < SER_MAGIC.len() + 12 {
+        return Err(format!(
+            "serialized state of {} bytes is too short",
+            buf.len()
+        ));
+    }
+    let (body, sum) = buf.split_at(buf.len() - 8);
+    let mut r = Reader::new(body);
+    if r.bytes(8)? != SER_MAGIC {
+        return Err("not a serialized state of this FMU (wrong magic)".into());
+    }
+    let version = r.u32()?;
+    if version != SER_VERSION {
+        return Err(format!(
+            "serialized state has format version {version}; this FMU reads version {SER_VERSION}"
+        ));
+    }
+    let glen = r.u32()? as usize;
+    let guid = String::from_utf8_lossy(r.bytes(glen)?).into_owned();
+    if guid != M::guid() {
+        return Err(format!(
+            "serialized state belongs to GUID {guid}, this FMU is {}",
+            M::guid()
+        ));
+    }
+    if u64::from_le_bytes(sum.try_into().expect("8 bytes")) != fnv64(body) {
+        return Err("serialized state is corrupted (checksum mismatch)".into());
+    }
+    let state = State::from_u8(r.bytes(1)?[0]).ok_or("serialized state: unknown FMI state")?;
+    let terminated = r.bytes(1)?[0] != 0;
+    let time = r.f64()?;
+    let start_time = r.f64()?;
+    let has_stop = r.bytes(1)?[0] != 0;
+    let stop = r.f64()?;
+    let n = r.u32()? as usize;
+    let settable: Vec<&Var<M>> = M::vars().iter().filter(|v| v.set.is_some()).collect();
+    if n != settable.len() {
+        return Err(format!(
+            "serialized state holds {n} variables, this FMU has {}",
+            settable.len()
+        ));
+    }
+    let mut model = M::default();
+    for v in settable {
+        let x = r.f64()?;
+        v.check_value(x)?;
+        (v.set.expect("settable"))(&mut model, x);
+    }
+    model.validate()?;
+    model.load_state(&mut r)?;
+    if r.remaining() != 0 {
+        return Err(format!(
+            "serialized state has {} unexpected trailing bytes",
+            r.remaining()
+        ));
+    }
+    Ok(Sim {
+        model,
+        state,
+        time,
+        start_time,
+        stop_time: has_stop.then_some(stop),
+        terminated,
+    })
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn serialized_fmu_state_size<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    size: *mut usize,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2SerializedFMUstateSize", |_| {
+            if size.is_null() {
+                return err("size is NULL");
+            }
+            *size = serialize_sim(&snapshot::<M>(state)?.sim).len();
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn serialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    state: fmi2FMUstate,
+    bytes: *mut fmi2Byte,
+    size: usize,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2SerializeFMUstate", |_| {
+            let data = serialize_sim(&snapshot::<M>(state)?.sim);
+            if size < data.len() {
+                return err(format!(
+                    "buffer of {size} bytes is too short: the state needs {} (fmi2SerializedFMUstateSize)",
+                    data.len()
+                ));
+            }
+            let out = slice_mut(bytes as *mut u8, data.len(), "serializedState")?;
+            out.copy_from_slice(&data);
+            Ok(Status::Ok)
+        })
+    }
+}
+
+/// # Safety
+/// FMI 2.0 pointer contract.
+pub unsafe fn deserialize_fmu_state<M: Model>(
+    c: fmi2Component,
+    bytes: *const fmi2Byte,
+    size: usize,
+    state: *mut fmi2FMUstate,
+) -> fmi2Status {
+    unsafe {
+        call::<M>(c, Func::FmuState, "fmi2DeSerializeFMUstate", |_| {
+            if state.is_null() {
+                return err("FMUstate pointer is NULL");
+            }
+            let data = slice(bytes as *const u8, size, "serializedState")?;
+            let sim = deserialize_sim::<M>(data).map_err(Fail::Error)?;
+            if (*state).is_null() {
+                *state = Box::into_raw(Box::new(Snapshot {
+                    magic: SNAPSHOT_MAGIC,
+                    sim,
+                })) as fmi2FMUstate;
+            } else {
+                snapshot::<M>(*state)?.sim = sim;
+            }
+            Ok(Status::Ok)
+        })
+    }
+}

@@ -1,0 +1,123 @@
+"""Closed loop of IfsmoController.fmu and SpmsmPlant.fmu through FMPy's FMU2Slave.
+
+A Jacobi master at h = T_s: both units step from t_k with the outputs of t_k, exactly like
+the Rust runner in src/sim (so the results can be compared sample by sample).
+"""
+import math
+import os
+import shutil
+import tempfile
+
+import numpy as np
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+RPM = 60.0 / (2.0 * math.pi)
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+FMU_DIR = os.path.join(ROOT, "target", "fmu")
+
+
+class Unit:
+    """One FMU instance with name-based access and a log of its messages."""
+
+    def __init__(self, fmu_path, instance_name, start_values=None, t_start=0.0, stop=None,
+                 logging_on=False):
+        self.md = read_model_description(fmu_path)
+        self.dir = extract(fmu_path, unzipdir=tempfile.mkdtemp(prefix="fmu_"))
+        self.vars = {v.name: v for v in self.md.modelVariables}
+        self.messages = []
+        self._cb = fmi2CallbackFunctions()
+
+        def on_log(env, name, status, category, message):
+            self.messages.append((status, category.decode(), message.decode()))
+
+        self._logger = fmi2CallbackLoggerTYPE(on_log)
+        self._cb.logger = self._logger
+        # canNotUseMemoryManagementFunctions = true: allocateMemory/freeMemory stay NULL.
+        self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
+                               modelIdentifier=self.md.coSimulation.modelIdentifier,
+                               instanceName=instance_name)
+        self.slave.instantiate(callbacks=self._cb, loggingOn=logging_on)
+        self.slave.setupExperiment(startTime=t_start, stopTime=stop)
+        self.slave.enterInitializationMode()
+        if start_values:
+            self.set_many(start_values)
+        self.slave.exitInitializationMode()
+
+    def vr(self, name):
+        return self.vars[name].valueReference
+
+    def set_many(self, values):
+        for name, value in values.items():
+            v = self.vars[name]
+            if v.type == "Real":
+                self.slave.setReal([v.valueReference], [float(value)])
+            elif v.type == "Boolean":
+                self.slave.setBoolean([v.valueReference], [bool(value)])
+            elif v.type == "Enumeration" and isinstance(value, str):
+                item = next(i for i in v.declaredType.items if i.name == value)
+                self.slave.setInteger([v.valueReference], [int(item.value)])
+            else:
+                self.slave.setInteger([v.valueReference], [int(value)])
+
+    def close(self):
+        try:
+            self.slave.terminate()
+        finally:
+            self.slave.freeInstance()
+            shutil.rmtree(self.dir, ignore_errors=True)
+
+
+def closed_loop(events, duration, controller_params=None, plant_params=None, u_dc=300.0,
+                fmu_dir=FMU_DIR, record_every=1):
+    """Run the loop. `events` = [(t, 'speed', rpm) | (t, 'load', Nm)], sorted by time.
+
+    Returns a dict of numpy arrays (time t_k+1 after sample k): t, n_ref, n, n_est (r/min),
+    theta, theta_est (rad), e_alpha, e_beta, i_q, locked.
+    """
+    ctrl = Unit(os.path.join(fmu_dir, "IfsmoController.fmu"), "controller", controller_params)
+    plant = Unit(os.path.join(fmu_dir, "SpmsmPlant.fmu"), "plant", plant_params)
+    try:
+        t_s = ctrl.slave.getReal([ctrl.vr("control.Ts")])[0]
+        c_in = [ctrl.vr(n) for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")]
+        c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est", "theta_est",
+                                      "e_alpha_est", "e_beta_est", "i_q")]
+        c_lock = [ctrl.vr("observer_locked")]
+        p_in = [plant.vr(n) for n in ("u_a", "u_b", "u_c", "load_torque")]
+        p_out = [plant.vr(n) for n in ("i_a", "i_b", "i_c", "theta_e", "omega_m")]
+        n = int(round(duration / t_s))
+        rows = []
+        u = [0.0, 0.0, 0.0]
+        y = plant.slave.getReal(p_out)
+        speed, load, ev = 0.0, 0.0, 0
+        cs, ps = ctrl.slave, plant.slave
+        for k in range(n):
+            t = k * t_s
+            while ev < len(events) and events[ev][0] <= t + 1e-12:
+                if events[ev][1] == "speed":
+                    speed = events[ev][2]
+                else:
+                    load = events[ev][2]
+                ev += 1
+            cs.setReal(c_in, [y[0], y[1], y[2], u_dc, speed / RPM])
+            cs.doStep(t, t_s)
+            ps.setReal(p_in, [u[0], u[1], u[2], load])
+            ps.doStep(t, t_s)
+            o = cs.getReal(c_out)
+            u = o[0:3]
+            y = ps.getReal(p_out)
+            if k % record_every == 0 or k == n - 1:
+                locked = cs.getBoolean(c_lock)[0]
+                rows.append(((k + 1) * t_s, speed, y[4] * RPM, o[3] * RPM, y[3], o[4],
+                             o[5], o[6], o[7], load, bool(locked)))
+        a = np.array(rows, dtype=float)
+        names = ["t", "n_ref", "n", "n_est", "theta", "theta_est", "e_alpha", "e_beta",
+                 "i_q", "load", "locked"]
+        return {name: a[:, i] for i, name in enumerate(names)}
+    finally:
+        ctrl.close()
+        plant.close()
+
+
+def wrap_pi(x):
+    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
