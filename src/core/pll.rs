@@ -8,9 +8,14 @@
 //! so the linearised loop has the poles s² + 2λs + λ² (paper-notes 8) at every speed above ω_Δ.
 //! λ = λ0 for |ω̂| ≥ ω_Δ, max(λ0·|ω̂|/ω_Δ, λ_min) below (eqs. 29–31, paper-notes 9).
 //!
-//! σ is the direction of rotation: sgn(ω̂) above ω_Δ. Below ω_Δ the sign of ω̂ is noise, so σ
-//! follows the commanded direction (sign of the speed reference) and keeps its last value when
-//! the reference is zero.
+//! σ is the direction of rotation the phase detector assumes. It is taken from the EMF estimate
+//! itself, σ = sgn(ê_q) with ê_q = −ê_α sin θ̂ + ê_β cos θ̂ (with hysteresis), not from sgn(ω̂):
+//! under acceleration α the speed estimate of a type-2 PLL lags by 2α/λ, so in a fast reversal
+//! sgn(ω̂) still has the old sign for a while after the rotor has crossed zero; the normalised
+//! loop then has positive feedback and runs away (θ̂ ends up 180° off, ω̂ at the limit). ê_q has
+//! the sign of the EMF the PLL is fed, so the loop gain stays positive through zero speed. At
+//! standstill (|ê| < ψ_f·ω_Δ and |ω̂| < ω_Δ) σ follows the commanded direction (sign of the speed
+//! reference) and keeps its last value when that is zero. In steady state σ = sgn(ω̂), as in SPEC §2.
 //!
 //! Fixed-gain PLL (the FSMO baseline): the same loop without normalisation, gains designed at
 //! ω_design: ε = σ·Δe/(ψ_f·ω_design), linear shaping, λ = λ0 at every speed. Its bandwidth and
@@ -94,12 +99,32 @@ pub struct PllCoeffs {
 }
 
 impl PllCoeffs {
-    /// Update σ from the speed estimate and the commanded direction (−1, 0, +1).
+    /// Update σ, the direction of rotation the phase detector assumes (SPEC §2, "another robust
+    /// choice"): the sign of ê_q = −ê_α sin θ̂ + ê_β cos θ̂, the EMF estimate projected on the
+    /// estimated q axis. While the angle error is below 90° this is the sign of the EMF the PLL
+    /// is actually fed, so the loop gain can never become negative — unlike sgn(ω̂), which lags the
+    /// true speed by 2α/λ under acceleration α and still has the old sign when the rotor crosses
+    /// zero during a fast reversal (the loop then has positive feedback and runs away).
+    /// σ changes only once σ·ê_q < −ψ_f·ω_Δ/10 (hysteresis against noise at standstill). While
+    /// |ê| is below ψ_f·ω_Δ and |ω̂| < ω_Δ (standstill, nothing to observe) σ follows the
+    /// commanded direction (sign of the speed reference), and keeps its value when that is zero.
     #[inline]
-    fn update_sigma(&self, st: &mut PllState, dir_cmd: f64) {
-        if st.omega.abs() >= self.params.omega_crit {
-            st.sigma = if st.omega > 0.0 { 1.0 } else { -1.0 };
-        } else if dir_cmd != 0.0 {
+    fn update_sigma(
+        &self,
+        st: &mut PllState,
+        e_hat: AlphaBeta,
+        cos_t: f64,
+        sin_t: f64,
+        dir_cmd: f64,
+    ) {
+        let e_floor = self.psi_f * self.params.omega_crit;
+        let e_q = -e_hat.alpha * sin_t + e_hat.beta * cos_t;
+        if st.sigma * e_q < -0.1 * e_floor {
+            st.sigma = -st.sigma;
+        } else if dir_cmd != 0.0
+            && e_hat.norm() < e_floor
+            && st.omega.abs() < self.params.omega_crit
+        {
             st.sigma = dir_cmd;
         }
     }
@@ -107,9 +132,9 @@ impl PllCoeffs {
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
     #[inline]
     pub fn step(&self, st: &mut PllState, e_hat: AlphaBeta, dir_cmd: f64, lpf_cutoff: f64) {
-        self.update_sigma(st, dir_cmd);
         let p = &self.params;
         let (sin_t, cos_t) = st.theta.sin_cos();
+        self.update_sigma(st, e_hat, cos_t, sin_t, dir_cmd);
         let (dtheta, lambda) = match self.mode {
             PllMode::Normalised => {
                 let e_n = self.psi_f * st.sigma * st.omega.abs().max(p.omega_crit);
@@ -125,7 +150,9 @@ impl PllCoeffs {
             }
             PllMode::Atan2 => {
                 let lag = (st.omega.abs() / lpf_cutoff).atan();
-                let theta_m = f64::atan2(-e_hat.alpha, e_hat.beta) + st.sigma * lag;
+                // The EMF points along +q turning forward and along −q turning backward.
+                let theta_m =
+                    f64::atan2(-st.sigma * e_hat.alpha, st.sigma * e_hat.beta) + st.sigma * lag;
                 // Weight by the EMF magnitude so that noise at standstill does not steer the loop.
                 let w = (e_hat.norm() / (self.psi_f * p.omega_crit)).min(1.0);
                 let err = wrap_pi(theta_m - st.theta) * w;
@@ -217,6 +244,52 @@ mod tests {
                     st.omega
                 );
             }
+        }
+    }
+
+    /// A fast reversal with an ideal EMF (α = 1.2·10⁵ rad/s², as in S5): the speed estimate lags
+    /// by 2α/λ, so sgn(ω̂) is wrong just after the zero crossing. σ from ê_q keeps the loop gain
+    /// positive: the PLL stays locked through zero speed, in both directions.
+    #[test]
+    fn normalised_pll_survives_a_fast_reversal_both_ways() {
+        let t_s = 1e-6;
+        let psi = 0.25;
+        for &w0 in &[209.4f64, -209.4] {
+            let c = PllCoeffs {
+                params: PllParams {
+                    lambda0: 2000.0,
+                    ..Default::default()
+                },
+                mode: PllMode::Normalised,
+                psi_f: psi,
+                t_s,
+            };
+            let alpha = -w0.signum() * 1.2e5;
+            let mut st = PllState {
+                theta: 0.0,
+                omega: w0,
+                sigma: w0.signum(),
+                eps: 0.0,
+            };
+            let (mut theta, mut omega) = (0.0f64, w0);
+            let mut worst = 0.0f64;
+            for k in 0..20_000 {
+                let t = k as f64 * t_s;
+                let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
+                c.step(&mut st, e, -w0.signum(), 0.0);
+                if t < 2.0 * w0.abs() / 1.2e5 {
+                    omega += alpha * t_s;
+                }
+                theta += omega * t_s;
+                worst = worst.max(wrap_pi(st.theta - theta).abs());
+            }
+            // ramp error α/λ² = 0.03 rad, more near zero speed where the normalised gain drops
+            assert!(worst < 0.25, "w0={w0}: worst angle error {worst}");
+            assert!(
+                (st.omega + w0).abs() < 0.01 * w0.abs(),
+                "w0={w0}: {}",
+                st.omega
+            );
         }
     }
 }

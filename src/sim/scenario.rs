@@ -31,7 +31,7 @@ pub struct Scenario {
 
 /// The scenario names [`Scenario::named`] knows.
 pub const NAMES: &[&str] = &[
-    "S1", "S2", "S3", "S4", "S5", "S6a", "S6b", "S6c", "S6d", "S7a", "S7b",
+    "S1", "S2", "S3", "S4", "S5", "S5r", "S6a", "S6b", "S6c", "S6d", "S7a", "S7b",
 ];
 
 impl Scenario {
@@ -104,6 +104,12 @@ impl Scenario {
                 "reversal +500 -> -500 r/min",
                 0.25,
                 vec![(0.0, Speed(500.0)), (0.1, Speed(-500.0))],
+            ),
+            "S5r" => Self::base(
+                "S5r",
+                "reverse start and reversal -500 -> +500 r/min",
+                0.25,
+                vec![(0.0, Speed(-500.0)), (0.1, Speed(500.0))],
             ),
             "S6a" | "S6b" | "S6c" | "S6d" => {
                 // Controller's R_s, L_s ±30 %, ψ_f ±10 % (plant unchanged), at the S3 operating point.
