@@ -107,7 +107,7 @@ impl<M: Model> Instance<M> {
     /// when logging is on and their category is enabled.
     pub fn log(&self, status: Status, category: &str, msg: &str) {
         let forced = status >= Status::Error;
-        if !forced && !(self.logging_on && self.category_enabled(category)) {
+        if !(forced || self.logging_on && self.category_enabled(category)) {
             return;
         }
         let cat = cstr_lossy(category);
