@@ -1,0 +1,166 @@
+//! The scenarios of SPEC §7 as JSON, one object per line, for other masters (the FMPy
+//! reproduction in `packaging/reproduce.py`): the definition (duration, u_dc, events, the
+//! controller and plant parameters that differ from the FMUs' defaults, by FMU variable name)
+//! and the in-process metrics of the same run, so that FMPy and in-process results can be put
+//! side by side.
+//!
+//! ```text
+//! cargo run --release --bin reference -- S1 S3 --observer all [--no-run]
+//! ```
+
+use ifsmo_fmu::core::ObserverKind;
+use ifsmo_fmu::model::{controller::Controller, plant::PlantModel, Causality, Model};
+use ifsmo_fmu::sim::{self, scenario::NAMES, Event, Metrics, Scenario};
+use std::fmt::Write;
+use std::process::ExitCode;
+
+/// Parameters of `m` that differ from the model's defaults, as a JSON object.
+fn param_diff<M: Model>(m: &M) -> String {
+    let d = M::default();
+    let mut s = String::from("{");
+    for v in M::vars()
+        .iter()
+        .filter(|v| v.causality == Causality::Parameter)
+    {
+        let (a, b) = ((v.get)(m), (v.get)(&d));
+        if a.to_bits() != b.to_bits() {
+            if s.len() > 1 {
+                s.push(',');
+            }
+            write!(s, "\"{}\":{a:?}", v.name).unwrap();
+        }
+    }
+    s.push('}');
+    s
+}
+
+fn num(x: Option<f64>) -> String {
+    x.map_or("null".into(), |v| format!("{v:?}"))
+}
+
+fn json(sc: &Scenario, kind: ObserverKind, metrics: Option<&Metrics>) -> String {
+    let ctrl = Controller {
+        params: sc.drive,
+        ..Default::default()
+    };
+    let plant = PlantModel {
+        params: sc.plant,
+        ..Default::default()
+    };
+    let mut s = String::new();
+    write!(
+        s,
+        "{{\"name\":\"{}\",\"title\":\"{}\",\"observer\":\"{}\",\"duration\":{:?},\"u_dc\":{:?},\"T_s\":{:?},\"events\":[",
+        sc.name,
+        sc.title,
+        match kind {
+            ObserverKind::Ifsmo => "IFSMO",
+            ObserverKind::Fsmo => "FSMO",
+            ObserverKind::SmoLpf => "SMO_LPF",
+        },
+        sc.duration,
+        sc.u_dc,
+        sc.drive.control.t_s
+    )
+    .unwrap();
+    for (i, (t, e)) in sc.events.iter().enumerate() {
+        let (kind, v) = match e {
+            Event::Speed(v) => ("speed", v),
+            Event::Load(v) => ("load", v),
+        };
+        write!(
+            s,
+            "{}[{t:?},\"{kind}\",{v:?}]",
+            if i > 0 { "," } else { "" }
+        )
+        .unwrap();
+    }
+    write!(
+        s,
+        "],\"controller\":{},\"plant\":{}",
+        param_diff(&ctrl),
+        param_diff(&plant)
+    )
+    .unwrap();
+    if let Some(m) = metrics {
+        s.push_str(",\"segments\":[");
+        for (i, g) in m.segments.iter().enumerate() {
+            write!(
+                s,
+                "{}{{\"t_start\":{:?},\"n_ref\":{:?},\"convergence\":{},\"fluctuation\":{:?},\"max_speed_err_transient\":{:?},\"max_speed_err_steady\":{:?},\"angle_err_mean\":{:?},\"angle_err_max\":{:?},\"steady_offset\":{:?},\"max_drop\":{:?},\"overshoot\":{:?},\"locked_fraction\":{:?}}}",
+                if i > 0 { "," } else { "" },
+                g.t_start,
+                g.n_ref,
+                num(g.convergence),
+                g.fluctuation,
+                g.max_speed_err_transient,
+                g.max_speed_err_steady,
+                g.angle_err_mean,
+                g.angle_err_max,
+                g.steady_offset,
+                g.max_drop,
+                g.overshoot,
+                g.locked_fraction
+            )
+            .unwrap();
+        }
+        write!(s, "],\"i_peak\":{:?},\"finite\":{}", m.i_peak, m.finite).unwrap();
+    }
+    s.push('}');
+    s
+}
+
+fn main() -> ExitCode {
+    let mut names = Vec::new();
+    let mut kinds = vec![ObserverKind::Ifsmo];
+    let mut run = true;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--observer" => {
+                kinds = match args.next().as_deref() {
+                    Some("IFSMO") => vec![ObserverKind::Ifsmo],
+                    Some("FSMO") => vec![ObserverKind::Fsmo],
+                    Some("SMO_LPF") => vec![ObserverKind::SmoLpf],
+                    Some("all") => vec![
+                        ObserverKind::Ifsmo,
+                        ObserverKind::Fsmo,
+                        ObserverKind::SmoLpf,
+                    ],
+                    _ => {
+                        eprintln!("--observer IFSMO|FSMO|SMO_LPF|all");
+                        return ExitCode::from(2);
+                    }
+                }
+            }
+            "--no-run" => run = false,
+            "all" => names.extend(NAMES.iter().map(|s| s.to_string())),
+            s if NAMES.contains(&s) => names.push(s.to_string()),
+            _ => {
+                eprintln!(
+                    "usage: reference <{}|all>... [--observer K] [--no-run]",
+                    NAMES.join("|")
+                );
+                return ExitCode::from(2);
+            }
+        }
+    }
+    for name in &names {
+        for &kind in &kinds {
+            let sc = Scenario::named(name, kind).expect("known name");
+            let m = if run {
+                match sim::run(&sc) {
+                    Ok(tr) => Some(Metrics::compute(&sc, &tr)),
+                    Err(e) => {
+                        eprintln!("{name}: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                }
+            } else {
+                None
+            };
+            println!("{}", json(&sc, kind, m.as_ref()));
+        }
+    }
+    ExitCode::SUCCESS
+}
