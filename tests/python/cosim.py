@@ -3,6 +3,7 @@
 A Jacobi master at h = T_s: both units step from t_k with the outputs of t_k, exactly like
 the Rust runner in src/sim (so the results can be compared sample by sample).
 """
+import ctypes
 import math
 import os
 import shutil
@@ -12,9 +13,22 @@ import numpy as np
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
 
+from fmi2raw import make_logger
+
 RPM = 60.0 / (2.0 * math.pi)
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 FMU_DIR = os.path.join(ROOT, "target", "fmu")
+
+
+class _Sink(list):
+    """Adapts make_logger's (name, status, category, text) records to (status, category, text)."""
+
+    def __init__(self, target):
+        super().__init__()
+        self.target = target
+
+    def append(self, rec):
+        self.target.append(rec[1:])
 
 
 class Unit:
@@ -28,11 +42,12 @@ class Unit:
         self.messages = []
         self._cb = fmi2CallbackFunctions()
 
-        def on_log(env, name, status, category, message):
-            self.messages.append((status, category.decode(), message.decode()))
-
-        self._logger = fmi2CallbackLoggerTYPE(on_log)
-        self._cb.logger = self._logger
+        # A plain fmi2CallbackLoggerTYPE only sees the printf format ("%s"), not the text, and
+        # FMPy's addLoggerProxy is one global logger for all instances; fmi2raw.make_logger
+        # reads the single "%s" argument the FMUs pass (see fmi2raw.py).
+        sink = _Sink(self.messages)
+        self._logger = make_logger(sink)
+        self._cb.logger = ctypes.cast(self._logger, fmi2CallbackLoggerTYPE)
         # canNotUseMemoryManagementFunctions = true: allocateMemory/freeMemory stay NULL.
         self.slave = FMU2Slave(guid=self.md.guid, unzipDirectory=self.dir,
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
