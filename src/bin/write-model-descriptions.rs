@@ -1,6 +1,7 @@
 //! Write `<modelIdentifier>.xml` for both models from their variable tables (default directory:
 //! `modelDescription/`, which a unit test keeps fresh), and with `--html DIR` also the
-//! `documentation/index.html` pages as `DIR/<modelIdentifier>.html`.
+//! `documentation/index.html` pages as `DIR/<modelIdentifier>.html`. Without a directory it also
+//! regenerates `packaging/profiles/` (JSON and SSV parameter sets, SPEC §6).
 
 use ifsmo_fmu::model::{
     controller::Controller, doc::index_html, plant::PlantModel, xml::model_description, Model,
@@ -23,12 +24,15 @@ fn write<M: Model>(xml_dir: &Path, html_dir: Option<&Path>) -> std::io::Result<(
 fn main() -> std::io::Result<()> {
     let mut xml_dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("modelDescription");
     let mut html_dir: Option<PathBuf> = None;
+    // The committed profiles are regenerated with the committed descriptions (default directory).
+    let mut write_profiles = true;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         if a == "--html" {
             html_dir = args.next().map(PathBuf::from);
         } else {
             xml_dir = PathBuf::from(a);
+            write_profiles = false;
         }
     }
     std::fs::create_dir_all(&xml_dir)?;
@@ -36,5 +40,14 @@ fn main() -> std::io::Result<()> {
         std::fs::create_dir_all(d)?;
     }
     write::<Controller>(&xml_dir, html_dir.as_deref())?;
-    write::<PlantModel>(&xml_dir, html_dir.as_deref())
+    write::<PlantModel>(&xml_dir, html_dir.as_deref())?;
+    if write_profiles {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("packaging/profiles");
+        std::fs::create_dir_all(&dir)?;
+        for (name, text) in ifsmo_fmu::model::profiles::files() {
+            std::fs::write(dir.join(&name), text)?;
+        }
+        println!("wrote {}/*.json, *.ssv", dir.display());
+    }
+    Ok(())
 }

@@ -6,6 +6,7 @@
 pub mod controller;
 pub mod doc;
 pub mod plant;
+pub mod profiles;
 pub mod state_io;
 pub mod var;
 pub mod xml;

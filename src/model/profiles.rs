@@ -1,0 +1,178 @@
+//! Parameter profiles (SPEC §6) for the controller FMU, written as flat JSON objects (variable
+//! name → value, enumerations by item name) and as SSP 1.0 parameter sets (.ssv). The values
+//! come from the core (`DriveParams::default()`, `DriveParams::digital_10k()`, …), so the files
+//! in `packaging/profiles/` are generated, and a test fails when they are stale.
+
+use super::controller::Controller;
+use super::plant::PlantModel;
+use super::var::{Causality, Var, VarType};
+use super::Model;
+use crate::core::{DriveInputs, DriveParams, PlantParams};
+
+/// A named set of start values for the controller (parameters and inputs) and the plant
+/// parameters it is meant for.
+pub struct Profile {
+    pub name: &'static str,
+    pub description: &'static str,
+    pub controller: Controller,
+    pub plant: PlantModel,
+}
+
+/// `low-voltage`: the Table 1 motor with ψ_f scaled to 0.025 Wb, so that 1000 r/min needs 10.5 V
+/// of back-EMF and fits u_dc = 30 V (u_dc/√3 = 17.3 V). The torque constant falls 10×, so the
+/// speed-PI gains rise 10× to keep the speed-loop bandwidth; the EMF-observer gain m falls 10×
+/// with k so that M = m/(k L_s) and the switching margin k/|e| stay as in `paper`.
+pub fn low_voltage() -> DriveParams {
+    let mut p = DriveParams::default();
+    p.motor.psi_f = 0.025;
+    p.speed.kp *= 10.0;
+    p.speed.ki *= 10.0;
+    p.observer.k = 20.0;
+    p.observer.m = 12.5;
+    p
+}
+
+/// The profiles of SPEC §6.
+pub fn all() -> Vec<Profile> {
+    let with = |params: DriveParams, inputs: DriveInputs| Controller {
+        params,
+        inputs,
+        ..Default::default()
+    };
+    let low_voltage_plant = PlantParams {
+        psi_f: 0.025,
+        ..Default::default()
+    };
+    vec![
+        Profile {
+            name: "paper",
+            description: "Tables 1-2 of the paper, ideal inverter, u_dc = 300 V, T_s = 1 us, direct start (the FMU's defaults)",
+            controller: Controller::default(),
+            plant: PlantModel::default(),
+        },
+        Profile {
+            name: "digital-10k",
+            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, delay compensation on",
+            controller: with(DriveParams::digital_10k(), DriveInputs::default()),
+            plant: PlantModel::default(),
+        },
+        Profile {
+            name: "low-voltage",
+            description: "physically coherent 30 V case: psi_f = 0.025 Wb in controller and plant, speed gains scaled with the torque constant",
+            controller: with(
+                low_voltage(),
+                DriveInputs {
+                    u_dc: 30.0,
+                    ..Default::default()
+                },
+            ),
+            plant: PlantModel {
+                params: low_voltage_plant,
+                ..Default::default()
+            },
+        },
+    ]
+}
+
+fn settable<M: Model>() -> impl Iterator<Item = &'static Var<M>> {
+    M::vars()
+        .iter()
+        .filter(|v| v.causality != Causality::Output)
+}
+
+fn json_value<M>(v: &Var<M>, x: f64) -> String {
+    match v.ty {
+        VarType::Real => format!("{x:?}"),
+        VarType::Integer => format!("{}", x as i64),
+        VarType::Boolean => (x != 0.0).to_string(),
+        VarType::Enumeration(e) => format!("\"{}\"", e.item_name(x as i32).unwrap_or("?")),
+    }
+}
+
+/// Flat JSON of the values of `m` that differ from the defaults (an empty object for the defaults).
+pub fn json<M: Model>(m: &M) -> String {
+    let d = M::default();
+    let rows: Vec<String> = settable::<M>()
+        .filter(|v| (v.get)(m).to_bits() != (v.get)(&d).to_bits())
+        .map(|v| format!("  \"{}\": {}", v.name, json_value(v, (v.get)(m))))
+        .collect();
+    if rows.is_empty() {
+        "{}\n".into()
+    } else {
+        format!("{{\n{}\n}}\n", rows.join(",\n"))
+    }
+}
+
+/// SSP 1.0 parameter set with every parameter of `m` (not only the changed ones, so that an SSP
+/// tool applying it needs no knowledge of the defaults).
+pub fn ssv<M: Model>(name: &str, m: &M) -> String {
+    let mut s = String::from(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<ssv:ParameterSet xmlns:ssv=\"http://ssp-standard.org/SSP1/SystemStructureParameterValues\" version=\"1.0\" name=\"",
+    );
+    s.push_str(name);
+    s.push_str("\">\n  <ssv:Parameters>\n");
+    for v in settable::<M>().filter(|v| v.causality == Causality::Parameter) {
+        let x = (v.get)(m);
+        let (elem, val) = match v.ty {
+            VarType::Real => ("Real", format!("{x:?}")),
+            VarType::Integer => ("Integer", format!("{}", x as i64)),
+            VarType::Boolean => ("Boolean", (x != 0.0).to_string()),
+            VarType::Enumeration(e) => (
+                "Enumeration",
+                e.item_name(x as i32).unwrap_or("?").to_string(),
+            ),
+        };
+        let unit = match (v.ty, v.unit) {
+            (VarType::Real, Some(u)) => format!(" unit=\"{u}\""),
+            _ => String::new(),
+        };
+        s.push_str(&format!(
+            "    <ssv:Parameter name=\"{}\">\n      <ssv:{elem} value=\"{val}\"{unit}/>\n    </ssv:Parameter>\n",
+            v.name
+        ));
+    }
+    s.push_str("  </ssv:Parameters>\n</ssv:ParameterSet>\n");
+    s
+}
+
+/// Every generated profile file: (file name, contents).
+pub fn files() -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for p in all() {
+        out.push((format!("{}.json", p.name), json(&p.controller)));
+        out.push((format!("{}.ssv", p.name), ssv(p.name, &p.controller)));
+        out.push((format!("{}.plant.json", p.name), json(&p.plant)));
+        out.push((
+            format!("{}.plant.ssv", p.name),
+            ssv(&format!("{}.plant", p.name), &p.plant),
+        ));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    #[test]
+    fn committed_profiles_are_fresh_and_valid() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("packaging/profiles");
+        for (name, want) in files() {
+            let have = std::fs::read_to_string(dir.join(&name)).unwrap_or_default();
+            assert!(
+                have == want,
+                "packaging/profiles/{name} is stale: run `cargo run --release --bin write-model-descriptions`"
+            );
+        }
+        for p in all() {
+            p.controller.validate().unwrap();
+            p.plant.validate().unwrap();
+        }
+        assert_eq!(
+            json(&Controller::default()),
+            "{}\n",
+            "paper = the FMU's defaults"
+        );
+    }
+}
