@@ -139,8 +139,8 @@
       <Unknown index="5" dependencies=""/>
       <Unknown index="6" dependencies=""/>
       <Unknown index="7" dependencies=""/>
-      <Unknown index="8" dependencies=""/>
-      <Unknown index="9" dependencies=""/>
+      <Unknown index="8" dependencies="17"/>
+      <Unknown index="9" dependencies="18"/>
       <Unknown index="10" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>

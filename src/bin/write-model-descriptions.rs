@@ -1,7 +1,8 @@
 //! Write `<modelIdentifier>.xml` for both models from their variable tables (default directory:
 //! `modelDescription/`, which a unit test keeps fresh), and with `--html DIR` also the
 //! `documentation/index.html` pages as `DIR/<modelIdentifier>.html`. Without a directory it also
-//! regenerates `packaging/profiles/` (JSON and SSV parameter sets, SPEC §6).
+//! regenerates `packaging/profiles/` (JSON and SSV parameter sets, SPEC §6). With `--html` it
+//! also writes `DIR/SystemStructure.ssd` for `ClosedLoop.ssp`.
 
 use ifsmo_fmu::model::{
     controller::Controller, doc::index_html, plant::PlantModel, xml::model_description, Model,
@@ -38,6 +39,9 @@ fn main() -> std::io::Result<()> {
     std::fs::create_dir_all(&xml_dir)?;
     if let Some(d) = &html_dir {
         std::fs::create_dir_all(d)?;
+        let path = d.join("SystemStructure.ssd");
+        std::fs::write(&path, ifsmo_fmu::model::ssp::ssd("paper", 0.06))?;
+        println!("wrote {}", path.display());
     }
     write::<Controller>(&xml_dir, html_dir.as_deref())?;
     write::<PlantModel>(&xml_dir, html_dir.as_deref())?;

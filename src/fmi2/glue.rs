@@ -519,8 +519,22 @@ unsafe fn get<M: Model, T>(
             for &r in vrs {
                 inst.var(r, ty)?;
             }
+            // In Initialization Mode the outputs are the initial values the parameters set so
+            // far imply (e.g. the plant's initial angle): read them from a started copy.
+            let preview;
+            let model = if inst.sim.state == State::InitializationMode {
+                let mut m = inst.sim.model.clone();
+                if m.validate().is_ok() && m.start(inst.sim.start_time).is_ok() {
+                    preview = m;
+                    &preview
+                } else {
+                    &inst.sim.model
+                }
+            } else {
+                &inst.sim.model
+            };
             for (o, &r) in out.iter_mut().zip(vrs) {
-                *o = conv((inst.var(r, ty)?.get)(&inst.sim.model));
+                *o = conv((inst.var(r, ty)?.get)(model));
             }
             Ok(Status::Ok)
         })

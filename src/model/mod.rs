@@ -7,6 +7,7 @@ pub mod controller;
 pub mod doc;
 pub mod plant;
 pub mod profiles;
+pub mod ssp;
 pub mod state_io;
 pub mod var;
 pub mod xml;
@@ -55,6 +56,11 @@ pub trait Model: Clone + Default + Send + 'static {
     fn save_state(&self, w: &mut Vec<u8>);
     /// Restore what `save_state` wrote; parameters have been restored already.
     fn load_state(&mut self, r: &mut state_io::Reader) -> Result<(), String>;
+
+    /// Variables an output's initial value depends on (ModelStructure/InitialUnknowns).
+    fn initial_dependencies(_output: &str) -> &'static [&'static str] {
+        &[]
+    }
 
     /// The GUID: a hash of the variable table.
     fn guid() -> String {

@@ -292,6 +292,14 @@ impl Model for PlantModel {
         VARS
     }
 
+    fn initial_dependencies(output: &str) -> &'static [&'static str] {
+        match output {
+            "theta_e" => &["theta0"],
+            "omega_m" => &["omega0"],
+            _ => &[],
+        }
+    }
+
     fn validate(&self) -> Result<(), String> {
         self.params.validate().map_err(|e| e.to_string())
     }

@@ -232,9 +232,19 @@ pub fn model_description<M: Model>() -> String {
     w.end("Outputs");
     w.start("InitialUnknowns", &[]);
     for i in &outputs {
+        let deps: Vec<String> = M::initial_dependencies(vars[i - 1].name)
+            .iter()
+            .map(|d| {
+                let j = vars
+                    .iter()
+                    .position(|v| v.name == *d)
+                    .expect("dependency in the table");
+                (j + 1).to_string()
+            })
+            .collect();
         w.empty(
             "Unknown",
-            &[("index", i.to_string()), ("dependencies", s(""))],
+            &[("index", i.to_string()), ("dependencies", deps.join(" "))],
         );
     }
     w.end("InitialUnknowns");

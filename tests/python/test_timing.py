@@ -89,12 +89,8 @@ def test_plant_long_step_is_integrated_in_sub_steps(new, vr):
     assert inst.real([P["theta_e"]])[0] == pytest.approx(4 * 10.0 * 1e-3, abs=1e-12)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "FMU BUG (SpmsmPlant): in Initialization Mode fmi2GetReal returns theta_e = 0 and "
-    "omega_m = 0 although theta0/omega0 were set; the plant state is only built at "
-    "fmi2ExitInitializationMode (src/model/plant.rs start()). theta_e and omega_m are "
-    "InitialUnknowns declared with dependencies=\"\", so an importer has no reason to re-read "
-    "them after exit and initialises its side of the loop with wrong values."))
+# Regression: in Initialization Mode the outputs reflect the parameters set so far (the plant's
+# theta_e/omega_m follow theta0/omega0, declared as their InitialUnknowns dependencies).
 def test_initial_unknowns_consistent_in_initialization_mode(new, vr):
     P = vr["SpmsmPlant"]
     inst = new("SpmsmPlant")
@@ -104,4 +100,4 @@ def test_initial_unknowns_consistent_in_initialization_mode(new, vr):
     assert inst.exit() == OK
     after = inst.real([P["theta_e"], P["omega_m"]])
     assert after == pytest.approx([1.0, 5.0])            # correct after exit (passes)
-    assert in_init == pytest.approx([1.0, 5.0]), in_init  # fails: [0.0, 0.0]
+    assert in_init == pytest.approx([1.0, 5.0]), in_init
