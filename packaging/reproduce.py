@@ -7,6 +7,7 @@ The scenarios (SPEC §7) and the in-process reference metrics come from the Rust
 the FMPy runs are computed here from the FMPy traces, independently of the Rust code.
 
 Usage: python packaging/reproduce.py [--quick] [--jobs N] [--out DIR] [--scenarios S1,S2,...]
+                                    [--csv-every N]
 """
 import argparse
 import ctypes
@@ -202,12 +203,12 @@ def metrics(run, tr, scale=1.0):
 
 
 def job(args):
-    run, scale, out = args
+    run, scale, out, csv_every = args
     t0 = time.time()
     tr = cosimulate(run, scale)
     segs = metrics(run, tr, scale)
     # CSV trace, decimated to 10 µs (every sample for coarser T_s)
-    every = max(1, int(round(1e-5 / run["T_s"])))
+    every = csv_every or max(1, int(round(1e-5 / run["T_s"])))
     path = os.path.join(out, "traces", f"{run['name']}_{run['observer']}.csv")
     cols = ["t", "n_ref", "n", "n_est", "theta", "theta_est", "e_alpha", "e_beta", "i_q", "load", "locked"]
     data = np.column_stack([tr[c] for c in cols])[::every]
@@ -478,6 +479,8 @@ def main():
     ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", default=os.path.join(ROOT, "target", "report"))
     ap.add_argument("--scenarios", default="S1,S2,S3,S4,S5,S6a,S6b,S6c,S6d")
+    ap.add_argument("--csv-every", type=int, default=0,
+                    help="keep every N-th sample in the CSV traces (default: 10 µs spacing)")
     a = ap.parse_args()
     os.environ.setdefault("MPLBACKEND", "Agg")
     start = time.time()
@@ -491,7 +494,7 @@ def main():
     print(f"{len(runs)} co-simulations through FMPy ({a.jobs} processes)", flush=True)
     results, traces = [], {}
     with Pool(a.jobs) as pool:
-        for name, obs, segs, tr, dt in pool.imap_unordered(job, [(r, scale, a.out) for r in runs]):
+        for name, obs, segs, tr, dt in pool.imap_unordered(job, [(r, scale, a.out, a.csv_every) for r in runs]):
             s0 = segs[0] if segs else {}
             conv = s0.get("convergence")
             print(f"  {name:<4} {obs:<8} {dt:5.1f} s  convergence "

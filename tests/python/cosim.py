@@ -83,29 +83,48 @@ class Unit:
             shutil.rmtree(self.dir, ignore_errors=True)
 
 
+class FmuPlant:
+    """SpmsmPlant.fmu behind the plant interface of closed_loop()."""
+
+    def __init__(self, fmu_dir, plant_params):
+        self.unit = Unit(os.path.join(fmu_dir, "SpmsmPlant.fmu"), "plant", plant_params)
+        self._in = [self.unit.vr(n) for n in ("u_a", "u_b", "u_c", "load_torque")]
+        self._out = [self.unit.vr(n) for n in ("i_a", "i_b", "i_c", "theta_e", "omega_m")]
+
+    def outputs(self):
+        """i_a, i_b, i_c (A), theta_e (rad), omega_m (rad/s)."""
+        return self.unit.slave.getReal(self._out)
+
+    def step(self, u_abc, load, t, h):
+        self.unit.slave.setReal(self._in, [u_abc[0], u_abc[1], u_abc[2], load])
+        self.unit.slave.doStep(t, h)
+
+    def close(self):
+        self.unit.close()
+
+
 def closed_loop(events, duration, controller_params=None, plant_params=None, u_dc=300.0,
-                fmu_dir=FMU_DIR, record_every=1):
+                fmu_dir=FMU_DIR, record_every=1, plant=None):
     """Run the loop. `events` = [(t, 'speed', rpm) | (t, 'load', Nm)], sorted by time.
+    `plant`: any object with outputs() and step(u_abc, load, t, h) (default: SpmsmPlant.fmu).
 
     Returns a dict of numpy arrays (time t_k+1 after sample k): t, n_ref, n, n_est (r/min),
     theta, theta_est (rad), e_alpha, e_beta, i_q, locked.
     """
     ctrl = Unit(os.path.join(fmu_dir, "IfsmoController.fmu"), "controller", controller_params)
-    plant = Unit(os.path.join(fmu_dir, "SpmsmPlant.fmu"), "plant", plant_params)
+    plant = plant or FmuPlant(fmu_dir, plant_params)
     try:
         t_s = ctrl.slave.getReal([ctrl.vr("control.Ts")])[0]
         c_in = [ctrl.vr(n) for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")]
         c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est", "theta_est",
                                       "e_alpha_est", "e_beta_est", "i_q")]
         c_lock = [ctrl.vr("observer_locked")]
-        p_in = [plant.vr(n) for n in ("u_a", "u_b", "u_c", "load_torque")]
-        p_out = [plant.vr(n) for n in ("i_a", "i_b", "i_c", "theta_e", "omega_m")]
         n = int(round(duration / t_s))
         rows = []
         u = [0.0, 0.0, 0.0]
-        y = plant.slave.getReal(p_out)
+        y = plant.outputs()
         speed, load, ev = 0.0, 0.0, 0
-        cs, ps = ctrl.slave, plant.slave
+        cs = ctrl.slave
         for k in range(n):
             t = k * t_s
             while ev < len(events) and events[ev][0] <= t + 1e-12:
@@ -116,11 +135,10 @@ def closed_loop(events, duration, controller_params=None, plant_params=None, u_d
                 ev += 1
             cs.setReal(c_in, [y[0], y[1], y[2], u_dc, speed / RPM])
             cs.doStep(t, t_s)
-            ps.setReal(p_in, [u[0], u[1], u[2], load])
-            ps.doStep(t, t_s)
+            plant.step(u, load, t, t_s)
             o = cs.getReal(c_out)
             u = o[0:3]
-            y = ps.getReal(p_out)
+            y = plant.outputs()
             if k % record_every == 0 or k == n - 1:
                 locked = cs.getBoolean(c_lock)[0]
                 rows.append(((k + 1) * t_s, speed, y[4] * RPM, o[3] * RPM, y[3], o[4],

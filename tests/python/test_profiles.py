@@ -1,0 +1,44 @@
+"""Each parameter profile of packaging/profiles (SPEC §6) loads into the FMUs as FMPy start
+values and runs the drive in closed loop to its speed, locked, with an accurate angle."""
+import json
+import os
+
+import numpy as np
+import pytest
+
+import cosim
+
+PROFILES = os.path.join(cosim.ROOT, "packaging", "profiles")
+
+
+def load(name):
+    with open(os.path.join(PROFILES, name)) as f:
+        return json.load(f)
+
+
+@pytest.mark.parametrize("profile,speed,duration,angle_tol", [
+    # paper: T_s = 1 µs; digital-10k: T_s = 100 µs, so a longer run costs fewer samples.
+    ("paper", 1000.0, 0.04, 0.01),
+    # digital-10k runs stably; its accuracy is not yet the industrial target (issue 5): the
+    # estimate lags by about ω_e·T_s/2 = 0.021 rad at 1000 r/min (measured 0.0218 rad), the
+    # bound is that lag plus 40 %.
+    ("digital-10k", 1000.0, 0.2, 0.03),
+    ("low-voltage", 1000.0, 0.06, 0.01),
+])
+def test_profile_runs(profile, speed, duration, angle_tol):
+    ctrl = load(f"{profile}.json")
+    plant = load(f"{profile}.plant.json")
+    u_dc = ctrl.pop("u_dc", 300.0)
+    r = cosim.closed_loop([(0.0, "speed", speed)], duration, controller_params=ctrl,
+                          plant_params=plant, u_dc=u_dc)
+    last = r["t"] > duration - 0.01
+    assert np.all(np.isfinite(r["n"]))
+    assert abs(np.mean(r["n"][last]) - speed) < 0.02 * speed, np.mean(r["n"][last])
+    err = np.max(np.abs(cosim.wrap_pi(r["theta_est"] - r["theta"])[last]))
+    assert err < angle_tol, f"{profile}: steady angle error {err} rad"
+    assert r["locked"][-1] == 1.0
+
+
+def test_paper_profile_is_the_default():
+    assert load("paper.json") == {}
+    assert load("paper.plant.json") == {}
