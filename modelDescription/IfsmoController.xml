@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{64a060f6-c212-801d-129f-38fdf8b1e412}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{f3e6e43f-c55f-4772-0f98-728053d4dd01}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -237,7 +237,7 @@
     </ScalarVariable>
     <!-- index 35 -->
     <ScalarVariable name="observer.Delta" valueReference="115" description="boundary-layer thickness Delta, eq. (6) (not in the paper; see docs/tuning.md)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="A" min="1e-6" max="1000000.0" start="20.0"/>
+      <Real unit="A" min="1e-6" max="1000000.0" start="50.0"/>
     </ScalarVariable>
     <!-- index 36 -->
     <ScalarVariable name="observer.fsmo_switch" valueReference="116" description="FSMO switching function: saturation sat(i_err/Delta) or sign" causality="parameter" variability="tunable" initial="exact">
@@ -253,7 +253,7 @@
     </ScalarVariable>
     <!-- index 39 -->
     <ScalarVariable name="pll.lambda0" valueReference="120" description="PLL bandwidth lambda0 above the critical speed (poles s^2 + 2 lambda s + lambda^2)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="rad/s" min="0.001" max="10000000.0" start="2000.0"/>
+      <Real unit="rad/s" min="0.001" max="10000000.0" start="6000.0"/>
     </ScalarVariable>
     <!-- index 40 -->
     <ScalarVariable name="pll.omega_crit" valueReference="121" description="critical electrical speed omega_Delta below which lambda is scheduled down (Table 2: 10)" causality="parameter" variability="tunable" initial="exact">
@@ -289,7 +289,7 @@
     </ScalarVariable>
     <!-- index 48 -->
     <ScalarVariable name="speed_ctrl.ki" valueReference="141" description="speed PI integral gain K2 (A per rad of integrated speed error)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="A/rad" min="0.0" max="1000000000.0" start="25.0"/>
+      <Real unit="A/rad" min="0.0" max="1000000000.0" start="62.5"/>
     </ScalarVariable>
     <!-- index 49 -->
     <ScalarVariable name="speed_ctrl.i_max" valueReference="142" description="limit of the q-current reference" causality="parameter" variability="tunable" initial="exact">
@@ -301,7 +301,7 @@
     </ScalarVariable>
     <!-- index 51 -->
     <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="the speed integrator runs only while |speed error| is within this band (anti-windup)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="rad/s" min="1e-9" max="1000000.0" start="10.0"/>
+      <Real unit="rad/s" min="1e-9" max="1000000.0" start="5.0"/>
     </ScalarVariable>
     <!-- index 52 -->
     <ScalarVariable name="control.Ts" valueReference="150" description="sample period T_s of observer, PLL and controllers" causality="parameter" variability="fixed" initial="exact">

@@ -11,10 +11,12 @@ pub struct SpeedPiState {
 
 /// Speed PI, eq. (32): i_q* = K₁x₁ + K₂∫x₁, with x₁ the speed error in the unit of `error_unit`.
 ///
-/// Anti-windup: conditional integration. The integrator runs only while |x₁| ≤ `int_band` and
-/// the output is not saturated in the direction of the error, and it is itself clamped to
-/// ±i_max. A large step is therefore handled by the P part (no wind-up during a start) and the
-/// integral removes the droop of a load once the speed is near the set-point.
+/// Anti-windup: soft conditional integration. With b = `int_band` the integrator integrates
+/// x₁ while |x₁| ≤ b and only sgn(x₁)·b·(b/|x₁|)² beyond (continuous at b, vanishing for large
+/// errors); it stops while the output is saturated in the direction of the error and is itself
+/// clamped to ±i_max. A large step is therefore handled by the P part (no wind-up during a
+/// start: at 1000 r/min the integrand is 0.2 % of the error), while a load droop larger than the
+/// band is still removed, slowly at first (a hard band would leave it uncorrected for ever).
 ///
 /// `speed_ref` is the mechanical speed reference ω_m* (rad/s), `omega_e_hat` the estimated
 /// electrical speed ω̂_e (rad/s), `p` the pole pairs. Returns i_q* (A).
@@ -34,8 +36,16 @@ pub fn speed_pi(
     let unsat = c.kp * x1 + st.integral;
     let out = unsat.clamp(-c.i_max, c.i_max);
     let pushing_further = (unsat > c.i_max && x1 > 0.0) || (unsat < -c.i_max && x1 < 0.0);
-    if x1.abs() <= c.int_band && !pushing_further {
-        st.integral = (st.integral + c.ki * t_s * x1).clamp(-c.i_max, c.i_max);
+    if !pushing_further {
+        let b = c.int_band;
+        let a = x1.abs();
+        let x_int = if a <= b {
+            x1
+        } else {
+            let r = b / a;
+            b * r * r * x1.signum()
+        };
+        st.integral = (st.integral + c.ki * t_s * x_int).clamp(-c.i_max, c.i_max);
     }
     out
 }
@@ -120,7 +130,14 @@ mod tests {
         for _ in 0..50_000 {
             speed_pi(&c, &mut st, 104.72, 0.0, 4.0, 1e-6);
         }
-        assert_eq!(st.integral, 0.0);
+        // soft band: the integrand is b³/x₁² (≈ 0.01 rad/s for b = 5) instead of 104.72
+        let x_int = c.int_band.powi(3) / 104.72f64.powi(2);
+        assert!(
+            (st.integral - c.ki * 0.05 * x_int).abs() < 1e-6,
+            "{}",
+            st.integral
+        );
+        assert!(st.integral < 0.01 * c.kp * 104.72);
         // Near the set-point the integral removes a constant error.
         let mut st = SpeedPiState::default();
         for _ in 0..100_000 {

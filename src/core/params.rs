@@ -152,7 +152,7 @@ impl Default for ObserverParams {
             m: 125.0,
             chi: 2.0,
             gamma: 0.6,
-            delta: 20.0,
+            delta: 50.0,
             fsmo_switch: FsmoSwitch::Saturation,
             lpf_ratio: 2.0,
             lpf_min: 200.0,
@@ -203,7 +203,7 @@ pub struct PllParams {
 impl Default for PllParams {
     fn default() -> Self {
         Self {
-            lambda0: 2000.0,
+            lambda0: 6000.0,
             omega_crit: 10.0,
             lambda_min: 200.0,
             shaping: PllShaping::Asin,
@@ -279,7 +279,8 @@ pub struct SpeedCtrlParams {
     pub i_max: f64,
     pub error_unit: SpeedErrorUnit,
     /// The integrator acts only while |x₁| ≤ this band (rad/s, in the unit of `error_unit`), so it
-    /// does not wind up during a start or a large step (conditional integration).
+    /// does not wind up during a start or a large step (soft conditional integration: beyond the
+    /// band the integrand is sgn(x₁)·b·(b/|x₁|)², see `control::speed_pi`).
     pub int_band: f64,
 }
 
@@ -287,10 +288,10 @@ impl Default for SpeedCtrlParams {
     fn default() -> Self {
         Self {
             kp: 0.5,
-            ki: 25.0,
+            ki: 62.5,
             i_max: 100.0,
             error_unit: SpeedErrorUnit::Mechanical,
-            int_band: 10.0,
+            int_band: 5.0,
         }
     }
 }
@@ -416,8 +417,10 @@ impl DriveParams {
         let mut p = Self::default();
         p.control.t_s = 100e-6;
         p.control.delay_comp = true;
-        p.observer.delta = 1000.0;
-        p.pll.lambda0 = 400.0;
+        // Tuning study (docs/tuning.md): π·k·T_s/(Δ·L_s) = 0.31, λ0 five times the speed-loop
+        // bandwidth; λ0 ≤ 800 loses lock in S7a, Δ ≤ 1000 is noisy at 100 r/min.
+        p.observer.delta = 2000.0;
+        p.pll.lambda0 = 2500.0;
         p.pll.lambda_min = 100.0;
         p
     }
@@ -441,7 +444,8 @@ mod tests {
         let msg = e.to_string();
         assert!(msg.contains("motor.L_s") && msg.contains("-0.001") && msg.contains("> 0"));
 
-        let cases: Vec<(fn(&mut DriveParams), &str)> = vec![
+        type Case = (fn(&mut DriveParams), &'static str);
+        let cases: Vec<Case> = vec![
             (|p| p.control.t_s = 0.0, "control.Ts"),
             (|p| p.control.t_s = f64::NAN, "control.Ts"),
             (|p| p.observer.k = -1.0, "observer.k"),
