@@ -133,5 +133,132 @@ fn abi(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, core_step, abi);
+/// The same sample through the raw C symbols (dlopen + function pointers, as a C host calls
+/// them), without an importer crate's wrappers.
+fn abi_raw(c: &mut Criterion) {
+    use std::ffi::{c_char, c_int, c_void};
+    type Comp = *mut c_void;
+    #[repr(C)]
+    struct Callbacks {
+        // Declared with the one string argument our FMU passes ("%s", message): a Rust function
+        // cannot be variadic; on x86-64 SysV the call through the variadic pointer is the same.
+        logger: unsafe extern "C" fn(
+            *mut c_void,
+            *const c_char,
+            c_int,
+            *const c_char,
+            *const c_char,
+            *const c_char,
+        ),
+        alloc: *const c_void,
+        free: *const c_void,
+        step_finished: *const c_void,
+        env: *mut c_void,
+    }
+    unsafe extern "C" fn quiet(
+        _: *mut c_void,
+        _: *const c_char,
+        _: c_int,
+        _: *const c_char,
+        _: *const c_char,
+        _: *const c_char,
+    ) {
+    }
+    let dir = std::env::temp_dir().join(format!("ifsmo-bench-raw-{}", std::process::id()));
+    let fmu_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/IfsmoController.fmu");
+    if !fmu_file.exists() {
+        return;
+    }
+    fmi_rs::zip::extract_zip_archive(&fmu_file, &dir).unwrap();
+    let md = ModelDescription::from_path(&dir.join("modelDescription.xml")).unwrap();
+    let vr = |n: &str| md.variable_by_name(n).unwrap().valueReference;
+    let inputs: Vec<u32> = ["i_a", "i_b", "i_c", "u_dc", "speed_ref"]
+        .iter()
+        .map(|n| vr(n))
+        .collect();
+    let outputs: Vec<u32> = [
+        "u_a",
+        "u_b",
+        "u_c",
+        "theta_est",
+        "speed_est",
+        "e_alpha_est",
+        "e_beta_est",
+    ]
+    .iter()
+    .map(|n| vr(n))
+    .collect();
+    // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
+    unsafe {
+        let lib =
+            libloading::Library::new(dir.join("binaries/linux64/IfsmoController.so")).unwrap();
+        let inst: libloading::Symbol<
+            unsafe extern "C" fn(
+                *const c_char,
+                c_int,
+                *const c_char,
+                *const c_char,
+                *const Callbacks,
+                c_int,
+                c_int,
+            ) -> Comp,
+        > = lib.get(b"fmi2Instantiate").unwrap();
+        let setup: libloading::Symbol<
+            unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
+        > = lib.get(b"fmi2SetupExperiment").unwrap();
+        let enter: libloading::Symbol<unsafe extern "C" fn(Comp) -> c_int> =
+            lib.get(b"fmi2EnterInitializationMode").unwrap();
+        let exit: libloading::Symbol<unsafe extern "C" fn(Comp) -> c_int> =
+            lib.get(b"fmi2ExitInitializationMode").unwrap();
+        let set_real: libloading::Symbol<
+            unsafe extern "C" fn(Comp, *const u32, usize, *const f64) -> c_int,
+        > = lib.get(b"fmi2SetReal").unwrap();
+        let get_real: libloading::Symbol<
+            unsafe extern "C" fn(Comp, *const u32, usize, *mut f64) -> c_int,
+        > = lib.get(b"fmi2GetReal").unwrap();
+        let do_step: libloading::Symbol<unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int> =
+            lib.get(b"fmi2DoStep").unwrap();
+        let free: libloading::Symbol<unsafe extern "C" fn(Comp)> =
+            lib.get(b"fmi2FreeInstance").unwrap();
+        let cb = Callbacks {
+            logger: quiet,
+            alloc: std::ptr::null(),
+            free: std::ptr::null(),
+            step_finished: std::ptr::null(),
+            env: std::ptr::null_mut(),
+        };
+        let guid = std::ffi::CString::new(md.guid.clone()).unwrap();
+        let comp = inst(
+            c"raw".as_ptr(),
+            1,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &cb,
+            0,
+            0,
+        );
+        assert!(!comp.is_null());
+        assert_eq!(setup(comp, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(enter(comp), 0);
+        assert_eq!(exit(comp), 0);
+        let t_s = 1e-6;
+        let mut k: u64 = 0;
+        let mut out = [0.0f64; 7];
+        let vals = [3.0, -1.5, -1.5, 300.0, 104.72];
+        c.bench_function("abi_raw/sample_h_eq_Ts", |b| {
+            b.iter(|| {
+                let t = k as f64 * t_s;
+                set_real(comp, inputs.as_ptr(), 5, black_box(vals.as_ptr()));
+                do_step(comp, t, t_s, 1);
+                get_real(comp, outputs.as_ptr(), 7, out.as_mut_ptr());
+                k += 1;
+                black_box(out[0]);
+            })
+        });
+        free(comp);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group!(benches, core_step, abi, abi_raw);
 criterion_main!(benches);
