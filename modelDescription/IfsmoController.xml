@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{f3e6e43f-c55f-4772-0f98-728053d4dd01}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{bf9126e1-551c-cd46-1bce-e43ef1e0ec8b}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -300,7 +300,7 @@
       <Enumeration declaredType="SpeedErrorUnit" start="1"/>
     </ScalarVariable>
     <!-- index 51 -->
-    <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="the speed integrator runs only while |speed error| is within this band (anti-windup)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="1e-9" max="1000000.0" start="5.0"/>
     </ScalarVariable>
     <!-- index 52 -->

@@ -174,11 +174,9 @@ fn short(name: &str, kind: ObserverKind, duration: f64) -> Scenario {
     sc
 }
 
-/// The FMUs reproduce the in-process closed loop: the controller FMU wraps the same core and
-/// the master is the same Jacobi loop, so the traces agree to rounding. The phase voltages pass
-/// through the FMU interface as u_a, u_b, u_c (inverse Clarke, then Clarke in the plant), which
-/// the in-process runner skips; the bound allows for that last-bit rounding growing through
-/// the loop.
+/// The FMUs reproduce the in-process closed loop bit for bit: the controller FMU wraps the same
+/// core, the in-process runner passes the same phase quantities (u_a..c, i_a..c) between drive
+/// and plant as the FMU interface does, and the master is the same Jacobi loop.
 #[test]
 fn fmus_reproduce_the_in_process_loop_sample_by_sample() {
     let sc = short("S1", ObserverKind::Ifsmo, 0.02);

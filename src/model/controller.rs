@@ -359,7 +359,7 @@ pub static VARS: &[Var<Controller>] = &[
         "speed error in mechanical or electrical rad/s (paper-notes 13)",
         |p| p.speed.error_unit as i32 as f64, |p, v| p.speed.error_unit = error_unit(v)),
     param!(144, "speed_ctrl.int_band", REAL, Tunable, Some("rad/s"), None, Some(1e-9), Some(1e6),
-        "the speed integrator runs only while |speed error| is within this band (anti-windup)",
+        "speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)",
         |p| p.speed.int_band, |p, v| p.speed.int_band = v),
     // ---- sampling and modulation ----
     param!(150, "control.Ts", REAL, Fixed, Some("s"), Some("us"), Some(1e-9), Some(1e-2),

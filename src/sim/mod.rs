@@ -12,7 +12,7 @@ pub use metrics::{Metrics, SegmentMetrics};
 pub use scenario::{Event, Scenario};
 
 use crate::core::drive::{Drive, DriveInputs};
-use crate::core::frames::{wrap_pi, AlphaBeta};
+use crate::core::frames::wrap_pi;
 use crate::core::params::ParamError;
 use crate::core::plant::Plant;
 use core::f64::consts::TAU;
@@ -113,7 +113,9 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
     let t_s = sc.drive.control.t_s;
     let n = (sc.duration / t_s).round() as usize;
     let mut tr = Trace::with_capacity(n);
-    let mut u_applied = AlphaBeta::ZERO;
+    // The command travels as phase voltages, as between two FMUs, so that the in-process loop
+    // and an FMU co-simulation are bit-identical.
+    let mut u_applied = [0.0; 3];
     let mut inp = DriveInputs {
         u_dc: sc.u_dc,
         ..Default::default()
@@ -124,8 +126,8 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
         inp.i_abc = plant.i_abc();
         inp.speed_ref = n_ref / RAD_S_TO_RPM;
         let out = *drive.step(&inp).expect("plant outputs are finite");
-        plant.step_ab(u_applied, load, t_s);
-        u_applied = out.u_ab;
+        plant.step(u_applied, load, t_s);
+        u_applied = out.u_abc;
 
         let ps = plant.state();
         tr.t.push((k + 1) as f64 * t_s);
