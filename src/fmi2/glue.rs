@@ -759,10 +759,28 @@ pub unsafe fn do_step<M: Model>(
                 }
             }
             sim.model.check_inputs().map_err(Fail::Error)?;
-            match sim.model.do_step(sim.time, h) {
+            let result = sim.model.do_step(sim.time, h);
+            // Events are rare: no allocation unless there is one.
+            let mut events = Vec::new();
+            sim.model.drain_events(&mut |e| events.push(e));
+            for e in &events {
+                let status = if e.warning {
+                    Status::Warning
+                } else {
+                    Status::Ok
+                };
+                inst.log(status, e.category, &format!("t = {}: {}", t + h, e.text));
+            }
+            let sim = &mut inst.sim;
+            match result {
                 Ok(()) => {
                     sim.time = t + h;
-                    Ok(Status::Ok)
+                    // A warning raised during the step (e.g. loss of lock) is also the status.
+                    Ok(if events.iter().any(|e| e.warning) {
+                        Status::Warning
+                    } else {
+                        Status::Ok
+                    })
                 }
                 Err(StepError::Error(m)) => err(m),
                 Err(StepError::Terminate(m)) => {

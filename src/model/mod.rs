@@ -35,6 +35,16 @@ pub enum StepError {
     Terminate(String),
 }
 
+/// A message a model raises during a step, for the importer's log (e.g. loss of lock).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelEvent {
+    /// Logged with fmi2Warning (true) or fmi2OK (false).
+    pub warning: bool,
+    /// One of the model's log categories.
+    pub category: &'static str,
+    pub text: String,
+}
+
 /// A model the generic FMI glue can serve.
 pub trait Model: Clone + Default + Send + 'static {
     fn info() -> &'static ModelInfo;
@@ -56,6 +66,9 @@ pub trait Model: Clone + Default + Send + 'static {
     fn save_state(&self, w: &mut Vec<u8>);
     /// Restore what `save_state` wrote; parameters have been restored already.
     fn load_state(&mut self, r: &mut state_io::Reader) -> Result<(), String>;
+
+    /// Hand over the events raised since the last call (the glue logs them after each step).
+    fn drain_events(&mut self, _sink: &mut dyn FnMut(ModelEvent)) {}
 
     /// Variables an output's initial value depends on (ModelStructure/InitialUnknowns).
     fn initial_dependencies(_output: &str) -> &'static [&'static str] {
