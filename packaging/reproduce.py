@@ -10,6 +10,7 @@ Usage: python packaging/reproduce.py [--quick] [--jobs N] [--out DIR] [--scenari
                                     [--csv-every N]
 """
 import argparse
+import atexit
 import ctypes
 import json
 import math
@@ -49,11 +50,22 @@ def reference_runs(names, quick):
 # FMPy co-simulation
 # ---------------------------------------------------------------------------------------------
 
-def _unit(fmu_path, name, start_values):
+_EXTRACTED = {}
+
+
+def _extracted(fmu_path):
+    """Extract each FMU once per process (a sweep worker runs many points)."""
     from fmpy import extract, read_model_description
+    if fmu_path not in _EXTRACTED:
+        d = extract(fmu_path, unzipdir=tempfile.mkdtemp(prefix="repro_"))
+        atexit.register(shutil.rmtree, d, True)
+        _EXTRACTED[fmu_path] = (d, read_model_description(fmu_path))
+    return _EXTRACTED[fmu_path]
+
+
+def _unit(fmu_path, name, start_values):
     from fmpy.fmi2 import FMU2Slave
-    md = read_model_description(fmu_path)
-    d = extract(fmu_path, unzipdir=tempfile.mkdtemp(prefix="repro_"))
+    d, md = _extracted(fmu_path)
     s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
                   instanceName=name)
     s.instantiate()
@@ -69,7 +81,7 @@ def _unit(fmu_path, name, start_values):
         else:
             s.setInteger([var.valueReference], [int(v)])
     s.exitInitializationMode()
-    return s, {k: v.valueReference for k, v in vars_.items()}, d
+    return s, {k: v.valueReference for k, v in vars_.items()}
 
 
 def _raw(slave, name):
@@ -93,9 +105,8 @@ def cosimulate(run, scale=1.0):
     Returns full-rate numpy arrays of the true and estimated quantities at t_k+1.
     """
     from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-    ctrl, cv, cdir = _unit(os.path.join(FMU_DIR, "IfsmoController.fmu"), "controller",
-                           run["controller"])
-    plant, pv, pdir = _unit(os.path.join(FMU_DIR, "SpmsmPlant.fmu"), "plant", run["plant"])
+    ctrl, cv = _unit(os.path.join(FMU_DIR, "IfsmoController.fmu"), "controller", run["controller"])
+    plant, pv = _unit(os.path.join(FMU_DIR, "SpmsmPlant.fmu"), "plant", run["plant"])
     try:
         t_s = run["T_s"]
         n = int(round(run["duration"] * scale / t_s))
@@ -153,10 +164,9 @@ def cosimulate(run, scale=1.0):
             "load": rec_x[:, 1], "locked": rec_x[:, 2],
         }
     finally:
-        for s, d in ((ctrl, cdir), (plant, pdir)):
+        for s in (ctrl, plant):
             s.terminate()
             s.freeInstance()
-            shutil.rmtree(d, ignore_errors=True)
 
 
 def wrap_pi(x):
