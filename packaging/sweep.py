@@ -292,7 +292,7 @@ def main(argv=None):
                 w = csv.DictWriter(f, fieldnames=FIELDS)
                 if new_file:
                     w.writeheader()
-                for fut in tqdm(as_completed(futures), total=len(futures), unit="pt"):
+                for fut in tqdm(as_completed(futures), total=len(futures), unit="pt", mininterval=2.0):
                     w.writerow(fut.result())
                     f.flush()
         finally:
