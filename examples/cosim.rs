@@ -1,0 +1,140 @@
+//! A fast closed loop for parameter sweeps: IfsmoController.fmu and SpmsmPlant.fmu loaded through
+//! the fmi-rs importer and stepped by a Jacobi master at h = T_s, reporting simulated seconds per
+//! wall-clock second.
+//!
+//! ```text
+//! ./packaging/build-fmu
+//! cargo run --release --example cosim -- [--profile paper|digital-10k] [--duration S] [--rpm N]
+//! ```
+
+use fmi_rs::fmi2::log::Logger;
+use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
+use fmi_rs::fmi2::{CS, FMU2};
+use fmi_rs::model_description::fmi2::ModelDescription;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+struct Stderr;
+impl Logger for Stderr {
+    fn log_call(&self, _: fmi2Status, _: &str) {}
+    fn log_message(&self, status: fmi2Status, category: &str, message: &str) {
+        eprintln!("[{status:?}] {category}: {message}");
+    }
+}
+
+struct Unit {
+    fmu: Arc<FMU2<CS>>,
+    md: ModelDescription,
+    dir: PathBuf,
+}
+
+impl Unit {
+    fn load(root: &Path, id: &str) -> Result<Unit, Box<dyn std::error::Error>> {
+        let dir = std::env::temp_dir().join(format!("ifsmo-cosim-{}-{id}", std::process::id()));
+        fmi_rs::zip::extract_zip_archive(root.join(format!("target/fmu/{id}.fmu")), &dir)?;
+        let md = ModelDescription::from_path(&dir.join("modelDescription.xml"))?;
+        let fmu = FMU2::<CS>::new(
+            &dir,
+            id,
+            id,
+            &md.guid,
+            false,
+            false,
+            false,
+            Arc::new(Stderr),
+            false,
+        )?;
+        Ok(Unit { fmu, md, dir })
+    }
+    fn vrs(&self, names: &[&str]) -> Vec<u32> {
+        names
+            .iter()
+            .map(|n| self.md.variable_by_name(n).expect(n).valueReference)
+            .collect()
+    }
+    fn ok(s: fmi2Status, what: &str) -> Result<(), String> {
+        match s {
+            fmi2Status::Ok | fmi2Status::Warning => Ok(()),
+            e => Err(format!("{what}: {e:?}")),
+        }
+    }
+}
+
+impl Drop for Unit {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut profile = "paper".to_string();
+    let mut duration = 0.1;
+    let mut rpm = 1000.0;
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        match a.as_str() {
+            "--profile" => profile = args.next().ok_or("--profile NAME")?,
+            "--duration" => duration = args.next().ok_or("--duration S")?.parse()?,
+            "--rpm" => rpm = args.next().ok_or("--rpm N")?.parse()?,
+            _ => return Err(format!("unknown argument {a}").into()),
+        }
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let ctrl = Unit::load(root, "IfsmoController")?;
+    let plant = Unit::load(root, "SpmsmPlant")?;
+    for u in [&ctrl, &plant] {
+        Unit::ok(u.fmu.setupExperiment(None, 0.0, None), "setup")?;
+        Unit::ok(u.fmu.enterInitializationMode(), "enter")?;
+    }
+    // The digital profile's values (flat JSON of numbers/booleans, enumerations by name).
+    let text = std::fs::read_to_string(root.join(format!("packaging/profiles/{profile}.json")))?;
+    for line in text.lines().filter(|l| l.contains(':')) {
+        let (k, v) = line.split_once(':').unwrap();
+        let name = k.trim().trim_matches('"');
+        let v = v.trim().trim_end_matches(',');
+        let vr = ctrl.vrs(&[name]);
+        let s = match v {
+            "true" | "false" => ctrl.fmu.setBoolean(&vr, &[(v == "true") as i32]),
+            _ => ctrl.fmu.setReal(&vr, &[v.parse()?]),
+        };
+        Unit::ok(s, name)?;
+    }
+    Unit::ok(ctrl.fmu.exitInitializationMode(), "exit")?;
+    Unit::ok(plant.fmu.exitInitializationMode(), "exit")?;
+    let mut t_s = [0.0];
+    ctrl.fmu.getReal(&ctrl.vrs(&["control.Ts"]), &mut t_s);
+    let t_s = t_s[0];
+    let c_in = ctrl.vrs(&["i_a", "i_b", "i_c", "u_dc", "speed_ref"]);
+    let c_out = ctrl.vrs(&["u_a", "u_b", "u_c", "speed_est", "theta_est"]);
+    let p_in = plant.vrs(&["u_a", "u_b", "u_c", "load_torque"]);
+    let p_out = plant.vrs(&["i_a", "i_b", "i_c", "theta_e", "omega_m"]);
+    let n = (duration / t_s).round() as u64;
+    let (mut y, mut o) = ([0.0; 5], [0.0; 5]);
+    let speed_ref = rpm * std::f64::consts::TAU / 60.0;
+    let start = Instant::now();
+    for k in 0..n {
+        let t = k as f64 * t_s;
+        ctrl.fmu
+            .setReal(&c_in, &[y[0], y[1], y[2], 300.0, speed_ref]);
+        Unit::ok(ctrl.fmu.doStep(t, t_s, fmi2True), "controller doStep")?;
+        plant.fmu.setReal(&p_in, &[o[0], o[1], o[2], 0.0]);
+        Unit::ok(plant.fmu.doStep(t, t_s, fmi2True), "plant doStep")?;
+        ctrl.fmu.getReal(&c_out, &mut o);
+        plant.fmu.getReal(&p_out, &mut y);
+    }
+    let wall = start.elapsed().as_secs_f64();
+    let err = ifsmo_fmu::core::frames::wrap_pi(o[4] - y[3]);
+    println!(
+        "profile {profile}, T_s = {t_s:e} s, {n} samples: {duration} s simulated in {wall:.3} s wall = {:.2} simulated s per wall s ({:.0} ns per sample)",
+        duration / wall,
+        wall / n as f64 * 1e9
+    );
+    println!(
+        "final: n = {:.3} r/min, n_est = {:.3} r/min, angle error {:.2e} rad",
+        y[4] * 60.0 / std::f64::consts::TAU,
+        o[3] * 60.0 / std::f64::consts::TAU,
+        err
+    );
+    Ok(())
+}
