@@ -400,14 +400,10 @@ impl Model for Controller {
             description: "Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM",
             default_step: 1e-6,
             default_stop: 0.1,
-            log_categories: &[
-                ("logEvents", "FMI calls and events"),
-                ("logStatusWarning", "warnings"),
-                ("logStatusError", "errors"),
-                ("logStatusFatal", "fatal errors"),
-                ("logAll", "everything"),
-                ("logController", "controller supervision: lock, start-up, parameter changes"),
-            ],
+            log_categories: crate::log_categories![(
+                "logController",
+                "controller supervision: lock, start-up, parameter changes"
+            )],
         };
         &INFO
     }

@@ -1,6 +1,6 @@
 //! documentation/index.html of an FMU, written from the same variable table.
 
-use super::var::{Causality, VarType};
+use super::var::Causality;
 use super::Model;
 
 fn esc(s: &str) -> String {
@@ -92,16 +92,7 @@ pub fn index_html<M: Model>() -> String {
              <th>unit</th><th>start</th><th>min</th><th>max</th><th>description</th></tr>\n"
         ));
         for v in M::vars().iter().filter(|v| v.causality == causality) {
-            let ty = match v.ty {
-                VarType::Real => "Real".to_string(),
-                VarType::Integer => "Integer".to_string(),
-                VarType::Boolean => "Boolean".to_string(),
-                VarType::Enumeration(e) => {
-                    let items: Vec<String> =
-                        e.items.iter().map(|i| format!("{}={}", i.0, i.1)).collect();
-                    format!("{} ({})", e.name, items.join(", "))
-                }
-            };
+            let ty = v.ty.describe();
             let unit = match (v.unit, v.display_unit) {
                 (Some(u), Some(d)) => format!("{u} (display {d})"),
                 (Some(u), None) => u.to_string(),

@@ -14,6 +14,22 @@ pub mod xml;
 
 pub use var::{AccessType, Causality, Var, VarType, Variability};
 
+/// The LogCategories every model declares, followed by its own ones:
+/// `log_categories![("logController", "…")]`.
+#[macro_export]
+macro_rules! log_categories {
+    ($(($name:expr, $desc:expr)),* $(,)?) => {
+        &[
+            ("logEvents", "FMI calls and events"),
+            ("logStatusWarning", "warnings"),
+            ("logStatusError", "errors"),
+            ("logStatusFatal", "fatal errors"),
+            ("logAll", "everything"),
+            $(($name, $desc),)*
+        ]
+    };
+}
+
 /// Static facts about a model.
 pub struct ModelInfo {
     pub model_identifier: &'static str,

@@ -277,13 +277,7 @@ impl Model for PlantModel {
             description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages",
             default_step: 1e-6,
             default_stop: 0.1,
-            log_categories: &[
-                ("logEvents", "FMI calls and events"),
-                ("logStatusWarning", "warnings"),
-                ("logStatusError", "errors"),
-                ("logStatusFatal", "fatal errors"),
-                ("logAll", "everything"),
-            ],
+            log_categories: crate::log_categories![],
         };
         &INFO
     }

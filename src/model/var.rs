@@ -12,6 +12,20 @@ pub enum VarType {
 }
 
 impl VarType {
+    /// "Real", "Integer", "Boolean" or "Name (item=value, …)" for an enumeration.
+    pub fn describe(self) -> String {
+        match self {
+            VarType::Real => "Real".into(),
+            VarType::Integer => "Integer".into(),
+            VarType::Boolean => "Boolean".into(),
+            VarType::Enumeration(e) => {
+                let items: Vec<String> =
+                    e.items.iter().map(|i| format!("{}={}", i.0, i.1)).collect();
+                format!("{} ({})", e.name, items.join(", "))
+            }
+        }
+    }
+
     /// Which fmi2Get/Set family serves the variable.
     pub fn access_type(self) -> AccessType {
         match self {
@@ -271,17 +285,7 @@ pub fn guid_of<M: Default>(model_identifier: &str, vars: &[Var<M>]) -> String {
     for v in vars {
         feed(v.name.as_bytes());
         feed(&v.vr.to_le_bytes());
-        let ty = match v.ty {
-            VarType::Real => "Real".to_string(),
-            VarType::Integer => "Integer".to_string(),
-            VarType::Boolean => "Boolean".to_string(),
-            VarType::Enumeration(e) => {
-                let items: Vec<String> =
-                    e.items.iter().map(|i| format!("{}={}", i.0, i.1)).collect();
-                format!("Enumeration {} {}", e.name, items.join(","))
-            }
-        };
-        feed(ty.as_bytes());
+        feed(v.ty.describe().as_bytes());
         feed(v.causality.name().as_bytes());
         feed(v.variability.name().as_bytes());
         feed(v.unit.unwrap_or("").as_bytes());
