@@ -84,6 +84,20 @@ class RawFMU:
         sig("fmi2SerializedFMUstateSize", c_int, comp, c_void_p, POINTER(c_size_t))
         sig("fmi2SerializeFMUstate", c_int, comp, c_void_p, c_char_p, c_size_t)
         sig("fmi2DeSerializeFMUstate", c_int, comp, c_char_p, c_size_t, POINTER(c_void_p))
+        sig("fmi2GetTypesPlatform", c_char_p)
+        sig("fmi2GetVersion", c_char_p)
+        sig("fmi2GetString", c_int, comp, vrs, c_size_t, POINTER(c_char_p))
+        sig("fmi2SetString", c_int, comp, vrs, c_size_t, POINTER(c_char_p))
+        sig("fmi2GetDirectionalDerivative", c_int, comp, vrs, c_size_t, vrs, c_size_t,
+            POINTER(c_double), POINTER(c_double))
+        sig("fmi2SetRealInputDerivatives", c_int, comp, vrs, c_size_t, POINTER(c_int),
+            POINTER(c_double))
+        sig("fmi2GetRealOutputDerivatives", c_int, comp, vrs, c_size_t, POINTER(c_int),
+            POINTER(c_double))
+        sig("fmi2CancelStep", c_int, comp)
+        sig("fmi2GetStatus", c_int, comp, c_int, POINTER(c_int))
+        sig("fmi2GetIntegerStatus", c_int, comp, c_int, POINTER(c_int))
+        sig("fmi2GetStringStatus", c_int, comp, c_int, POINTER(c_char_p))
 
 
 class Instance:
