@@ -8,7 +8,7 @@
 use super::state::{allowed, Func, State};
 use super::types::*;
 use crate::model::state_io::Reader;
-use crate::model::{AccessType, Causality, Model, StepError, Var, Variability};
+use crate::model::{AccessType, Causality, Model, ModelInfo, StepError, Var, Variability};
 use core::ffi::{c_char, c_int, CStr};
 use std::any::Any;
 use std::ffi::CString;
@@ -59,15 +59,54 @@ impl<M: Model> Sim<M> {
     }
 }
 
+/// The first fields of an [`Instance`] and a [`Snapshot`] (both `repr(C)`): a magic number
+/// and the model the object belongs to, read before a pointer from the importer is used as an
+/// object of this model. Another FMU's instance or state (e.g. the plant's passed to the
+/// controller) has a different `model` and is refused instead of being misread.
+#[repr(C)]
+struct Header {
+    magic: u64,
+    model: usize,
+}
+
+/// Identifies the model `M` of this binary: the address of its static [`ModelInfo`].
+fn model_tag<M: Model>() -> usize {
+    M::info() as *const ModelInfo as usize
+}
+
+/// Is `p` (non-NULL) an object with this magic number, of model `M`?
+///
+/// # Safety
+/// `p` must point to at least 16 readable bytes.
+unsafe fn has_header<M: Model>(p: *const core::ffi::c_void, magic: u64) -> bool {
+    // SAFETY: per the contract; only the two header words are read.
+    let h = unsafe { &*(p as *const Header) };
+    h.magic == magic && h.model == model_tag::<M>()
+}
+
 /// A saved FMU state (fmi2GetFMUstate).
+#[repr(C)]
 struct Snapshot<M> {
     magic: u64,
+    model: usize,
     sim: Sim<M>,
 }
 
+impl<M: Model> Snapshot<M> {
+    fn new(sim: Sim<M>) -> Self {
+        Self {
+            magic: SNAPSHOT_MAGIC,
+            model: model_tag::<M>(),
+            sim,
+        }
+    }
+}
+
 /// One FMU instance.
+#[repr(C)]
 pub struct Instance<M> {
     magic: u64,
+    model: usize,
     name: CString,
     env: fmi2ComponentEnvironment,
     logger: fmi2CallbackLogger,
@@ -173,14 +212,12 @@ unsafe fn call<M: Model>(
     name: &str,
     body: impl FnOnce(&mut Instance<M>) -> R,
 ) -> fmi2Status {
-    if c.is_null() {
+    // SAFETY: per the contract above, c is NULL or an instance (of this or another FMU).
+    if c.is_null() || !unsafe { has_header::<M>(c, INSTANCE_MAGIC) } {
         return Status::Error as c_int;
     }
-    // SAFETY: per the contract above.
+    // SAFETY: an instance of model M, created by `instantiate`.
     let inst = unsafe { &mut *(c as *mut Instance<M>) };
-    if inst.magic != INSTANCE_MAGIC {
-        return Status::Error as c_int;
-    }
     let result = catch_unwind(AssertUnwindSafe(|| {
         if !allowed(func, inst.sim.state) {
             return err(format!("illegal call in state {}", inst.sim.state.name()));
@@ -271,6 +308,7 @@ pub unsafe fn instantiate<M: Model>(
         let all_categories = (1u64 << M::info().log_categories.len()) - 1;
         let inst = Instance::<M> {
             magic: INSTANCE_MAGIC,
+            model: model_tag::<M>(),
             name: cstr_lossy(if name.is_empty() { "?" } else { &name }),
             env: cb.componentEnvironment,
             logger,
@@ -339,10 +377,11 @@ pub unsafe fn free_instance<M: Model>(c: fmi2Component) {
     }
     let _ = catch_unwind(|| {
         // SAFETY: per the contract.
-        let inst = unsafe { &mut *(c as *mut Instance<M>) };
-        if inst.magic != INSTANCE_MAGIC {
+        if !unsafe { has_header::<M>(c, INSTANCE_MAGIC) } {
             return;
         }
+        // SAFETY: an instance of model M.
+        let inst = unsafe { &mut *(c as *mut Instance<M>) };
         inst.magic = 0;
         // SAFETY: created by Box::into_raw in `instantiate`.
         drop(unsafe { Box::from_raw(c as *mut Instance<M>) });
@@ -893,13 +932,13 @@ fn snapshot<'a, M: Model>(s: fmi2FMUstate) -> Result<&'a mut Snapshot<M>, Fail> 
     if s.is_null() {
         return err("FMUstate is NULL");
     }
-    // SAFETY: FMU states are created by this module with Box::into_raw; the magic number
-    // catches some pointers that are not.
-    let snap = unsafe { &mut *(s as *mut Snapshot<M>) };
-    if snap.magic != SNAPSHOT_MAGIC {
+    // SAFETY: FMU states are created by this module with Box::into_raw; the header catches
+    // some pointers that are not (another FMU's states, freed ones whose memory is intact).
+    if !unsafe { has_header::<M>(s, SNAPSHOT_MAGIC) } {
         return err("FMUstate was not created by this FMU or has been freed");
     }
-    Ok(snap)
+    // SAFETY: a state of model M.
+    Ok(unsafe { &mut *(s as *mut Snapshot<M>) })
 }
 
 /// fmi2GetFMUstate: a new state, or the one in `*state` overwritten.
@@ -913,10 +952,7 @@ pub unsafe fn get_fmu_state<M: Model>(c: fmi2Component, state: *mut fmi2FMUstate
                 return err("FMUstate pointer is NULL");
             }
             if (*state).is_null() {
-                let b = Box::new(Snapshot {
-                    magic: SNAPSHOT_MAGIC,
-                    sim: inst.sim.clone(),
-                });
+                let b = Box::new(Snapshot::new(inst.sim.clone()));
                 *state = Box::into_raw(b) as fmi2FMUstate;
             } else {
                 snapshot::<M>(*state)?.sim = inst.sim.clone();
@@ -1119,10 +1155,7 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             let data = slice(bytes as *const u8, size, "serializedState")?;
             let sim = deserialize_sim::<M>(data).map_err(Fail::Error)?;
             if (*state).is_null() {
-                *state = Box::into_raw(Box::new(Snapshot {
-                    magic: SNAPSHOT_MAGIC,
-                    sim,
-                })) as fmi2FMUstate;
+                *state = Box::into_raw(Box::new(Snapshot::new(sim))) as fmi2FMUstate;
             } else {
                 snapshot::<M>(*state)?.sim = sim;
             }
