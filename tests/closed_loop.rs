@@ -184,8 +184,9 @@ fn digital_10k_steps_are_stable() {
         let s = m.first();
         assert!(s.convergence.is_some(), "{name}: not in the 2 % band");
         assert_eq!(s.locked_fraction, 1.0, "{name}: not locked");
-        // sampling offset ω·T_s/2 = 0.021 rad at 1000 r/min and 10 kHz
-        assert!(s.angle_err_max <= 0.03, "{name}: angle {}", s.angle_err_max);
+        // pll.midpoint removes the ω·T_s/2 = 0.021 rad offset (measured 0.00084 / 0.00145 rad);
+        // the S7 targets (≤ 0.2° / ≤ 0.5°) are asserted in tests/startup.rs
+        assert!(s.angle_err_max <= 0.01, "{name}: angle {}", s.angle_err_max);
     }
 }
 

@@ -198,6 +198,9 @@ pub struct PllParams {
     pub shaping: PllShaping,
     /// Design electrical speed (rad/s) of the FSMO baseline's fixed-gain PLL.
     pub omega_design: f64,
+    /// Phase detector at the middle of the sample interval, θ̂ + ω̂·T_s/2 (removes the ω_e·T_s/2
+    /// angle offset of the forward-Euler observer; see `pll.rs`).
+    pub midpoint: bool,
 }
 
 impl Default for PllParams {
@@ -209,6 +212,7 @@ impl Default for PllParams {
             shaping: PllShaping::Asin,
             // 1000 r/min, 4 pole pairs.
             omega_design: 1000.0 * core::f64::consts::TAU / 60.0 * 4.0,
+            midpoint: false,
         }
     }
 }
@@ -422,6 +426,7 @@ impl DriveParams {
         p.observer.delta = 2000.0;
         p.pll.lambda0 = 2500.0;
         p.pll.lambda_min = 100.0;
+        p.pll.midpoint = true;
         p
     }
 }

@@ -17,6 +17,12 @@
 //! standstill (|ê| < ψ_f·ω_Δ and |ω̂| < ω_Δ) σ follows the commanded direction (sign of the speed
 //! reference) and keeps its last value when that is zero. In steady state σ = sgn(ω̂), as in SPEC §2.
 //!
+//! Mid-interval phase detector (`pll.midpoint`): the forward-Euler observer's ê_k is, in
+//! steady state, the EMF averaged over [t_k, t_k+1], i.e. the EMF at t_k + T_s/2. Compared with
+//! θ̂_k it makes θ̂ lead the rotor by ω_e·T_s/2 (0.0209 rad at 1000 r/min and 10 kHz, measured).
+//! With `midpoint` the detector uses θ̂_k + ω̂_k·T_s/2, the estimated angle at the same instant as
+//! ê_k, which removes that offset from θ̂ itself (so Park, inverse Park and the output agree).
+//!
 //! Fixed-gain PLL (the FSMO baseline): the same loop without normalisation, gains designed at
 //! ω_design: ε = σ·Δe/(ψ_f·ω_design), linear shaping, λ = λ0 at every speed. Its bandwidth and
 //! damping therefore fall with speed (ω_n = λ0·√(|ω|/ω_design)).
@@ -133,7 +139,14 @@ impl PllCoeffs {
     #[inline]
     pub fn step(&self, st: &mut PllState, e_hat: AlphaBeta, dir_cmd: f64, lpf_cutoff: f64) {
         let p = &self.params;
-        let (sin_t, cos_t) = st.theta.sin_cos();
+        // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
+        // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
+        let theta_pd = if p.midpoint {
+            st.theta + 0.5 * st.omega * self.t_s
+        } else {
+            st.theta
+        };
+        let (sin_t, cos_t) = theta_pd.sin_cos();
         self.update_sigma(st, e_hat, cos_t, sin_t, dir_cmd);
         let (dtheta, lambda) = match self.mode {
             PllMode::Normalised => {
@@ -155,7 +168,7 @@ impl PllCoeffs {
                     f64::atan2(-st.sigma * e_hat.alpha, st.sigma * e_hat.beta) + st.sigma * lag;
                 // Weight by the EMF magnitude so that noise at standstill does not steer the loop.
                 let w = (e_hat.norm() / (self.psi_f * p.omega_crit)).min(1.0);
-                let err = wrap_pi(theta_m - st.theta) * w;
+                let err = wrap_pi(theta_m - theta_pd) * w;
                 st.eps = err.sin();
                 (err, scheduled_lambda(p, st.omega.abs()))
             }

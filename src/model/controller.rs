@@ -340,6 +340,9 @@ pub static VARS: &[Var<Controller>] = &[
     param!(124, "pll.omega_design", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e6),
         "FSMO fixed-gain PLL: electrical speed its gains are designed at",
         |p| p.pll.omega_design, |p, v| p.pll.omega_design = v),
+    param!(125, "pll.midpoint", BOOL, Tunable, None, None, None, None,
+        "phase detector at the middle of the sample interval (theta_est + omega_est*T_s/2): removes the omega*T_s/2 angle offset of the forward-Euler observer",
+        |p| b(p.pll.midpoint), |p, v| p.pll.midpoint = v != 0.0),
     // ---- current control ----
     param!(130, "current_ctrl.kp", REAL, Tunable, Some("V/A"), None, Some(0.0), Some(1e4),
         "current PI proportional gain k_pc (Table 2)", |p| p.current.kp, |p, v| p.current.kp = v),
