@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{1cbc1477-1d1d-ac95-1899-c69baa45be96}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{2576a76c-65e8-be62-cf58-c71333573c1f}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -54,6 +54,7 @@
         <Item name="open_loop" value="2" description="open-loop I/f ramp"/>
         <Item name="handover" value="3" description="blend to closed loop"/>
         <Item name="closed_loop" value="4" description="sensorless closed loop"/>
+        <Item name="fault" value="5" description="stopped after loss of lock, stall or failed start: zero voltage until enable = false"/>
       </Enumeration>
     </SimpleType>
     <SimpleType name="ObserverKind" description="back-EMF observer">
@@ -85,7 +86,14 @@
     <SimpleType name="StartupMode" description="start-up sequence">
       <Enumeration>
         <Item name="direct" value="1" description="closed loop from standstill with estimated angle 0 (the paper&apos;s)"/>
-        <Item name="if_ramp" value="2" description="align, I/f ramp, convergence check, handover (not yet implemented)"/>
+        <Item name="if_ramp" value="2" description="align, I/f ramp, convergence check, blended handover (unknown initial angle)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="LossOfLockAction" description="reaction to loss of lock, stall or a failed start">
+      <Enumeration>
+        <Item name="ignore" value="1" description="no supervision: keep running closed loop (the paper&apos;s behaviour)"/>
+        <Item name="restart" value="2" description="log a warning and re-enter the start-up sequence; stop after startup.max_restarts"/>
+        <Item name="stop" value="3" description="log a warning, zero voltage, and end the simulation (fmi2Discard, Terminated = true)"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>
@@ -338,6 +346,54 @@
     <!-- index 60 -->
     <ScalarVariable name="startup.lock_angle_tol" valueReference="163" description="lock check: allowed PLL phase error" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" min="1e-6" max="1.6" start="0.2"/>
+    </ScalarVariable>
+    <!-- index 61 -->
+    <ScalarVariable name="startup.align_current" valueReference="164" description="if_ramp align: current magnitude along the align axis (voltage mode, damped by current_ctrl.kp as a virtual resistance; &lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="0.0" max="100000.0" start="30.0"/>
+    </ScalarVariable>
+    <!-- index 62 -->
+    <ScalarVariable name="startup.align_time" valueReference="165" description="if_ramp align: total time (first third 90 deg behind the final axis)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 63 -->
+    <ScalarVariable name="startup.ramp_current" valueReference="166" description="if_ramp I/f: magnitude of the forced current vector (&lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="1e-6" max="100000.0" start="30.0"/>
+    </ScalarVariable>
+    <!-- index 64 -->
+    <ScalarVariable name="startup.ramp_time" valueReference="167" description="if_ramp I/f: time of the raised-cosine speed ramp from 0 to the handover speed" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="100.0" start="0.06"/>
+    </ScalarVariable>
+    <!-- index 65 -->
+    <ScalarVariable name="startup.handover_speed" valueReference="168" description="if_ramp: mechanical forced speed at which the convergence check runs (capped by |speed_ref|)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" displayUnit="rpm" min="1e-6" max="100000.0" start="15.707963267948966"/>
+    </ScalarVariable>
+    <!-- index 66 -->
+    <ScalarVariable name="startup.check_band" valueReference="169" description="convergence check: |omega_est - omega_forced| &lt;= band*|omega_forced| (MCSDK: 1/16)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="1e-6" max="0.5" start="0.0625"/>
+    </ScalarVariable>
+    <!-- index 67 -->
+    <ScalarVariable name="startup.check_time" valueReference="170" description="convergence check: time of consecutive passes before the handover (N = check_time/Ts)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+    </ScalarVariable>
+    <!-- index 68 -->
+    <ScalarVariable name="startup.check_timeout" valueReference="171" description="convergence check: a start fails if it has not passed this long after the ramp" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="100.0" start="0.1"/>
+    </ScalarVariable>
+    <!-- index 69 -->
+    <ScalarVariable name="startup.handover_time" valueReference="172" description="handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+    </ScalarVariable>
+    <!-- index 70 -->
+    <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="LossOfLockAction" start="1"/>
+    </ScalarVariable>
+    <!-- index 71 -->
+    <ScalarVariable name="startup.fault_time" valueReference="174" description="loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+    </ScalarVariable>
+    <!-- index 72 -->
+    <ScalarVariable name="startup.max_restarts" valueReference="175" description="on_loss_of_lock = restart: stop after this many restarts (counted from enable)" causality="parameter" variability="tunable" initial="exact">
+      <Integer min="0" max="1000" start="3"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -11,7 +11,9 @@
 
 use ifsmo_fmu::core::ObserverKind;
 use ifsmo_fmu::model::{controller::Controller, set_by_name, var_by_name, VarType};
-use ifsmo_fmu::sim::{self, scenario::NAMES, Metrics, Scenario};
+use ifsmo_fmu::sim::{
+    self, scenario::NAMES, scenario::S8_ANGLES_DEG, Metrics, Scenario, StartupSummary,
+};
 use std::process::ExitCode;
 
 fn parse_kind(s: &str) -> Option<Vec<ObserverKind>> {
@@ -108,9 +110,26 @@ fn main() -> ExitCode {
         "drop",
         "locked"
     );
+    let mut runs: Vec<(Scenario, ObserverKind)> = Vec::new();
     for name in &names {
         for &kind in &kinds {
-            let mut sc = Scenario::named(name, kind).expect("known name");
+            if name == "S8" {
+                // the S8 family: every initial angle, both directions
+                for &n in &[1000.0, -1000.0] {
+                    for &a in S8_ANGLES_DEG {
+                        let mut sc = Scenario::s8(a, n);
+                        sc.drive.observer.kind = kind;
+                        runs.push((sc, kind));
+                    }
+                }
+            } else {
+                runs.push((Scenario::named(name, kind).expect("known name"), kind));
+            }
+        }
+    }
+    let mut summaries = Vec::new();
+    for (mut sc, kind) in runs {
+        {
             if !sets.is_empty() {
                 let mut m = Controller {
                     params: sc.drive,
@@ -126,11 +145,18 @@ fn main() -> ExitCode {
             let tr = match sim::run(&sc) {
                 Ok(t) => t,
                 Err(e) => {
-                    eprintln!("{name}: {e}");
+                    eprintln!("{}: {e}", sc.name);
                     return ExitCode::FAILURE;
                 }
             };
             let m = Metrics::compute(&sc, &tr);
+            if sc.drive.startup.mode == ifsmo_fmu::core::StartupMode::IfRamp {
+                summaries.push((
+                    sc.name.clone(),
+                    StartupSummary::compute(&tr),
+                    tr.events.clone(),
+                ));
+            }
             for s in &m.segments {
                 println!(
                     "{:<5} {:<7} {:>5.3} {:>8.1} {:>9} {:>8.3} {:>9.3} {:>9.3} {:>8.5}r {:>8.5}r {:>8.2} {:>7.2}",
@@ -161,6 +187,32 @@ fn main() -> ExitCode {
                 let mut f = std::io::BufWriter::new(std::fs::File::create(&path).expect("csv"));
                 let every = ((1e-5 / sc.drive.control.t_s).round() as usize).max(1);
                 tr.write_csv(&mut f, every).expect("write csv");
+            }
+        }
+    }
+    if !summaries.is_empty() {
+        println!(
+            "\nstart-up (if_ramp), true plant quantities: t_band = into the 2 % band for good, t_locked = locked for good, wrong = most negative dir*n after align, align = during align"
+        );
+        println!(
+            "{:<9} {:>10} {:>10} {:>10} {:>10} {:>10} {:>8} {:>6}",
+            "scen", "t_band[s]", "t_lock[s]", "t_cl[s]", "wrong", "align", "i_peak", "faults"
+        );
+        let f = |x: Option<f64>| x.map_or("never".into(), |v| format!("{v:.4}"));
+        for (name, s, events) in &summaries {
+            println!(
+                "{:<9} {:>10} {:>10} {:>10} {:>10.2} {:>10.2} {:>8.2} {:>6}",
+                name,
+                f(s.t_band),
+                f(s.t_locked),
+                f(s.t_closed),
+                s.wrong_way,
+                s.align_excursion,
+                s.i_peak,
+                s.faults
+            );
+            for (t, e) in events {
+                println!("          t = {t:.4} s: {e}");
             }
         }
     }

@@ -14,10 +14,12 @@
 //! validates a new configuration and replaces the coefficients, never the state.
 
 use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
-use super::frames::{clarke, inv_park, park, AlphaBeta, CosSin, Dq};
+use super::frames::{clarke, inv_park, park, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{DriveParams, ObserverKind, ParamError};
+use super::params::{DriveParams, ObserverKind, ParamError, SpeedErrorUnit, StartupMode};
 use super::pll::{PllCoeffs, PllMode, PllState};
+pub use super::startup::StartupPhase;
+use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use core::fmt;
 
 /// Inputs of one sample.
@@ -82,18 +84,6 @@ impl DriveInputs {
     }
 }
 
-/// Phase of the start-up sequence (the `startup_phase` output).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum StartupPhase {
-    /// Disabled: zero voltage, everything held in reset.
-    #[default]
-    Stopped = 0,
-    Align = 1,
-    OpenLoop = 2,
-    Handover = 3,
-    ClosedLoop = 4,
-}
-
 /// Everything the drive reports after a sample (SPEC §3 outputs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveOutputs {
@@ -118,6 +108,8 @@ pub struct DriveOutputs {
     /// The estimate passed the lock check.
     pub observer_locked: bool,
     pub startup_phase: StartupPhase,
+    /// A supervision fault detected in this sample (loss of lock, stall, failed start).
+    pub event: Option<FaultEvent>,
 }
 
 impl Default for DriveOutputs {
@@ -134,6 +126,7 @@ impl Default for DriveOutputs {
             i_dq_ref: Dq::default(),
             observer_locked: false,
             startup_phase: StartupPhase::Stopped,
+            event: None,
         }
     }
 }
@@ -151,6 +144,8 @@ pub struct DriveState {
     pub u_applied: AlphaBeta,
     /// Consecutive samples for which the lock check passed.
     pub lock_count: u32,
+    /// Start-up sequencer (if_ramp) and supervision.
+    pub startup: StartupState,
     /// Outputs of the last sample.
     pub out: DriveOutputs,
 }
@@ -160,6 +155,16 @@ impl DriveState {
     fn hold_in_reset(&mut self) {
         *self = Self {
             k: self.k,
+            ..Self::default()
+        };
+    }
+
+    /// Observer, PLL, controllers and lock back to their initial state; the sample counter and
+    /// the start-up sequencer are kept.
+    fn reset_estimator(&mut self) {
+        *self = Self {
+            k: self.k,
+            startup: self.startup,
             ..Self::default()
         };
     }
@@ -173,6 +178,7 @@ struct Coeffs {
     p: f64,
     /// Samples the lock check must pass before `observer_locked` is set (1 ms worth).
     lock_samples: u32,
+    startup: StartupCoeffs,
 }
 
 impl Coeffs {
@@ -193,6 +199,7 @@ impl Coeffs {
             },
             p: p.motor.pole_pairs as f64,
             lock_samples: ((1e-3 / t_s).ceil() as u32).max(1),
+            startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
         }
     }
 }
@@ -266,49 +273,124 @@ impl Drive {
             return Ok(&st.out);
         }
 
-        // 1. measurement in the estimated frame at t_k
+        // 0. start-up sequencer: what the current control does in this sample
+        let if_ramp = prm.startup.mode == StartupMode::IfRamp;
+        let cmd = if if_ramp {
+            c.startup.pre(&mut st.startup, inp.speed_ref)
+        } else {
+            Command::Closed
+        };
+        if cmd == Command::Off {
+            st.reset_estimator();
+            st.k += 1;
+            st.out = DriveOutputs {
+                startup_phase: st.startup.phase,
+                ..DriveOutputs::default()
+            };
+            return Ok(&st.out);
+        }
+
+        // 1. measurement at t_k
         let i_ab = clarke(inp.i_abc);
         let theta_k = st.pll.theta;
         let omega_k = st.pll.omega;
-        let cs_k = CosSin::of(theta_k);
-        let i_dq = park(i_ab, cs_k);
         let e_hat_k = st.observer.e_hat;
-
-        // 2. control: speed PI → i_q*, current PI → u_dq*, inverse Park, SVPWM
-        let i_q_ref = speed_pi(
-            &prm.speed,
-            &mut st.speed_pi,
-            inp.speed_ref,
-            omega_k,
-            c.p,
-            t_s,
-        );
-        let i_ref = Dq::new(0.0, i_q_ref);
-        let ff = if prm.current.emf_feedforward {
-            let e_dq = park(e_hat_k, cs_k);
-            let w_l = omega_k * prm.motor.l_s;
-            Dq::new(e_dq.d - w_l * i_dq.q, e_dq.q + w_l * i_dq.d)
-        } else {
-            Dq::default()
-        };
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
         } else {
             f64::INFINITY
         };
-        let u_dq = current_pi(
-            &prm.current,
-            &mut st.current_pi,
-            i_ref,
-            i_dq,
-            ff,
-            u_max,
-            t_s,
-        );
+        let mut saturated = false;
+        let mut speed_err = 0.0;
+
+        // 2. control in the frame of the command → u_dq*, then inverse Park at the angle of the
+        //    interval the command is applied in
+        let (theta_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
+            Command::Align { theta, i: i_mag }
+            | Command::OpenLoop {
+                theta, i: i_mag, ..
+            } => {
+                let omega = match cmd {
+                    Command::OpenLoop { omega, .. } => omega,
+                    _ => 0.0,
+                };
+                let i_dq = park(i_ab, CosSin::of(theta));
+                let i_ref = Dq::new(i_mag, 0.0);
+                let u = open_loop_voltage(prm, i_ref, i_dq, omega, u_max);
+                (theta, omega, i_dq, i_ref, u)
+            }
+            Command::Handover { .. } | Command::Closed => {
+                let cs_k = CosSin::of(theta_k);
+                let i_dq = park(i_ab, cs_k);
+                let ff = if prm.current.emf_feedforward {
+                    let e_dq = park(e_hat_k, cs_k);
+                    let w_l = omega_k * prm.motor.l_s;
+                    Dq::new(e_dq.d - w_l * i_dq.q, e_dq.q + w_l * i_dq.d)
+                } else {
+                    Dq::default()
+                };
+                let (speed_ref, i_d_ref) = match cmd {
+                    Command::Handover {
+                        blend,
+                        speed_ref,
+                        first,
+                    } => {
+                        if first {
+                            // bumpless: the open-loop current reference and voltage of this
+                            // sample, expressed in the estimated frame, become the initial
+                            // references and the controllers' integrators
+                            let su = &mut st.startup;
+                            let cs_f = CosSin::of(su.theta_f);
+                            let i_f = park(i_ab, cs_f);
+                            let u_f = open_loop_voltage(
+                                prm,
+                                Dq::new(su.i_ol, 0.0),
+                                i_f,
+                                su.omega_f,
+                                u_max,
+                            );
+                            let delta = CosSin::of(su.theta_f - theta_k);
+                            let rot = |v: Dq| {
+                                let r = inv_park(v, delta);
+                                Dq::new(r.alpha, r.beta)
+                            };
+                            let i0 = rot(Dq::new(su.i_ol, 0.0));
+                            let u0 = rot(u_f);
+                            su.i_d0 = i0.d;
+                            let kp = prm.current.kp;
+                            st.current_pi.integral = Dq::new(
+                                u0.d - kp * (i0.d - i_dq.d) - ff.d,
+                                u0.q - kp * (i0.q - i_dq.q) - ff.q,
+                            );
+                            let x1 = speed_error(prm, speed_ref, omega_k, c.p);
+                            st.speed_pi.integral = i0.q - prm.speed.kp * x1;
+                        }
+                        (speed_ref, st.startup.i_d0 * blend)
+                    }
+                    _ => (inp.speed_ref, 0.0),
+                };
+                let i_q_ref = speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s);
+                let x1 = speed_error(prm, speed_ref, omega_k, c.p);
+                saturated = i_q_ref.abs() >= prm.speed.i_max && i_q_ref * x1 > 0.0;
+                speed_err = x1.abs();
+                let i_ref = Dq::new(i_d_ref, i_q_ref);
+                let u = current_pi(
+                    &prm.current,
+                    &mut st.current_pi,
+                    i_ref,
+                    i_dq,
+                    ff,
+                    u_max,
+                    t_s,
+                );
+                (theta_k, omega_k, i_dq, i_ref, u)
+            }
+            Command::Off => unreachable!("handled above"),
+        };
         let cs_inv = if prm.control.delay_comp {
-            CosSin::of(theta_k + omega_k * (0.5 + prm.control.n_delay) * t_s)
+            CosSin::of(theta_c + omega_c * (0.5 + prm.control.n_delay) * t_s)
         } else {
-            cs_k
+            CosSin::of(theta_c)
         };
         let u_cmd = inv_park(u_dq, cs_inv);
         let (u_abc, duty) = svpwm(u_cmd, inp.u_dc);
@@ -332,13 +414,48 @@ impl Drive {
         let w_abs = st.pll.omega.abs();
         let e_expected = prm.motor.psi_f * w_abs;
         let e_mag = st.observer.e_hat.norm();
+        let angle_err = st.pll.eps.abs().min(1.0).asin().abs();
         let ok = w_abs >= s.lock_omega_min
             && (e_mag - e_expected).abs() <= s.lock_emf_tol * e_expected
-            && st.pll.eps.abs().min(1.0).asin().abs() <= s.lock_angle_tol;
+            && angle_err <= s.lock_angle_tol;
         st.lock_count = if ok {
             st.lock_count.saturating_add(1)
         } else {
             0
+        };
+        let mut locked = st.lock_count >= c.lock_samples;
+        let (phase, event) = if if_ramp {
+            let su = &st.startup;
+            // θ_f has advanced to t_k+1 like θ̂
+            let vs_forced = wrap_pi(st.pll.theta - su.theta_f);
+            if c.startup.reseed_pll(su, st.pll.sigma, vs_forced) {
+                st.pll.theta = su.theta_f;
+                st.pll.omega = su.omega_f;
+                st.pll.sigma = su.dir;
+                st.lock_count = 0;
+                locked = false;
+            }
+            let o = Observation {
+                sigma: st.pll.sigma,
+                angle_vs_forced: wrap_pi(st.pll.theta - st.startup.theta_f),
+                locked,
+                omega_hat: st.pll.omega,
+                e_mag,
+                angle_err,
+                speed_ref: inp.speed_ref,
+                saturated,
+                speed_err,
+            };
+            let phase = st.startup.phase;
+            let event = c.startup.post(&mut st.startup, &o);
+            if event.is_some() {
+                // restart or stop: the estimate is not trusted any more
+                st.reset_estimator();
+                locked = false;
+            }
+            (phase, event)
+        } else {
+            (StartupPhase::ClosedLoop, None)
         };
 
         st.k += 1;
@@ -352,10 +469,39 @@ impl Drive {
             e_ab_est: st.observer.e_hat,
             i_dq,
             i_dq_ref: i_ref,
-            observer_locked: st.lock_count >= c.lock_samples,
-            startup_phase: StartupPhase::ClosedLoop,
+            observer_locked: locked,
+            startup_phase: phase,
+            event,
         };
+        st.u_applied = u_cmd;
         Ok(&st.out)
+    }
+}
+
+/// Open-loop (align and I/f) voltage in the forced frame: u = R̂_s·i* + k_pc·(i* − i) + the
+/// expected back-EMF ψ̂_f·ω_f on the forced q axis + the ω_f·L̂_s cross-coupling. No integrator:
+/// k_pc acts as a virtual resistance, so a rotor that swings against the forced vector induces a
+/// current that damps it (a current-controlled I/f leaves the load-angle swing undamped).
+fn open_loop_voltage(prm: &DriveParams, i_ref: Dq, i: Dq, omega: f64, u_max: f64) -> Dq {
+    let kp = prm.current.kp;
+    let w_l = omega * prm.motor.l_s;
+    let u = Dq::new(
+        prm.motor.r_s * i_ref.d + kp * (i_ref.d - i.d) - w_l * i.q,
+        prm.motor.r_s * i_ref.q + kp * (i_ref.q - i.q) + w_l * i.d + prm.motor.psi_f * omega,
+    );
+    let m = u.norm();
+    if m > u_max {
+        Dq::new(u.d * u_max / m, u.q * u_max / m)
+    } else {
+        u
+    }
+}
+
+/// The speed PI's error x₁ in its unit (see `control::speed_pi`).
+fn speed_error(prm: &DriveParams, speed_ref: f64, omega_e_hat: f64, p: f64) -> f64 {
+    match prm.speed.error_unit {
+        SpeedErrorUnit::Mechanical => speed_ref - omega_e_hat / p,
+        SpeedErrorUnit::Electrical => p * speed_ref - omega_e_hat,
     }
 }
 

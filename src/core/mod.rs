@@ -7,7 +7,9 @@ pub mod observer;
 pub mod params;
 pub mod plant;
 pub mod pll;
+pub mod startup;
 
-pub use drive::{Drive, DriveInputs, DriveOutputs, DriveState, InputError, StartupPhase};
+pub use drive::{Drive, DriveInputs, DriveOutputs, DriveState, InputError};
 pub use params::*;
 pub use plant::{Plant, PlantParams, PlantState};
+pub use startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};

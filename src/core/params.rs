@@ -351,7 +351,20 @@ pub enum StartupMode {
     IfRamp = 2,
 }
 
-/// Start-up and lock supervision.
+/// What the drive does when it loses lock in closed loop, stalls, or a start fails (SPEC §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LossOfLockAction {
+    /// No supervision: the drive keeps running closed loop (the paper's behaviour).
+    Ignore = 1,
+    /// Re-enter the start-up sequence (align, I/f ramp, …), up to `max_restarts` times, then stop.
+    Restart = 2,
+    /// Zero voltage, latched until `enable` goes false; the FMU terminates (fmi2Discard).
+    Stop = 3,
+}
+
+/// Start-up sequence (mode `if_ramp`) and lock supervision.
+///
+/// Speeds are mechanical (rad/s) like `speed_ref`; the lock thresholds are electrical.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StartupParams {
     pub mode: StartupMode,
@@ -361,6 +374,31 @@ pub struct StartupParams {
     pub lock_emf_tol: f64,
     /// Lock check: allowed |PLL phase error| (rad).
     pub lock_angle_tol: f64,
+    /// Align: current magnitude (A) along the align axis (voltage-mode, damped by current_ctrl.kp).
+    pub align_current: f64,
+    /// Align: total time (s); the first third at −90° (in the start direction) from the final axis.
+    pub align_time: f64,
+    /// I/f: current magnitude (A) of the forced current vector.
+    pub ramp_current: f64,
+    /// I/f: time (s) of the raised-cosine speed ramp from 0 to the handover speed.
+    pub ramp_time: f64,
+    /// I/f: forced speed (rad/s mechanical) at which the convergence check runs (capped by
+    /// |speed_ref|).
+    pub handover_speed: f64,
+    /// Convergence check: |ω̂ − ω_f| ≤ band·|ω_f| (1).
+    pub check_band: f64,
+    /// Convergence check: time (s) of consecutive passes, N = check_time/T_s samples.
+    pub check_time: f64,
+    /// Convergence check: a start fails if it has not passed this long (s) after the ramp ended.
+    pub check_timeout: f64,
+    /// Handover: time (s) over which the open-loop d-current is blended out.
+    pub handover_time: f64,
+    /// Reaction to loss of lock, stall or a failed start.
+    pub on_loss_of_lock: LossOfLockAction,
+    /// Loss of lock / stall must persist this long (s) before the reaction.
+    pub fault_time: f64,
+    /// `restart` gives up and stops after this many restarts (reset by `enable` = false).
+    pub max_restarts: u32,
 }
 
 impl Default for StartupParams {
@@ -370,22 +408,45 @@ impl Default for StartupParams {
             lock_omega_min: 20.0,
             lock_emf_tol: 0.25,
             lock_angle_tol: 0.2,
+            align_current: 30.0,
+            align_time: 0.1,
+            ramp_current: 30.0,
+            ramp_time: 0.06,
+            // 150 r/min
+            handover_speed: 150.0 * core::f64::consts::TAU / 60.0,
+            check_band: 0.0625,
+            check_time: 0.01,
+            check_timeout: 0.1,
+            handover_time: 0.01,
+            on_loss_of_lock: LossOfLockAction::Ignore,
+            fault_time: 0.01,
+            max_restarts: 3,
         }
     }
 }
 
 impl StartupParams {
     pub fn validate(&self) -> Result<(), ParamError> {
-        if self.mode == StartupMode::IfRamp {
-            return Err(err(
-                "startup.mode",
-                self.mode as i32 as f64,
-                "direct (= 1): if_ramp is not implemented in this release",
-            ));
-        }
         non_negative("startup.lock_omega_min", self.lock_omega_min)?;
         positive("startup.lock_emf_tol", self.lock_emf_tol)?;
         positive("startup.lock_angle_tol", self.lock_angle_tol)?;
+        non_negative("startup.align_current", self.align_current)?;
+        in_range("startup.align_time", self.align_time, 0.0, 10.0)?;
+        positive("startup.ramp_current", self.ramp_current)?;
+        in_range("startup.ramp_time", self.ramp_time, 0.0, 100.0)?;
+        positive("startup.handover_speed", self.handover_speed)?;
+        in_range("startup.check_band", self.check_band, 1e-6, 0.5)?;
+        in_range("startup.check_time", self.check_time, 0.0, 10.0)?;
+        in_range("startup.check_timeout", self.check_timeout, 0.0, 100.0)?;
+        in_range("startup.handover_time", self.handover_time, 0.0, 10.0)?;
+        in_range("startup.fault_time", self.fault_time, 0.0, 10.0)?;
+        if self.max_restarts > 1000 {
+            return Err(err(
+                "startup.max_restarts",
+                self.max_restarts as f64,
+                "an integer in [0, 1000]",
+            ));
+        }
         Ok(())
     }
 }
@@ -412,6 +473,19 @@ impl DriveParams {
         self.speed.validate()?;
         self.control.validate()?;
         self.startup.validate()?;
+        // The start-up currents must respect the drive's current limit.
+        for (name, v) in [
+            ("startup.align_current", self.startup.align_current),
+            ("startup.ramp_current", self.startup.ramp_current),
+        ] {
+            if v > self.speed.i_max {
+                return Err(err(
+                    name,
+                    v,
+                    format!("<= speed_ctrl.i_max = {}", self.speed.i_max),
+                ));
+            }
+        }
         Ok(())
     }
 
@@ -427,6 +501,9 @@ impl DriveParams {
         p.pll.lambda0 = 2500.0;
         p.pll.lambda_min = 100.0;
         p.pll.midpoint = true;
+        // Industrial start for an unknown rotor angle (docs/tuning.md, S8).
+        p.startup.mode = StartupMode::IfRamp;
+        p.startup.on_loss_of_lock = LossOfLockAction::Restart;
         p
     }
 }
@@ -460,6 +537,9 @@ mod tests {
             (|p| p.motor.psi_f = f64::INFINITY, "motor.psi_f"),
             (|p| p.speed.kp = -0.5, "speed_ctrl.kp"),
             (|p| p.pll.lambda_min = 1e6, "pll.lambda_min"),
+            (|p| p.startup.ramp_current = 150.0, "startup.ramp_current"),
+            (|p| p.startup.check_band = 0.0, "startup.check_band"),
+            (|p| p.startup.ramp_time = -1.0, "startup.ramp_time"),
         ];
         for (mutate, name) in cases {
             let mut p = DriveParams::default();

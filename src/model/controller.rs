@@ -1,10 +1,10 @@
 //! IfsmoController: the variable table (SPEC §3) and the model behind it (timing of SPEC §5).
 
 use super::var::{Causality, EnumType, Var, VarType, Variability};
-use super::{Model, ModelInfo, StepError};
+use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::core::{
-    Drive, DriveInputs, DriveParams, DriveState, FsmoSwitch, ObserverKind, PllShaping,
-    SpeedErrorUnit, StartupMode,
+    Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, LossOfLockAction,
+    ObserverKind, PllShaping, SpeedErrorUnit, StartupMode, StartupPhase,
 };
 
 pub static OBSERVER_KIND: EnumType = EnumType {
@@ -41,7 +41,7 @@ pub static STARTUP_MODE: EnumType = EnumType {
         (
             "if_ramp",
             2,
-            "align, I/f ramp, convergence check, handover (not yet implemented)",
+            "align, I/f ramp, convergence check, blended handover (unknown initial angle)",
         ),
     ],
 };
@@ -87,6 +87,33 @@ pub static STARTUP_PHASE: EnumType = EnumType {
         ("open_loop", 2, "open-loop I/f ramp"),
         ("handover", 3, "blend to closed loop"),
         ("closed_loop", 4, "sensorless closed loop"),
+        (
+            "fault",
+            5,
+            "stopped after loss of lock, stall or failed start: zero voltage until enable = false",
+        ),
+    ],
+};
+
+pub static LOSS_OF_LOCK: EnumType = EnumType {
+    name: "LossOfLockAction",
+    description: "reaction to loss of lock, stall or a failed start",
+    items: &[
+        (
+            "ignore",
+            1,
+            "no supervision: keep running closed loop (the paper's behaviour)",
+        ),
+        (
+            "restart",
+            2,
+            "log a warning and re-enter the start-up sequence; stop after startup.max_restarts",
+        ),
+        (
+            "stop",
+            3,
+            "log a warning, zero voltage, and end the simulation (fmi2Discard, Terminated = true)",
+        ),
     ],
 };
 
@@ -100,6 +127,8 @@ pub struct Controller {
     pub drive: Drive,
     /// Communication point of the first step (t_start).
     pub t_start: f64,
+    /// Log messages raised by the last step (drained by the FMI glue).
+    pub events: Vec<ModelEvent>,
 }
 
 impl Default for Controller {
@@ -110,6 +139,7 @@ impl Default for Controller {
             inputs: DriveInputs::default(),
             drive: Drive::new(params).expect("defaults are valid"),
             t_start: 0.0,
+            events: Vec::new(),
         }
     }
 }
@@ -144,6 +174,13 @@ fn error_unit(v: f64) -> SpeedErrorUnit {
         SpeedErrorUnit::Electrical
     } else {
         SpeedErrorUnit::Mechanical
+    }
+}
+fn loss_of_lock(v: f64) -> LossOfLockAction {
+    match v as i32 {
+        2 => LossOfLockAction::Restart,
+        3 => LossOfLockAction::Stop,
+        _ => LossOfLockAction::Ignore,
     }
 }
 fn startup_mode(v: f64) -> StartupMode {
@@ -387,6 +424,42 @@ pub static VARS: &[Var<Controller>] = &[
         |p| p.startup.lock_emf_tol, |p, v| p.startup.lock_emf_tol = v),
     param!(163, "startup.lock_angle_tol", REAL, Tunable, Some("rad"), DEG, Some(1e-6), Some(1.6),
         "lock check: allowed PLL phase error", |p| p.startup.lock_angle_tol, |p, v| p.startup.lock_angle_tol = v),
+    param!(164, "startup.align_current", REAL, Tunable, Some("A"), None, Some(0.0), Some(1e5),
+        "if_ramp align: current magnitude along the align axis (voltage mode, damped by current_ctrl.kp as a virtual resistance; <= speed_ctrl.i_max)",
+        |p| p.startup.align_current, |p, v| p.startup.align_current = v),
+    param!(165, "startup.align_time", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(10.0),
+        "if_ramp align: total time (first third 90 deg behind the final axis)",
+        |p| p.startup.align_time, |p, v| p.startup.align_time = v),
+    param!(166, "startup.ramp_current", REAL, Tunable, Some("A"), None, Some(1e-6), Some(1e5),
+        "if_ramp I/f: magnitude of the forced current vector (<= speed_ctrl.i_max)",
+        |p| p.startup.ramp_current, |p, v| p.startup.ramp_current = v),
+    param!(167, "startup.ramp_time", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(100.0),
+        "if_ramp I/f: time of the raised-cosine speed ramp from 0 to the handover speed",
+        |p| p.startup.ramp_time, |p, v| p.startup.ramp_time = v),
+    param!(168, "startup.handover_speed", REAL, Tunable, Some("rad/s"), RPM, Some(1e-6), Some(1e5),
+        "if_ramp: mechanical forced speed at which the convergence check runs (capped by |speed_ref|)",
+        |p| p.startup.handover_speed, |p, v| p.startup.handover_speed = v),
+    param!(169, "startup.check_band", REAL, Tunable, Some("1"), None, Some(1e-6), Some(0.5),
+        "convergence check: |omega_est - omega_forced| <= band*|omega_forced| (MCSDK: 1/16)",
+        |p| p.startup.check_band, |p, v| p.startup.check_band = v),
+    param!(170, "startup.check_time", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(10.0),
+        "convergence check: time of consecutive passes before the handover (N = check_time/Ts)",
+        |p| p.startup.check_time, |p, v| p.startup.check_time = v),
+    param!(171, "startup.check_timeout", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(100.0),
+        "convergence check: a start fails if it has not passed this long after the ramp",
+        |p| p.startup.check_timeout, |p, v| p.startup.check_timeout = v),
+    param!(172, "startup.handover_time", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(10.0),
+        "handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)",
+        |p| p.startup.handover_time, |p, v| p.startup.handover_time = v),
+    param!(173, "startup.on_loss_of_lock", VarType::Enumeration(&LOSS_OF_LOCK), Tunable, None, None, None, None,
+        "reaction to loss of lock, stall or failed start: ignore, restart or stop",
+        |p| p.startup.on_loss_of_lock as i32 as f64, |p, v| p.startup.on_loss_of_lock = loss_of_lock(v)),
+    param!(174, "startup.fault_time", REAL, Tunable, Some("s"), Some("ms"), Some(0.0), Some(10.0),
+        "loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long",
+        |p| p.startup.fault_time, |p, v| p.startup.fault_time = v),
+    param!(175, "startup.max_restarts", INT, Tunable, None, None, Some(0.0), Some(1000.0),
+        "on_loss_of_lock = restart: stop after this many restarts (counted from enable)",
+        |p| p.startup.max_restarts as f64, |p, v| p.startup.max_restarts = v as u32),
 ];
 
 impl Controller {
@@ -446,12 +519,49 @@ impl Model for Controller {
         // Sample instants strictly before t+h; a relative 1e-6 of T_s absorbs rounding of t+h.
         let target = (x - 1e-6).ceil().max(0.0) as u64;
         let done = self.drive.samples();
-        for _ in done..target {
-            self.drive
+        for k in done..target {
+            let before = self.drive.outputs().startup_phase;
+            let out = *self
+                .drive
                 .step(&self.inputs)
                 .map_err(|e| StepError::Error(e.to_string()))?;
+            let t_k = self.t_start + (k + 1) as f64 * t_s;
+            if let Some(ev) = out.event {
+                let text = format!("sample time {t_k:.6} s: {ev}");
+                self.events.push(ModelEvent {
+                    warning: true,
+                    category: "logController",
+                    text: text.clone(),
+                });
+                if ev.action == FaultAction::Stop {
+                    return Err(StepError::Terminate(text));
+                }
+            } else if out.startup_phase != before && self.events.len() < 64 {
+                let name = |p: StartupPhase| {
+                    STARTUP_PHASE
+                        .items
+                        .iter()
+                        .find(|i| i.1 == p as i32)
+                        .map_or("?", |i| i.0)
+                };
+                self.events.push(ModelEvent {
+                    warning: false,
+                    category: "logController",
+                    text: format!(
+                        "sample time {t_k:.6} s: start-up phase {} -> {}",
+                        name(before),
+                        name(out.startup_phase)
+                    ),
+                });
+            }
         }
         Ok(())
+    }
+
+    fn drain_events(&mut self, sink: &mut dyn FnMut(ModelEvent)) {
+        for e in self.events.drain(..) {
+            sink(e);
+        }
     }
 
     fn save_state(&self, w: &mut Vec<u8>) {

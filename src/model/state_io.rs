@@ -1,7 +1,7 @@
 //! Explicit little-endian byte format for the dynamic state of the models (FMU state
 //! serialisation). Never a memory copy of Rust structs: every field is written by name.
 
-use crate::core::{DriveState, StartupPhase};
+use crate::core::{DriveState, FaultEvent, StartupPhase};
 
 /// Cursor over a byte buffer; every read checks the length.
 pub struct Reader<'a> {
@@ -80,6 +80,19 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
     f(&mut s.current_pi.integral.q);
     f(&mut s.u_applied.alpha);
     f(&mut s.u_applied.beta);
+    let su = &mut s.startup;
+    for x in [
+        &mut su.dir,
+        &mut su.theta_f,
+        &mut su.omega_f,
+        &mut su.omega_ramp,
+        &mut su.i_ol,
+        &mut su.i_d0,
+        &mut su.speed_hold,
+        &mut su.stall_err0,
+    ] {
+        f(x);
+    }
     let out = &mut s.out;
     for x in out.u_abc.iter_mut().chain(out.duty.iter_mut()) {
         f(x);
@@ -107,6 +120,13 @@ pub fn put_drive_state(w: &mut Vec<u8>, s: &DriveState) {
     w.extend_from_slice(&s.lock_count.to_le_bytes());
     w.extend_from_slice(&(s.out.observer_locked as u32).to_le_bytes());
     w.extend_from_slice(&(s.out.startup_phase as u32).to_le_bytes());
+    w.extend_from_slice(&FaultEvent::code(&s.out.event).to_le_bytes());
+    let su = &s.startup;
+    w.extend_from_slice(&(su.phase as u32).to_le_bytes());
+    w.extend_from_slice(&su.n.to_le_bytes());
+    for x in [su.pass, su.bad_lock, su.bad_stall, su.restarts] {
+        w.extend_from_slice(&x.to_le_bytes());
+    }
     f64_fields(&mut s, &mut |x| w.extend_from_slice(&x.to_le_bytes()));
 }
 
@@ -125,14 +145,19 @@ pub fn get_drive_state(r: &mut Reader) -> Result<DriveState, String> {
             ))
         }
     };
-    s.out.startup_phase = match r.u32()? {
-        0 => StartupPhase::Stopped,
-        1 => StartupPhase::Align,
-        2 => StartupPhase::OpenLoop,
-        3 => StartupPhase::Handover,
-        4 => StartupPhase::ClosedLoop,
-        x => return Err(format!("serialized state: startup_phase = {x} is unknown")),
+    let phase = |x: u32| {
+        StartupPhase::from_code(x)
+            .ok_or_else(|| format!("serialized state: startup_phase = {x} is unknown"))
     };
+    s.out.startup_phase = phase(r.u32()?)?;
+    // the event's figures are for the log only; kind and action are kept
+    s.out.event = FaultEvent::from_code(r.u32()?)?;
+    s.startup.phase = phase(r.u32()?)?;
+    s.startup.n = r.u64()?;
+    s.startup.pass = r.u32()?;
+    s.startup.bad_lock = r.u32()?;
+    s.startup.bad_stall = r.u32()?;
+    s.startup.restarts = r.u32()?;
     let mut err = None;
     f64_fields(&mut s, &mut |x| match r.f64() {
         Ok(v) => *x = v,

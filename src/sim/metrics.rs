@@ -161,6 +161,65 @@ impl Metrics {
     }
 }
 
+/// Start-up figures of a run from standstill (S8), all on the plant's true speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartupSummary {
+    /// Time (s) from which |n − n*| ≤ 2 % of |n*| holds to the end; None if never.
+    pub t_band: Option<f64>,
+    /// Time (s) from which `observer_locked` holds to the end; None if not locked at the end.
+    pub t_locked: Option<f64>,
+    /// Time (s) the closed loop was entered (last time), None if never.
+    pub t_closed: Option<f64>,
+    /// Most negative dir·n (r/min) after the align phase (0 if never against the command).
+    pub wrong_way: f64,
+    /// Most negative dir·n (r/min) during the align phase (the rotor turning into the align axis).
+    pub align_excursion: f64,
+    /// Largest phase-current magnitude (A).
+    pub i_peak: f64,
+    /// Supervision faults.
+    pub faults: usize,
+}
+
+impl StartupSummary {
+    pub fn compute(tr: &Trace) -> Self {
+        use crate::core::StartupPhase as P;
+        let n_ref = *tr.n_ref.last().expect("non-empty trace");
+        let dir = n_ref.signum();
+        let band = BAND * n_ref.abs();
+        let last_out = (0..tr.n.len())
+            .rev()
+            .find(|&k| (tr.n[k] - n_ref).abs() > band);
+        let after = |last: Option<usize>| match last {
+            None => Some(tr.t[0]),
+            Some(k) if k + 1 < tr.t.len() => Some(tr.t[k + 1]),
+            Some(_) => None,
+        };
+        let last_unlocked = (0..tr.locked.len()).rev().find(|&k| !tr.locked[k]);
+        let t_closed = (1..tr.phase.len())
+            .rev()
+            .find(|&k| tr.phase[k] == P::ClosedLoop && tr.phase[k - 1] != P::ClosedLoop)
+            .map(|k| tr.t[k]);
+        let mut wrong_way = 0.0f64;
+        let mut align_excursion = 0.0f64;
+        for k in 0..tr.n.len() {
+            let v = (dir * tr.n[k]).min(0.0);
+            match tr.phase[k] {
+                P::Align | P::Stopped => align_excursion = align_excursion.min(v),
+                _ => wrong_way = wrong_way.min(v),
+            }
+        }
+        Self {
+            t_band: after(last_out),
+            t_locked: after(last_unlocked),
+            t_closed,
+            wrong_way,
+            align_excursion,
+            i_peak: tr.i_peak,
+            faults: tr.events.len(),
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -190,6 +249,7 @@ mod tests {
             tr.i_q_ref.push(0.0);
             tr.load.push(0.0);
             tr.locked.push(true);
+            tr.phase.push(crate::core::StartupPhase::ClosedLoop);
         }
         let m = Metrics::compute(&sc, &tr);
         let s = m.first();

@@ -8,13 +8,14 @@
 pub mod metrics;
 pub mod scenario;
 
-pub use metrics::{Metrics, SegmentMetrics};
+pub use metrics::{Metrics, SegmentMetrics, StartupSummary};
 pub use scenario::{Event, Scenario};
 
 use crate::core::drive::{Drive, DriveInputs};
 use crate::core::frames::wrap_pi;
 use crate::core::params::ParamError;
 use crate::core::plant::Plant;
+use crate::core::startup::{FaultEvent, StartupPhase};
 use core::f64::consts::TAU;
 
 /// rad/s → r/min.
@@ -45,6 +46,10 @@ pub struct Trace {
     pub load: Vec<f64>,
     /// Lock flag.
     pub locked: Vec<bool>,
+    /// Start-up phase.
+    pub phase: Vec<StartupPhase>,
+    /// Supervision faults (time of the sample, event).
+    pub events: Vec<(f64, FaultEvent)>,
     /// Largest phase current magnitude seen (A).
     pub i_peak: f64,
     /// Whether any NaN/Inf appeared.
@@ -67,6 +72,8 @@ impl Trace {
             i_q_ref: v(),
             load: v(),
             locked: Vec::with_capacity(n),
+            phase: Vec::with_capacity(n),
+            events: Vec::new(),
             i_peak: 0.0,
             non_finite: false,
         }
@@ -81,12 +88,12 @@ impl Trace {
     pub fn write_csv(&self, w: &mut impl std::io::Write, every: usize) -> std::io::Result<()> {
         writeln!(
             w,
-            "t,n_ref_rpm,n_rpm,n_est_rpm,theta_rad,theta_est_rad,angle_err_rad,e_alpha_est,e_beta_est,i_q,i_q_ref,load_torque,observer_locked"
+            "t,n_ref_rpm,n_rpm,n_est_rpm,theta_rad,theta_est_rad,angle_err_rad,e_alpha_est,e_beta_est,i_q,i_q_ref,load_torque,observer_locked,startup_phase"
         )?;
         for k in (0..self.t.len()).step_by(every.max(1)) {
             writeln!(
                 w,
-                "{:.7},{:.6},{:.6},{:.6},{:.6},{:.6},{:.7},{:.5},{:.5},{:.5},{:.5},{:.4},{}",
+                "{:.7},{:.6},{:.6},{:.6},{:.6},{:.6},{:.7},{:.5},{:.5},{:.5},{:.5},{:.4},{},{}",
                 self.t[k],
                 self.n_ref[k],
                 self.n[k],
@@ -99,7 +106,8 @@ impl Trace {
                 self.i_q[k],
                 self.i_q_ref[k],
                 self.load[k],
-                self.locked[k] as u8
+                self.locked[k] as u8,
+                self.phase[k] as u8
             )?;
         }
         Ok(())
@@ -142,6 +150,10 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
         tr.i_q_ref.push(out.i_dq_ref.q);
         tr.load.push(load);
         tr.locked.push(out.observer_locked);
+        tr.phase.push(out.startup_phase);
+        if let Some(e) = out.event {
+            tr.events.push(((k + 1) as f64 * t_s, e));
+        }
         tr.i_peak = tr.i_peak.max(ps.i_ab.norm());
         if !(ps.omega_m.is_finite() && out.theta_est.is_finite() && out.u_ab.is_finite()) {
             tr.non_finite = true;

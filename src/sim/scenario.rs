@@ -31,8 +31,20 @@ pub struct Scenario {
 
 /// The scenario names [`Scenario::named`] knows.
 pub const NAMES: &[&str] = &[
-    "S1", "S2", "S3", "S4", "S5", "S5r", "S6a", "S6b", "S6c", "S6d", "S7a", "S7b",
+    "S1", "S2", "S3", "S4", "S5", "S5r", "S6a", "S6b", "S6c", "S6d", "S7a", "S7b", "S8", "S9",
+    "S9s", "S10",
 ];
+
+/// Initial rotor angles (electrical, degrees) of the S8 family: 8 around the circle, offset
+/// from the align axes so that none sits exactly on an equilibrium (those are listed too).
+pub const S8_ANGLES_DEG: &[f64] = &[
+    0.0, 22.5, 67.5, 90.0, 112.5, 157.5, 180.0, 202.5, 247.5, 270.0, 292.5, 337.5,
+];
+
+/// Torque limit of the digital-10k profile (N·m): 1.5·p·ψ_f·i_max.
+pub fn torque_limit(d: &DriveParams) -> f64 {
+    1.5 * d.motor.pole_pairs as f64 * d.motor.psi_f * d.speed.i_max
+}
 
 impl Scenario {
     /// Speed reference (r/min) and load (N·m) at time `t`.
@@ -136,16 +148,65 @@ impl Scenario {
                 let n = if name == "S7a" { 1000.0 } else { 100.0 };
                 let mut s = Self::base(
                     name,
-                    &format!("digital-10k profile (T_s = 100 us): 0 -> {n} r/min"),
-                    0.2,
+                    &format!("digital-10k profile (T_s = 100 us, if_ramp): 0 -> {n} r/min"),
+                    0.5,
                     vec![(0.0, Speed(n))],
                 );
                 s.drive = DriveParams::digital_10k();
+                s
+            }
+            "S8" => Self::s8(135.0, 1000.0),
+            "S9" | "S9s" => {
+                // stall: 1000 r/min, then a load 20 % above the torque limit
+                let mut s = Self::base(
+                    name,
+                    "digital-10k, if_ramp: 1000 r/min, load 1.2 x torque limit at 0.4 s (stall)",
+                    0.6,
+                    vec![(0.0, Speed(1000.0))],
+                );
+                s.drive = DriveParams::digital_10k();
+                if name == "S9s" {
+                    s.title = s
+                        .title
+                        .replace("(stall)", "(stall, on_loss_of_lock = stop)");
+                    s.drive.startup.on_loss_of_lock = crate::core::params::LossOfLockAction::Stop;
+                }
+                let tl = 1.2 * torque_limit(&s.drive);
+                s.events.push((0.4, Load(tl)));
+                s
+            }
+            "S10" => {
+                let mut s = Self::base(
+                    "S10",
+                    "digital-10k, if_ramp, rotor at 135 deg: +500 -> -500 -> +100 r/min (reversals through zero)",
+                    0.9,
+                    vec![(0.0, Speed(500.0)), (0.4, Speed(-500.0)), (0.65, Speed(100.0))],
+                );
+                s.drive = DriveParams::digital_10k();
+                s.plant.theta0 = 135f64.to_radians();
                 s
             }
             _ => return None,
         };
         s.drive.observer.kind = kind;
         Some(s)
+    }
+
+    /// S8: digital-10k with if_ramp, rotor at rest at `theta0_deg` (electrical degrees), start
+    /// to `n_ref` r/min.
+    pub fn s8(theta0_deg: f64, n_ref: f64) -> Self {
+        let mut s = Self::base(
+            &format!(
+                "S8{}{:03.0}",
+                if n_ref < 0.0 { "-" } else { "+" },
+                theta0_deg
+            ),
+            &format!("digital-10k, if_ramp: rotor at {theta0_deg} deg, 0 -> {n_ref} r/min"),
+            0.6,
+            vec![(0.0, Event::Speed(n_ref))],
+        );
+        s.drive = DriveParams::digital_10k();
+        s.plant.theta0 = theta0_deg.to_radians();
+        s
     }
 }

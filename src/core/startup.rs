@@ -1,0 +1,590 @@
+//! Start-up sequencer (`startup.mode = if_ramp`, SPEC §2) and closed-loop supervision.
+//!
+//! Phases (the `startup_phase` output):
+//!
+//! * **Stopped**: zero voltage until the speed reference is non-zero (its sign is the direction
+//!   of the start).
+//! * **Align** (`align_time`): a current vector of `align_current` is imposed at a fixed angle in
+//!   *voltage mode with a virtual resistance*: u = R̂_s·i* + k_pc·(i* − i), no integrator. A
+//!   current-controlled align would leave the rotor an undamped pendulum (the current loop
+//!   rejects the back-EMF that would otherwise damp it); here the EMF drives a current through
+//!   R_s + k_pc, which damps the swing (≈ 1.5·p²·ψ_f²/(R_s + k_pc) N·m·s/rad). The first third of
+//!   the time the vector sits at −90° from the final axis θ_a = 0 (in the start direction) with
+//!   its magnitude rising linearly over the first half of that stage; then it turns to θ_a over
+//!   half of the remaining time. Two axes 90° apart leave no initial rotor angle at the unstable
+//!   equilibrium of both.
+//! * **OpenLoop** (I/f): the current vector of `ramp_current` (PI current control in the forced
+//!   frame, i_q* = 0 there) rotates at the forced speed ω_f, which follows a raised-cosine ramp
+//!   from 0 to the target ω_t = dir·min(handover_speed, |speed_ref|)·p in `ramp_time` (zero
+//!   acceleration at both ends, so the rotor's load-angle swing is barely excited), then follows
+//!   changes of the target at the ramp's peak acceleration. Once the ramp has ended the
+//!   convergence check runs every sample: |ω̂ − ω_f| ≤ check_band·|ω_f|, ||ê| − ψ_f|ω̂|| ≤
+//!   lock_emf_tol·ψ_f|ω̂|, |asin ε| ≤ lock_angle_tol, σ = dir and |wrap(θ̂ − θ_f)| < 90°. (The
+//!   normalised PLL has a second stable equilibrium θ̂ = θ + π with σ = −sgn ω̂, which the align
+//!   swing can leave it in; while the estimate contradicts the forced vector by more than 90° or
+//!   σ ≠ dir the PLL is re-seeded from θ_f, ω_f.) N = check_time/T_s consecutive passes hand
+//!   over; no pass within `check_timeout` is a failed start. The check runs only when
+//!   |ω_t| ≥ 2·lock_omega_min; below that the drive stays in I/f (nothing to observe).
+//! * **Handover** (`handover_time`): from its first sample the control frame is the estimated
+//!   one. The open-loop current vector I·(cos δ, sin δ), δ = θ_f − θ̂, is expressed in that frame,
+//!   the current-PI integrators are rotated by δ (and the feed-forward subtracted), and the speed
+//!   PI integrator is preset so that i_q* = I·sin δ: the physical current and voltage vectors are
+//!   continuous (no torque step). i_d* = I·cos δ is then blended linearly to 0 while the speed
+//!   PI holds the forced speed: the angle difference between the forced and the estimated frame
+//!   is removed gradually.
+//! * **ClosedLoop**: the sensorless drive; the speed PI follows `speed_ref`.
+//! * **Fault**: zero voltage, latched until `enable` goes false.
+//!
+//! Supervision in closed loop (and handover), unless `on_loss_of_lock = ignore`:
+//! * loss of lock: `observer_locked` false for `fault_time` while |ω*_e| ≥ 2·lock_omega_min;
+//! * stall: the speed PI saturated at ±i_max for `fault_time` with a speed error that has not
+//!   decreased since saturation began (a load above the torque limit, a blocked rotor).
+//!
+//! Either fault, and a failed start, raises a [`FaultEvent`] and is handled as configured:
+//! restart (back to Align, estimator reset; after `max_restarts` restarts: stop) or stop.
+
+use super::frames::wrap_2pi;
+use super::params::{LossOfLockAction, StartupParams};
+use core::f64::consts::{FRAC_PI_2, PI};
+
+/// Phase of the start-up sequence (the `startup_phase` output).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum StartupPhase {
+    /// Zero voltage: disabled, or waiting for a speed reference (if_ramp).
+    #[default]
+    Stopped = 0,
+    Align = 1,
+    OpenLoop = 2,
+    Handover = 3,
+    ClosedLoop = 4,
+    /// Stopped after a fault (zero voltage) until `enable` goes false.
+    Fault = 5,
+}
+
+impl StartupPhase {
+    pub fn from_code(x: u32) -> Option<Self> {
+        Some(match x {
+            0 => Self::Stopped,
+            1 => Self::Align,
+            2 => Self::OpenLoop,
+            3 => Self::Handover,
+            4 => Self::ClosedLoop,
+            5 => Self::Fault,
+            _ => return None,
+        })
+    }
+}
+
+/// What went wrong.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultKind {
+    /// `observer_locked` false for `fault_time` in closed loop.
+    LossOfLock = 1,
+    /// Speed PI saturated with a speed error that does not decrease (load above the limit).
+    Stall = 2,
+    /// The convergence check did not pass within `check_timeout`.
+    FailedStart = 3,
+}
+
+/// What the drive did about it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FaultAction {
+    Restart = 1,
+    Stop = 2,
+}
+
+/// A supervision event of one sample (reported through the FMU log).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FaultEvent {
+    pub kind: FaultKind,
+    pub action: FaultAction,
+    /// Restarts done so far, this one included.
+    pub restarts: u32,
+    /// Estimated mechanical speed (rad/s) and reference (rad/s) when it was detected.
+    pub speed_est: f64,
+    pub speed_ref: f64,
+}
+
+impl FaultEvent {
+    /// Compact code for the state serialisation: 0 = none.
+    pub fn code(e: &Option<Self>) -> u32 {
+        e.map_or(0, |e| e.kind as u32 * 16 + e.action as u32)
+    }
+
+    pub fn from_code(x: u32) -> Result<Option<Self>, String> {
+        if x == 0 {
+            return Ok(None);
+        }
+        let kind = match x / 16 {
+            1 => FaultKind::LossOfLock,
+            2 => FaultKind::Stall,
+            3 => FaultKind::FailedStart,
+            _ => return Err(format!("serialized state: fault event {x} is unknown")),
+        };
+        let action = match x % 16 {
+            1 => FaultAction::Restart,
+            2 => FaultAction::Stop,
+            _ => return Err(format!("serialized state: fault event {x} is unknown")),
+        };
+        Ok(Some(Self {
+            kind,
+            action,
+            restarts: 0,
+            speed_est: 0.0,
+            speed_ref: 0.0,
+        }))
+    }
+}
+
+impl core::fmt::Display for FaultEvent {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let rpm = 60.0 / core::f64::consts::TAU;
+        let what = match self.kind {
+            FaultKind::LossOfLock => "loss of lock: the speed/angle estimate is no longer trustworthy (EMF inconsistent with the speed or PLL error large)",
+            FaultKind::Stall => "stall: speed controller saturated at speed_ctrl.i_max and the speed error is not decreasing (load above the torque limit?)",
+            FaultKind::FailedStart => "failed start: the observer did not pass the convergence check within startup.check_timeout",
+        };
+        write!(
+            f,
+            "{what}; speed_est = {:.1} r/min, speed_ref = {:.1} r/min; ",
+            self.speed_est * rpm,
+            self.speed_ref * rpm
+        )?;
+        match self.action {
+            FaultAction::Restart => write!(
+                f,
+                "re-entering the start-up sequence (restart {})",
+                self.restarts
+            ),
+            FaultAction::Stop => write!(f, "stopping: zero voltage until enable = false"),
+        }
+    }
+}
+
+/// State of the sequencer (plain data).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StartupState {
+    pub phase: StartupPhase,
+    /// Samples since the phase was entered.
+    pub n: u64,
+    /// Direction of the start, ±1.
+    pub dir: f64,
+    /// Forced angle θ_f (rad, electrical) and forced speed ω_f (rad/s, electrical).
+    pub theta_f: f64,
+    pub omega_f: f64,
+    /// Forced speed at the end of the raised-cosine ramp (rad/s electrical, signed).
+    pub omega_ramp: f64,
+    /// Magnitude of the open-loop current vector of the last open-loop sample (A).
+    pub i_ol: f64,
+    /// d-current at the start of the handover, in the estimated frame (A).
+    pub i_d0: f64,
+    /// Speed reference held during the handover (rad/s mechanical).
+    pub speed_hold: f64,
+    /// Consecutive passes of the convergence check.
+    pub pass: u32,
+    /// Consecutive samples unlocked / saturated-and-not-recovering in closed loop.
+    pub bad_lock: u32,
+    pub bad_stall: u32,
+    /// |speed error| when the speed PI saturated.
+    pub stall_err0: f64,
+    /// Restarts since enable.
+    pub restarts: u32,
+}
+
+/// What the current control does in this sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// Zero voltage, estimator held in reset.
+    Off,
+    /// Voltage-mode align: current `i` (A) along the angle `theta` (rad).
+    Align { theta: f64, i: f64 },
+    /// I/f: PI current control of (i, 0) in the frame at `theta`, rotating at `omega` (rad/s).
+    OpenLoop { theta: f64, omega: f64, i: f64 },
+    /// Blend: i_d* = i_d0·`blend`, speed PI on `speed_ref` (rad/s mechanical); `first` on the
+    /// first handover sample (the drive presets the controllers then).
+    Handover {
+        blend: f64,
+        speed_ref: f64,
+        first: bool,
+    },
+    /// Sensorless closed loop on the user's speed reference.
+    Closed,
+}
+
+/// What supervision needs from one sample (after observer and PLL have advanced).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    /// `observer_locked` of this sample.
+    pub locked: bool,
+    /// Estimated electrical speed (rad/s).
+    pub omega_hat: f64,
+    /// |ê| (V).
+    pub e_mag: f64,
+    /// PLL phase error |asin ε| (rad).
+    pub angle_err: f64,
+    /// Speed reference (rad/s mechanical).
+    pub speed_ref: f64,
+    /// PLL direction σ (±1) and wrap(θ̂ − θ_f) (rad), for the open-loop check.
+    pub sigma: f64,
+    pub angle_vs_forced: f64,
+    /// Speed PI saturated at ±i_max in the direction of its error.
+    pub saturated: bool,
+    /// |speed error| of the speed PI (its unit).
+    pub speed_err: f64,
+}
+
+/// Per-sample constants of the sequencer.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StartupCoeffs {
+    pub params: StartupParams,
+    /// Pole pairs.
+    pub p: f64,
+    pub psi_f: f64,
+    pub t_s: f64,
+    n_align: u64,
+    n_align1: u64,
+    n_ramp: u64,
+    n_check: u32,
+    n_timeout: u64,
+    n_handover: u64,
+    n_fault: u32,
+}
+
+fn samples(t: f64, t_s: f64) -> u64 {
+    (t / t_s).round() as u64
+}
+
+impl StartupCoeffs {
+    pub fn new(params: &StartupParams, p: f64, psi_f: f64, t_s: f64) -> Self {
+        let n_align = samples(params.align_time, t_s);
+        Self {
+            params: *params,
+            p,
+            psi_f,
+            t_s,
+            n_align,
+            n_align1: n_align / 3,
+            n_ramp: samples(params.ramp_time, t_s),
+            n_check: samples(params.check_time, t_s).clamp(1, u32::MAX as u64) as u32,
+            n_timeout: samples(params.check_timeout, t_s),
+            n_handover: samples(params.handover_time, t_s),
+            n_fault: samples(params.fault_time, t_s).clamp(1, u32::MAX as u64) as u32,
+        }
+    }
+
+    fn enter(st: &mut StartupState, phase: StartupPhase) {
+        st.phase = phase;
+        st.n = 0;
+        st.pass = 0;
+        st.bad_lock = 0;
+        st.bad_stall = 0;
+    }
+
+    /// Target forced speed (rad/s electrical, signed) for the speed reference (rad/s mech).
+    fn target(&self, dir: f64, speed_ref: f64) -> f64 {
+        dir * self.params.handover_speed.min(speed_ref.abs()) * self.p
+    }
+
+    /// Whether the estimate can be checked at the forced speed `omega_f` (rad/s electrical).
+    fn observable(&self, omega: f64) -> bool {
+        omega.abs() >= 2.0 * self.params.lock_omega_min
+    }
+
+    /// Decide the command of this sample (and make the time-driven transitions).
+    /// `speed_ref` is the user's mechanical speed reference (rad/s).
+    pub fn pre(&self, st: &mut StartupState, speed_ref: f64) -> Command {
+        let s = &self.params;
+        loop {
+            match st.phase {
+                StartupPhase::Fault => return Command::Off,
+                StartupPhase::Stopped => {
+                    if speed_ref == 0.0 {
+                        return Command::Off;
+                    }
+                    st.dir = speed_ref.signum();
+                    Self::enter(st, StartupPhase::Align);
+                }
+                StartupPhase::Align => {
+                    let n = st.n;
+                    if n >= self.n_align {
+                        Self::enter(st, StartupPhase::OpenLoop);
+                        st.theta_f = 0.0;
+                        st.omega_f = 0.0;
+                        st.omega_ramp = self.target(st.dir, speed_ref);
+                        continue;
+                    }
+                    let off = -st.dir * FRAC_PI_2;
+                    let (theta, i) = if n < self.n_align1 {
+                        let rise = (n as f64 / (0.5 * self.n_align1 as f64)).min(1.0);
+                        (off, s.align_current * rise)
+                    } else {
+                        let m = (n - self.n_align1) as f64;
+                        let half = 0.5 * (self.n_align - self.n_align1) as f64;
+                        let turn = (m / half).min(1.0);
+                        (off * (1.0 - turn), s.align_current)
+                    };
+                    return Command::Align {
+                        theta: wrap_2pi(theta),
+                        i,
+                    };
+                }
+                StartupPhase::OpenLoop => {
+                    if speed_ref == 0.0 {
+                        Self::enter(st, StartupPhase::Stopped);
+                        return Command::Off;
+                    }
+                    if speed_ref.signum() != st.dir {
+                        // reversal requested before closed loop: start again the other way
+                        st.dir = speed_ref.signum();
+                        Self::enter(st, StartupPhase::Align);
+                        continue;
+                    }
+                    if st.pass >= self.n_check {
+                        Self::enter(st, StartupPhase::Handover);
+                        st.speed_hold = st.omega_f / self.p;
+                        return Command::Handover {
+                            blend: 1.0,
+                            speed_ref: st.speed_hold,
+                            first: true,
+                        };
+                    }
+                    let n = st.n;
+                    let (omega, frac) = if n < self.n_ramp {
+                        let x = 0.5 * (1.0 - (PI * n as f64 / self.n_ramp as f64).cos());
+                        (st.omega_ramp * x, x)
+                    } else {
+                        // follow a changed target at the ramp's peak acceleration
+                        let target = self.target(st.dir, speed_ref);
+                        let a = if s.ramp_time > 0.0 {
+                            FRAC_PI_2 * st.omega_ramp.abs() / s.ramp_time
+                        } else {
+                            f64::INFINITY
+                        };
+                        let dw = (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s);
+                        (st.omega_f + dw, 1.0)
+                    };
+                    let i = s.align_current + (s.ramp_current - s.align_current) * frac;
+                    st.omega_f = omega;
+                    st.i_ol = i;
+                    let theta = st.theta_f;
+                    st.theta_f = wrap_2pi(theta + omega * self.t_s);
+                    return Command::OpenLoop { theta, omega, i };
+                }
+                StartupPhase::Handover => {
+                    if st.n >= self.n_handover {
+                        Self::enter(st, StartupPhase::ClosedLoop);
+                        continue;
+                    }
+                    let blend = 1.0 - st.n as f64 / self.n_handover as f64;
+                    return Command::Handover {
+                        blend,
+                        speed_ref: st.speed_hold,
+                        first: false,
+                    };
+                }
+                StartupPhase::ClosedLoop => return Command::Closed,
+            }
+        }
+    }
+
+    /// In I/f, whether the PLL should be re-seeded from the forced angle and speed: its estimate
+    /// contradicts the forced vector by more than 90° or its direction is wrong (the drive then
+    /// sets θ̂ = θ_f, ω̂ = ω_f, σ = dir, as VESC presets its observer from the open-loop angle).
+    pub fn reseed_pll(&self, st: &StartupState, sigma: f64, angle_vs_forced: f64) -> bool {
+        st.phase == StartupPhase::OpenLoop
+            && self.observable(st.omega_f)
+            && (sigma != st.dir || angle_vs_forced.abs() >= FRAC_PI_2)
+    }
+
+    /// Supervision after the sample: convergence check, loss of lock, stall. Returns the fault
+    /// of this sample, if any, after applying the reaction to the phase (the drive resets the
+    /// estimator on a restart).
+    pub fn post(&self, st: &mut StartupState, o: &Observation) -> Option<FaultEvent> {
+        let s = &self.params;
+        st.n = st.n.saturating_add(1);
+        let fault = match st.phase {
+            StartupPhase::OpenLoop if st.n > self.n_ramp && self.observable(st.omega_f) => {
+                let e_exp = self.psi_f * o.omega_hat.abs();
+                // The rotor lags the forced vector by the load angle, |δ| < 90° in stable I/f;
+                // an estimate 180° off (a PLL equilibrium with σ = −sgn ω̂) must never pass.
+                let conv = (o.omega_hat - st.omega_f).abs() <= s.check_band * st.omega_f.abs()
+                    && (o.e_mag - e_exp).abs() <= s.lock_emf_tol * e_exp
+                    && o.angle_err <= s.lock_angle_tol
+                    && o.sigma == st.dir
+                    && o.angle_vs_forced.abs() < FRAC_PI_2;
+                st.pass = if conv { st.pass.saturating_add(1) } else { 0 };
+                let waited = st.n - self.n_ramp;
+                (s.on_loss_of_lock != LossOfLockAction::Ignore
+                    && st.pass < self.n_check
+                    && waited > self.n_timeout)
+                    .then_some(FaultKind::FailedStart)
+            }
+            StartupPhase::Handover | StartupPhase::ClosedLoop
+                if s.on_loss_of_lock != LossOfLockAction::Ignore =>
+            {
+                let demanded = self.observable(o.speed_ref * self.p);
+                st.bad_lock = if !o.locked && demanded {
+                    st.bad_lock.saturating_add(1)
+                } else {
+                    0
+                };
+                if o.saturated {
+                    if st.bad_stall == 0 {
+                        st.stall_err0 = o.speed_err;
+                    }
+                    st.bad_stall = if o.speed_err >= st.stall_err0 {
+                        st.bad_stall.saturating_add(1)
+                    } else {
+                        0
+                    };
+                } else {
+                    st.bad_stall = 0;
+                }
+                if st.bad_stall >= self.n_fault {
+                    Some(FaultKind::Stall)
+                } else if st.bad_lock >= self.n_fault {
+                    Some(FaultKind::LossOfLock)
+                } else {
+                    None
+                }
+            }
+            _ => None,
+        };
+        let kind = fault?;
+        let restart =
+            s.on_loss_of_lock == LossOfLockAction::Restart && st.restarts < s.max_restarts;
+        let action = if restart {
+            st.restarts += 1;
+            st.dir = if o.speed_ref != 0.0 {
+                o.speed_ref.signum()
+            } else {
+                st.dir
+            };
+            Self::enter(st, StartupPhase::Align);
+            FaultAction::Restart
+        } else {
+            Self::enter(st, StartupPhase::Fault);
+            FaultAction::Stop
+        };
+        Some(FaultEvent {
+            kind,
+            action,
+            restarts: st.restarts,
+            speed_est: o.omega_hat / self.p,
+            speed_ref: o.speed_ref,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::params::StartupMode;
+
+    fn coeffs() -> StartupCoeffs {
+        let p = StartupParams {
+            mode: StartupMode::IfRamp,
+            on_loss_of_lock: LossOfLockAction::Restart,
+            ..Default::default()
+        };
+        StartupCoeffs::new(&p, 4.0, 0.25, 100e-6)
+    }
+
+    fn obs(speed_ref: f64) -> Observation {
+        Observation {
+            locked: false,
+            omega_hat: 0.0,
+            e_mag: 0.0,
+            angle_err: 0.0,
+            speed_ref,
+            sigma: 1.0,
+            angle_vs_forced: 0.0,
+            saturated: false,
+            speed_err: 0.0,
+        }
+    }
+
+    /// Phases follow in order with the configured durations; the forced speed ramp is smooth and
+    /// ends at the capped target; no handover without passing the check.
+    #[test]
+    fn sequence_times_and_ramp() {
+        let c = coeffs();
+        let mut st = StartupState::default();
+        assert_eq!(c.pre(&mut st, 0.0), Command::Off);
+        assert_eq!(st.phase, StartupPhase::Stopped);
+        let w_ref = 104.72; // 1000 r/min
+        let mut phases = Vec::new();
+        let mut last_omega = 0.0f64;
+        let mut max_dw = 0.0f64;
+        for _ in 0..2000 {
+            let cmd = c.pre(&mut st, -w_ref);
+            if let Command::OpenLoop { omega, i, .. } = cmd {
+                assert!(omega <= 0.0, "reverse start forces a negative speed");
+                assert!((i - 30.0).abs() < 1e-12);
+                max_dw = max_dw.max((omega - last_omega).abs());
+                last_omega = omega;
+            }
+            if phases.last() != Some(&st.phase) {
+                phases.push(st.phase);
+            }
+            c.post(&mut st, &obs(-w_ref));
+        }
+        assert_eq!(phases, vec![StartupPhase::Align, StartupPhase::OpenLoop]);
+        let target = -c.params.handover_speed * 4.0;
+        assert!((st.omega_f - target).abs() < 1e-9);
+        // peak acceleration of the raised cosine: π/2·ω_t/T_r
+        let a = FRAC_PI_2 * target.abs() / c.params.ramp_time;
+        assert!(max_dw <= a * c.t_s * 1.001, "{max_dw}");
+    }
+
+    /// A converged estimate hands over after N passes; a stall in closed loop restarts up to
+    /// max_restarts times and then stops.
+    #[test]
+    fn handover_then_stall_restarts_then_stops() {
+        let c = coeffs();
+        let mut st = StartupState::default();
+        let w_ref = 104.72;
+        let mut saw_handover_first = false;
+        let mut k = 0;
+        while st.phase != StartupPhase::ClosedLoop && k < 10_000 {
+            if let Command::Handover { first: true, .. } = c.pre(&mut st, w_ref) {
+                saw_handover_first = true;
+            }
+            let mut o = obs(w_ref);
+            o.omega_hat = st.omega_f;
+            o.e_mag = 0.25 * st.omega_f.abs();
+            o.locked = true;
+            assert!(c.post(&mut st, &o).is_none());
+            k += 1;
+        }
+        assert!(saw_handover_first);
+        assert_eq!(st.phase, StartupPhase::ClosedLoop);
+        // align 1000 + ramp 600 + check 100 + handover 100 samples
+        assert!((1795..=1810).contains(&k), "{k}");
+        for r in 1..=4 {
+            st.phase = StartupPhase::ClosedLoop;
+            let mut ev = None;
+            for _ in 0..200 {
+                c.pre(&mut st, w_ref);
+                let mut o = obs(w_ref);
+                o.locked = true;
+                o.saturated = true;
+                o.speed_err = 50.0;
+                if let Some(e) = c.post(&mut st, &o) {
+                    ev = Some(e);
+                    break;
+                }
+            }
+            let e = ev.expect("stall detected");
+            assert_eq!(e.kind, FaultKind::Stall);
+            if r <= 3 {
+                assert_eq!(e.action, FaultAction::Restart);
+                assert_eq!(st.phase, StartupPhase::Align);
+            } else {
+                assert_eq!(e.action, FaultAction::Stop);
+                assert_eq!(st.phase, StartupPhase::Fault);
+                assert_eq!(c.pre(&mut st, w_ref), Command::Off);
+            }
+        }
+    }
+}
