@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{2576a76c-65e8-be62-cf58-c71333573c1f}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{5ad65aa7-a58c-8fca-c902-6a8e964480e7}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -353,7 +353,7 @@
     </ScalarVariable>
     <!-- index 62 -->
     <ScalarVariable name="startup.align_time" valueReference="165" description="if_ramp align: total time (first third 90 deg behind the final axis)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.1"/>
+      <Real unit="s" min="0.0" max="10.0" start="0.1"/>
     </ScalarVariable>
     <!-- index 63 -->
     <ScalarVariable name="startup.ramp_current" valueReference="166" description="if_ramp I/f: magnitude of the forced current vector (&lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
@@ -361,7 +361,7 @@
     </ScalarVariable>
     <!-- index 64 -->
     <ScalarVariable name="startup.ramp_time" valueReference="167" description="if_ramp I/f: time of the raised-cosine speed ramp from 0 to the handover speed" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="100.0" start="0.06"/>
+      <Real unit="s" min="0.0" max="100.0" start="0.06"/>
     </ScalarVariable>
     <!-- index 65 -->
     <ScalarVariable name="startup.handover_speed" valueReference="168" description="if_ramp: mechanical forced speed at which the convergence check runs (capped by |speed_ref|)" causality="parameter" variability="tunable" initial="exact">
@@ -373,15 +373,15 @@
     </ScalarVariable>
     <!-- index 67 -->
     <ScalarVariable name="startup.check_time" valueReference="170" description="convergence check: time of consecutive passes before the handover (N = check_time/Ts)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+      <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
     <!-- index 68 -->
     <ScalarVariable name="startup.check_timeout" valueReference="171" description="convergence check: a start fails if it has not passed this long after the ramp" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="100.0" start="0.1"/>
+      <Real unit="s" min="0.0" max="100.0" start="0.1"/>
     </ScalarVariable>
     <!-- index 69 -->
     <ScalarVariable name="startup.handover_time" valueReference="172" description="handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+      <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
     <!-- index 70 -->
     <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
@@ -389,7 +389,7 @@
     </ScalarVariable>
     <!-- index 71 -->
     <ScalarVariable name="startup.fault_time" valueReference="174" description="loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="s" displayUnit="ms" min="0.0" max="10.0" start="0.01"/>
+      <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
     <!-- index 72 -->
     <ScalarVariable name="startup.max_restarts" valueReference="175" description="on_loss_of_lock = restart: stop after this many restarts (counted from enable)" causality="parameter" variability="tunable" initial="exact">

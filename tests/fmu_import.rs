@@ -53,6 +53,10 @@ fn fmu_path(id: &str) -> PathBuf {
 }
 
 fn load(id: &str, instance: &str) -> Loaded {
+    load_with(id, instance, false)
+}
+
+fn load_with(id: &str, instance: &str, logging_on: bool) -> Loaded {
     static COUNTER: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
     let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
     let dir = std::env::temp_dir().join(format!("ifsmo-fmu-test-{}-{id}-{n}", std::process::id()));
@@ -65,7 +69,7 @@ fn load(id: &str, instance: &str) -> Loaded {
         instance,
         &md.guid,
         false,
-        false,
+        logging_on,
         false,
         log.clone(),
         false,
@@ -297,4 +301,122 @@ fn refused_calls_log_and_leave_the_instance_usable() {
             "no message with {needle:?} in {all:?}"
         );
     }
+}
+
+/// Set every controller parameter of a profile through the FMI setters (by variable type).
+fn apply_controller_profile(l: &Loaded, name: &str) {
+    use ifsmo_fmu::model::{controller::Controller, profiles, Causality, Model, VarType};
+    let prof = profiles::all()
+        .into_iter()
+        .find(|p| p.name == name)
+        .unwrap();
+    for v in Controller::vars() {
+        if v.causality != Causality::Parameter {
+            continue;
+        }
+        let x = (v.get)(&prof.controller);
+        let vr = [l.vr(v.name)];
+        match v.ty {
+            VarType::Real => ok(l.fmu.setReal(&vr, &[x])),
+            VarType::Integer | VarType::Enumeration(_) => ok(l.fmu.setInteger(&vr, &[x as i32])),
+            VarType::Boolean => ok(l.fmu.setBoolean(&vr, &[x as i32])),
+        }
+    }
+}
+
+/// Issue 5 through the FMUs: digital-10k (if_ramp) with the rotor at 200°, start to 1000 r/min,
+/// then a load 20 % above the torque limit with `startup.on_loss_of_lock = stop`: the start
+/// succeeds on the true plant (2 % band and locked before the load), the phases are logged in
+/// `logController`, the stall is logged there as a warning within 50 ms, observer_locked goes
+/// false, and DoStep returns fmi2Discard with fmi2Terminated = true.
+#[test]
+fn stall_with_stop_terminates_the_fmu_with_a_logged_warning() {
+    use fmi_rs::fmi2::types::fmi2StatusKind;
+    let ctrl = load_with("IfsmoController", "controller", true);
+    let plant = load("SpmsmPlant", "plant");
+    for l in [&ctrl, &plant] {
+        ok(l.fmu.setupExperiment(None, 0.0, None));
+        ok(l.fmu.enterInitializationMode());
+    }
+    apply_controller_profile(&ctrl, "digital-10k");
+    ok(ctrl
+        .fmu
+        .setInteger(&[ctrl.vr("startup.on_loss_of_lock")], &[3]));
+    ok(plant
+        .fmu
+        .setReal(&[plant.vr("theta0")], &[200f64.to_radians()]));
+    ok(ctrl.fmu.exitInitializationMode());
+    ok(plant.fmu.exitInitializationMode());
+    let t_s = 100e-6;
+    let t_load = 0.4;
+    let load_tl = 1.2 * 1.5 * 4.0 * 0.25 * 100.0;
+    let c_in = ctrl.vrs(&["i_a", "i_b", "i_c", "u_dc", "speed_ref"]);
+    let c_out = ctrl.vrs(&["u_a", "u_b", "u_c"]);
+    let p_in = plant.vrs(&["u_a", "u_b", "u_c", "load_torque"]);
+    let p_out = plant.vrs(&["i_a", "i_b", "i_c", "theta_e", "omega_m"]);
+    let lock = [ctrl.vr("observer_locked")];
+    let (mut y, mut u) = ([0.0; 5], [0.0; 3]);
+    ok(plant.fmu.getReal(&p_out, &mut y));
+    let mut t_in_band = None;
+    let mut locked_before_load = false;
+    let mut discard_at = None;
+    for k in 0..6000 {
+        let t = k as f64 * t_s;
+        let load = if t >= t_load { load_tl } else { 0.0 };
+        ok(ctrl
+            .fmu
+            .setReal(&c_in, &[y[0], y[1], y[2], 300.0, 1000.0 / RAD_S_TO_RPM]));
+        let st = ctrl.fmu.doStep(t, t_s, fmi2True);
+        if matches!(st, fmi2Status::Discard) {
+            discard_at = Some(t + t_s);
+            let mut term = 0;
+            ok(ctrl
+                .fmu
+                .getBooleanStatus(&fmi2StatusKind::Terminated, &mut term));
+            assert_eq!(term, fmi2True, "Terminated = true after the discard");
+            let mut l = [1];
+            ok(ctrl.fmu.getBoolean(&lock, &mut l));
+            assert_eq!(l[0], 0, "observer_locked false after the stop");
+            break;
+        }
+        assert!(
+            matches!(st, fmi2Status::Ok | fmi2Status::Warning),
+            "DoStep {st:?} at {t}"
+        );
+        ok(ctrl.fmu.getReal(&c_out, &mut u));
+        ok(plant.fmu.setReal(&p_in, &[u[0], u[1], u[2], load]));
+        ok(plant.fmu.doStep(t, t_s, fmi2True));
+        ok(plant.fmu.getReal(&p_out, &mut y));
+        let n = y[4] * RAD_S_TO_RPM;
+        if t < t_load {
+            if (n - 1000.0).abs() > 20.0 {
+                t_in_band = None;
+            } else if t_in_band.is_none() {
+                t_in_band = Some(t + t_s);
+            }
+            let mut l = [0];
+            ok(ctrl.fmu.getBoolean(&lock, &mut l));
+            locked_before_load = l[0] != 0;
+        }
+    }
+    let tb = t_in_band.expect("in the 2 % band before the load step");
+    assert!(tb <= 0.3, "into the band at {tb} s");
+    assert!(locked_before_load);
+    let td = discard_at.expect("fmi2Discard after the stall");
+    assert!(
+        td - t_load <= 0.05,
+        "stall stopped {} s after the load",
+        td - t_load
+    );
+    let msgs = ctrl.log.messages.lock().unwrap();
+    let ctl: Vec<_> = msgs.iter().filter(|m| m.1 == "logController").collect();
+    assert!(
+        ctl.iter().any(|m| m.2.contains("open_loop -> handover")),
+        "{ctl:?}"
+    );
+    assert!(
+        ctl.iter()
+            .any(|m| matches!(m.0, fmi2Status::Warning) && m.2.contains("stall")),
+        "no stall warning in logController: {ctl:?}"
+    );
 }

@@ -19,10 +19,9 @@ def load(name):
 @pytest.mark.parametrize("profile,speed,duration,angle_tol", [
     # paper: T_s = 1 µs; digital-10k: T_s = 100 µs, so a longer run costs fewer samples.
     ("paper", 1000.0, 0.04, 0.01),
-    # digital-10k runs stably; its accuracy is not yet the industrial target (issue 5): the
-    # estimate lags by about ω_e·T_s/2 = 0.021 rad at 1000 r/min (measured 0.0218 rad), the
-    # bound is that lag plus 40 %.
-    ("digital-10k", 1000.0, 0.2, 0.03),
+    # digital-10k starts with if_ramp (align, I/f, handover: closed loop from 0.18 s) and meets
+    # the issue-5 target of 0.2° = 0.0035 rad (measured 0.00084 rad in S7a).
+    ("digital-10k", 1000.0, 0.3, 0.0035),
     ("low-voltage", 1000.0, 0.06, 0.01),
 ])
 def test_profile_runs(profile, speed, duration, angle_tol):
