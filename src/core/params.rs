@@ -490,7 +490,8 @@ impl DriveParams {
     }
 
     /// The `digital-10k` profile (SPEC §6): T_s = 100 µs, boundary layer above the sampled stability
-    /// limit π·k·T_s/(2·L_s), PLL re-tuned, delay compensation on.
+    /// limit π·k·T_s/(2·L_s), PLL re-tuned with the mid-interval phase detector, delay
+    /// compensation on, start-up `if_ramp` with `restart` on loss of lock (docs/tuning.md).
     pub fn digital_10k() -> Self {
         let mut p = Self::default();
         p.control.t_s = 100e-6;

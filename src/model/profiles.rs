@@ -52,7 +52,7 @@ pub fn all() -> Vec<Profile> {
         },
         Profile {
             name: "digital-10k",
-            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, delay compensation on",
+            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, mid-interval PLL phase detector, delay compensation on, if_ramp start with restart on loss of lock",
             controller: with(DriveParams::digital_10k(), DriveInputs::default()),
             plant: PlantModel::default(),
         },

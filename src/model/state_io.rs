@@ -195,4 +195,23 @@ mod tests {
             assert!(get_drive_state(&mut Reader::new(&w[..cut])).is_err());
         }
     }
+
+    /// The start-up sequencer's state is part of the FMU state (mid-I/f ramp, digital-10k).
+    #[test]
+    fn startup_state_round_trip() {
+        let mut d = Drive::new(DriveParams::digital_10k()).unwrap();
+        let inp = DriveInputs {
+            speed_ref: 100.0,
+            i_abc: [1.0, -0.3, -0.7],
+            ..Default::default()
+        };
+        for _ in 0..1200 {
+            d.step(&inp).unwrap();
+        }
+        assert_eq!(d.state().startup.phase, StartupPhase::OpenLoop);
+        let mut w = Vec::new();
+        put_drive_state(&mut w, d.state());
+        let back = get_drive_state(&mut Reader::new(&w)).unwrap();
+        assert_eq!(back, *d.state());
+    }
 }
