@@ -767,14 +767,14 @@ def _rows_for(mid, md, omd):  # noqa: C901 (one flat list of cases)
             assert inst.step(0.0, T_S) in (OK, WARNING)
             ctx.usable_after_reset(inst)
 
-        @row(P + "incoherent/startup.mode-if_ramp", mid, "Error",
-             "startup.mode = if_ramp (declared, not implemented): ExitInitializationMode refused")
+        @row(P + "incoherent/startup.ramp_current-above-i_max", mid, "Error",
+             "startup.ramp_current above speed_ctrl.i_max (100 A): ExitInitializationMode refused")
         def _(ctx):
             inst = ctx.ready("InitializationMode")
-            v = ctx.md["by_name"]["startup.mode"]
-            other = [x for x in v["items"] if x != int(v["start"])][0]
-            assert inst.set_integer([v["vr"]], [other]) == OK
-            call_checked(inst, ERROR, ("fmi2ExitInitializationMode", "startup.mode"), inst.exit)
+            v = ctx.md["by_name"]["startup.ramp_current"]
+            assert inst.set_real([v["vr"]], [150.0]) == OK
+            call_checked(inst, ERROR, ("fmi2ExitInitializationMode", "startup.ramp_current"),
+                         inst.exit)
             ctx.usable_after_reset(inst)
 
     @row(P + "incoherent/mixed-valid-invalid-parameters", mid, "Error",
