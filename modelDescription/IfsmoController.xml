@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{5ad65aa7-a58c-8fca-c902-6a8e964480e7}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{5ec4e438-553f-56ee-31bd-d055ab30a373}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -257,7 +257,7 @@
     </ScalarVariable>
     <!-- index 38 -->
     <ScalarVariable name="observer.lpf_min" valueReference="118" description="SMO_LPF: lowest low-pass cut-off" causality="parameter" variability="tunable" initial="exact">
-      <Real unit="rad/s" min="0.001" max="1000000.0" start="200.0"/>
+      <Real unit="rad/s" min="0.001" max="1000000.0" start="2000.0"/>
     </ScalarVariable>
     <!-- index 39 -->
     <ScalarVariable name="pll.lambda0" valueReference="120" description="PLL bandwidth lambda0 above the critical speed (poles s^2 + 2 lambda s + lambda^2)" causality="parameter" variability="tunable" initial="exact">
@@ -280,118 +280,122 @@
       <Real unit="rad/s" min="0.001" max="1000000.0" start="418.87902047863906"/>
     </ScalarVariable>
     <!-- index 44 -->
+    <ScalarVariable name="pll.lambda_atan" valueReference="126" description="SMO_LPF: bandwidth of the angle tracker on atan2 of the filtered EMF" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="rad/s" min="0.001" max="10000000.0" start="2000.0"/>
+    </ScalarVariable>
+    <!-- index 45 -->
     <ScalarVariable name="pll.midpoint" valueReference="125" description="phase detector at the middle of the sample interval (theta_est + omega_est*T_s/2): removes the omega*T_s/2 angle offset of the forward-Euler observer" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 45 -->
+    <!-- index 46 -->
     <ScalarVariable name="current_ctrl.kp" valueReference="130" description="current PI proportional gain k_pc (Table 2)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/A" min="0.0" max="10000.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 46 -->
+    <!-- index 47 -->
     <ScalarVariable name="current_ctrl.ki" valueReference="131" description="current PI integral gain k_ic (Table 2)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/(A.s)" min="0.0" max="1000000000.0" start="400.0"/>
     </ScalarVariable>
-    <!-- index 47 -->
+    <!-- index 48 -->
     <ScalarVariable name="current_ctrl.emf_feedforward" valueReference="132" description="add the estimated back-EMF and the omega*L_s cross-coupling as voltage feed-forward" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 48 -->
+    <!-- index 49 -->
     <ScalarVariable name="speed_ctrl.kp" valueReference="140" description="speed PI proportional gain K1 (A per rad/s of speed error)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A.s/rad" min="0.0" max="10000.0" start="0.5"/>
     </ScalarVariable>
-    <!-- index 49 -->
+    <!-- index 50 -->
     <ScalarVariable name="speed_ctrl.ki" valueReference="141" description="speed PI integral gain K2 (A per rad of integrated speed error)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A/rad" min="0.0" max="1000000000.0" start="62.5"/>
     </ScalarVariable>
-    <!-- index 50 -->
+    <!-- index 51 -->
     <ScalarVariable name="speed_ctrl.i_max" valueReference="142" description="limit of the q-current reference" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="100000.0" start="100.0"/>
     </ScalarVariable>
-    <!-- index 51 -->
+    <!-- index 52 -->
     <ScalarVariable name="speed_ctrl.error_unit" valueReference="143" description="speed error in mechanical or electrical rad/s (paper-notes 13)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="SpeedErrorUnit" start="1"/>
     </ScalarVariable>
-    <!-- index 52 -->
+    <!-- index 53 -->
     <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="1e-9" max="1000000.0" start="5.0"/>
     </ScalarVariable>
-    <!-- index 53 -->
+    <!-- index 54 -->
     <ScalarVariable name="control.Ts" valueReference="150" description="sample period T_s of observer, PLL and controllers" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" displayUnit="us" min="1e-9" max="0.01" start="1e-6"/>
     </ScalarVariable>
-    <!-- index 54 -->
+    <!-- index 55 -->
     <ScalarVariable name="control.voltage_limit" valueReference="151" description="limit |u_alpha_beta| to u_dc/sqrt(3) (linear SVPWM)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 55 -->
+    <!-- index 56 -->
     <ScalarVariable name="control.delay_comp" valueReference="152" description="rotate the inverse-Park angle by omega_est*(0.5 + n_delay)*T_s" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 56 -->
+    <!-- index 57 -->
     <ScalarVariable name="control.n_delay" valueReference="153" description="computation delay in samples for the delay compensation (1 for this FMU)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="10.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 57 -->
+    <!-- index 58 -->
     <ScalarVariable name="startup.mode" valueReference="160" description="start-up sequence: direct (the paper&apos;s) or if_ramp" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="StartupMode" start="1"/>
     </ScalarVariable>
-    <!-- index 58 -->
+    <!-- index 59 -->
     <ScalarVariable name="startup.lock_omega_min" valueReference="161" description="lock check: minimum |omega_est| (electrical)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.0" max="100000.0" start="20.0"/>
     </ScalarVariable>
-    <!-- index 59 -->
+    <!-- index 60 -->
     <ScalarVariable name="startup.lock_emf_tol" valueReference="162" description="lock check: allowed relative mismatch of |e_est| and psi_f*|omega_est|" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="10.0" start="0.25"/>
     </ScalarVariable>
-    <!-- index 60 -->
+    <!-- index 61 -->
     <ScalarVariable name="startup.lock_angle_tol" valueReference="163" description="lock check: allowed PLL phase error" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" min="1e-6" max="1.6" start="0.2"/>
     </ScalarVariable>
-    <!-- index 61 -->
+    <!-- index 62 -->
     <ScalarVariable name="startup.align_current" valueReference="164" description="if_ramp align: current magnitude along the align axis (voltage mode, damped by current_ctrl.kp as a virtual resistance; &lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="0.0" max="100000.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 62 -->
+    <!-- index 63 -->
     <ScalarVariable name="startup.align_time" valueReference="165" description="if_ramp align: total time (first third 90 deg behind the final axis)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 63 -->
+    <!-- index 64 -->
     <ScalarVariable name="startup.ramp_current" valueReference="166" description="if_ramp I/f: magnitude of the forced current vector (&lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="100000.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 64 -->
+    <!-- index 65 -->
     <ScalarVariable name="startup.ramp_time" valueReference="167" description="if_ramp I/f: time of the raised-cosine speed ramp from 0 to the handover speed" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="100.0" start="0.06"/>
     </ScalarVariable>
-    <!-- index 65 -->
+    <!-- index 66 -->
     <ScalarVariable name="startup.handover_speed" valueReference="168" description="if_ramp: mechanical forced speed at which the convergence check runs (capped by |speed_ref|)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" displayUnit="rpm" min="1e-6" max="100000.0" start="15.707963267948966"/>
     </ScalarVariable>
-    <!-- index 66 -->
+    <!-- index 67 -->
     <ScalarVariable name="startup.check_band" valueReference="169" description="convergence check: |omega_est - omega_forced| &lt;= band*|omega_forced| (MCSDK: 1/16)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="0.5" start="0.0625"/>
     </ScalarVariable>
-    <!-- index 67 -->
+    <!-- index 68 -->
     <ScalarVariable name="startup.check_time" valueReference="170" description="convergence check: time of consecutive passes before the handover (N = check_time/Ts)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 68 -->
+    <!-- index 69 -->
     <ScalarVariable name="startup.check_timeout" valueReference="171" description="convergence check: a start fails if it has not passed this long after the ramp" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="100.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 69 -->
+    <!-- index 70 -->
     <ScalarVariable name="startup.handover_time" valueReference="172" description="handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 70 -->
+    <!-- index 71 -->
     <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="LossOfLockAction" start="1"/>
     </ScalarVariable>
-    <!-- index 71 -->
+    <!-- index 72 -->
     <ScalarVariable name="startup.fault_time" valueReference="174" description="loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 72 -->
+    <!-- index 73 -->
     <ScalarVariable name="startup.max_restarts" valueReference="175" description="on_loss_of_lock = restart: stop after this many restarts (counted from enable)" causality="parameter" variability="tunable" initial="exact">
       <Integer min="0" max="1000" start="3"/>
     </ScalarVariable>

@@ -196,6 +196,7 @@ impl Coeffs {
                 mode,
                 psi_f: p.motor.psi_f,
                 t_s,
+                smo_corner: p.observer.k / (p.observer.delta * p.motor.l_s),
             },
             p: p.motor.pole_pairs as f64,
             lock_samples: ((1e-3 / t_s).ceil() as u32).max(1),

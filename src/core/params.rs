@@ -155,7 +155,7 @@ impl Default for ObserverParams {
             delta: 50.0,
             fsmo_switch: FsmoSwitch::Saturation,
             lpf_ratio: 2.0,
-            lpf_min: 200.0,
+            lpf_min: 2000.0,
         }
     }
 }
@@ -198,6 +198,9 @@ pub struct PllParams {
     pub shaping: PllShaping,
     /// Design electrical speed (rad/s) of the FSMO baseline's fixed-gain PLL.
     pub omega_design: f64,
+    /// Bandwidth (rad/s) of the SMO+LPF baseline's angle tracker (its own: the atan2 angle is
+    /// noisier than the normalised phase detector, so it does not share λ0).
+    pub lambda_atan: f64,
     /// Phase detector at the middle of the sample interval, θ̂ + ω̂·T_s/2 (removes the ω_e·T_s/2
     /// angle offset of the forward-Euler observer; see `pll.rs`).
     pub midpoint: bool,
@@ -212,6 +215,7 @@ impl Default for PllParams {
             shaping: PllShaping::Asin,
             // 1000 r/min, 4 pole pairs.
             omega_design: 1000.0 * core::f64::consts::TAU / 60.0 * 4.0,
+            lambda_atan: 2000.0,
             midpoint: false,
         }
     }
@@ -230,6 +234,7 @@ impl PllParams {
             ));
         }
         positive("pll.omega_design", self.omega_design)?;
+        positive("pll.lambda_atan", self.lambda_atan)?;
         Ok(())
     }
 }

@@ -102,6 +102,9 @@ pub struct PllCoeffs {
     pub mode: PllMode,
     pub psi_f: f64,
     pub t_s: f64,
+    /// SMO+LPF: corner k/(Δ·L_s) (rad/s) of the saturated current observer, which filters the
+    /// EMF like a first-order low-pass before the LPF does; its lag is compensated too.
+    pub smo_corner: f64,
 }
 
 impl PllCoeffs {
@@ -162,7 +165,8 @@ impl PllCoeffs {
                 (eps, p.lambda0)
             }
             PllMode::Atan2 => {
-                let lag = (st.omega.abs() / lpf_cutoff).atan();
+                let w_abs = st.omega.abs();
+                let lag = (w_abs / lpf_cutoff).atan() + (w_abs / self.smo_corner).atan();
                 // The EMF points along +q turning forward and along −q turning backward.
                 let theta_m =
                     f64::atan2(-st.sigma * e_hat.alpha, st.sigma * e_hat.beta) + st.sigma * lag;
@@ -170,7 +174,12 @@ impl PllCoeffs {
                 let w = (e_hat.norm() / (self.psi_f * p.omega_crit)).min(1.0);
                 let err = wrap_pi(theta_m - theta_pd) * w;
                 st.eps = err.sin();
-                (err, scheduled_lambda(p, st.omega.abs()))
+                let sched = PllParams {
+                    lambda0: p.lambda_atan,
+                    lambda_min: p.lambda_min.min(p.lambda_atan),
+                    ..*p
+                };
+                (err, scheduled_lambda(&sched, st.omega.abs()))
             }
         };
         let omega_k = st.omega;
@@ -235,6 +244,7 @@ mod tests {
                     mode: PllMode::Normalised,
                     psi_f: psi,
                     t_s,
+                    smo_corner: f64::INFINITY,
                 };
                 let mut st = PllState {
                     theta: 1.0,
@@ -276,6 +286,7 @@ mod tests {
                 mode: PllMode::Normalised,
                 psi_f: psi,
                 t_s,
+                smo_corner: f64::INFINITY,
             };
             let alpha = -w0.signum() * 1.2e5;
             let mut st = PllState {
