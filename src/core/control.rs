@@ -75,8 +75,8 @@ pub fn current_pi(
         c.kp * e.d + st.integral.d + feedforward.d,
         c.kp * e.q + st.integral.q + feedforward.q,
     );
-    let mag = u.norm();
-    if mag <= u_max {
+    let mag2 = u.d * u.d + u.q * u.q;
+    if mag2 <= u_max * u_max {
         st.integral.d += c.ki * t_s * e.d;
         st.integral.q += c.ki * t_s * e.q;
         u
@@ -88,6 +88,7 @@ pub fn current_pi(
         if e.q * u.q < 0.0 {
             st.integral.q += c.ki * t_s * e.q;
         }
+        let mag = mag2.sqrt();
         let k = if mag > 0.0 { u_max / mag } else { 0.0 };
         Dq::new(u.d * k, u.q * k)
     }

@@ -178,6 +178,9 @@ struct Coeffs {
     p: f64,
     /// Samples the lock check must pass before `observer_locked` is set (1 ms worth).
     lock_samples: u32,
+    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it
+    /// (1 when the tolerance is π/2 or more).
+    sin_lock_tol: f64,
     startup: StartupCoeffs,
 }
 
@@ -200,6 +203,11 @@ impl Coeffs {
             },
             p: p.motor.pole_pairs as f64,
             lock_samples: ((1e-3 / t_s).ceil() as u32).max(1),
+            sin_lock_tol: p
+                .startup
+                .lock_angle_tol
+                .min(core::f64::consts::FRAC_PI_2)
+                .sin(),
             startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
         }
     }
@@ -295,6 +303,8 @@ impl Drive {
         let i_ab = clarke(inp.i_abc);
         let theta_k = st.pll.theta;
         let omega_k = st.pll.omega;
+        // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector
+        let cs_k = CosSin::of(theta_k);
         let e_hat_k = st.observer.e_hat;
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
@@ -321,7 +331,6 @@ impl Drive {
                 (theta, omega, i_dq, i_ref, u)
             }
             Command::Handover { .. } | Command::Closed => {
-                let cs_k = CosSin::of(theta_k);
                 let i_dq = park(i_ab, cs_k);
                 let ff = if prm.current.emf_feedforward {
                     let e_dq = park(e_hat_k, cs_k);
@@ -388,10 +397,15 @@ impl Drive {
             }
             Command::Off => unreachable!("handled above"),
         };
-        let cs_inv = if prm.control.delay_comp {
-            CosSin::of(theta_c + omega_c * (0.5 + prm.control.n_delay) * t_s)
+        let cs_c = if theta_c == theta_k {
+            cs_k
         } else {
             CosSin::of(theta_c)
+        };
+        let cs_inv = if prm.control.delay_comp {
+            cs_c.plus(CosSin::small(omega_c * (0.5 + prm.control.n_delay) * t_s))
+        } else {
+            cs_c
         };
         let u_cmd = inv_park(u_dq, cs_inv);
         let (u_abc, duty) = svpwm(u_cmd, inp.u_dc);
@@ -407,18 +421,26 @@ impl Drive {
             0.0
         };
         let w_c = c.observer.lpf_cutoff(omega_k);
-        c.pll.step(&mut st.pll, e_hat_k, dir_cmd, w_c);
+        c.pll.step(&mut st.pll, cs_k, e_hat_k, dir_cmd, w_c);
         st.u_applied = u_cmd;
 
         // 4. supervision
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
         let e_expected = prm.motor.psi_f * w_abs;
-        let e_mag = st.observer.e_hat.norm();
-        let angle_err = st.pll.eps.abs().min(1.0).asin().abs();
+        let e2 = {
+            let e = st.observer.e_hat;
+            e.alpha * e.alpha + e.beta * e.beta
+        };
+        // |ê| within (1 ± tol)·ψ_f|ω̂| and |θ − θ̂| ≤ tol, compared without sqrt and asin
+        let (lo, hi) = (
+            (1.0 - s.lock_emf_tol).max(0.0) * e_expected,
+            (1.0 + s.lock_emf_tol) * e_expected,
+        );
         let ok = w_abs >= s.lock_omega_min
-            && (e_mag - e_expected).abs() <= s.lock_emf_tol * e_expected
-            && angle_err <= s.lock_angle_tol;
+            && e2 >= lo * lo
+            && e2 <= hi * hi
+            && st.pll.eps.abs().min(1.0) <= c.sin_lock_tol;
         st.lock_count = if ok {
             st.lock_count.saturating_add(1)
         } else {
@@ -441,8 +463,8 @@ impl Drive {
                 angle_vs_forced: wrap_pi(st.pll.theta - st.startup.theta_f),
                 locked,
                 omega_hat: st.pll.omega,
-                e_mag,
-                angle_err,
+                e_mag: e2.sqrt(),
+                angle_err: st.pll.eps.abs().min(1.0).asin(),
                 speed_ref: inp.speed_ref,
                 saturated,
                 speed_err,

@@ -129,6 +129,31 @@ impl CosSin {
         let (sin, cos) = theta.sin_cos();
         Self { cos, sin }
     }
+
+    /// cos and sin of a small angle (the advance of one sample, ω·T_s) by their Taylor series
+    /// to x⁴/x⁵ for |x| ≤ 0.05, where the truncation error is below x⁶/720 = 2·10⁻¹¹; larger
+    /// angles are computed exactly.
+    #[inline]
+    pub fn small(x: f64) -> Self {
+        if x.abs() <= 0.05 {
+            let x2 = x * x;
+            Self {
+                cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0)),
+                sin: x * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0))),
+            }
+        } else {
+            Self::of(x)
+        }
+    }
+
+    /// cos and sin of the sum of the two angles.
+    #[inline]
+    pub fn plus(self, o: Self) -> Self {
+        Self {
+            cos: self.cos * o.cos - self.sin * o.sin,
+            sin: self.sin * o.cos + self.cos * o.sin,
+        }
+    }
 }
 
 /// Amplitude-invariant Clarke transform of phase quantities (a, b, c).
@@ -222,6 +247,22 @@ mod tests {
         let e = AlphaBeta::new(-th.sin(), th.cos()) * 10.0;
         let e_dq = park(e, cs);
         assert!(e_dq.d.abs() < 1e-12 && (e_dq.q - 10.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn small_angle_and_angle_sum() {
+        for k in -100..=100 {
+            let x = k as f64 * 0.0006;
+            let s = CosSin::small(x);
+            // the documented truncation bound, plus rounding
+            let bound = x.powi(6) / 720.0 + 2e-16;
+            assert!((s.cos - x.cos()).abs() <= bound, "cos {x}");
+            assert!((s.sin - x.sin()).abs() <= bound, "sin {x}");
+        }
+        let s = CosSin::small(0.3);
+        assert_eq!(s, CosSin::of(0.3));
+        let sum = CosSin::of(1.1).plus(CosSin::of(-0.4));
+        assert!((sum.cos - 0.7f64.cos()).abs() < 1e-15 && (sum.sin - 0.7f64.sin()).abs() < 1e-15);
     }
 
     #[test]

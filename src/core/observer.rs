@@ -154,7 +154,7 @@ impl ObserverCoeffs {
                 let drive = u - st.e_hat - g * self.k;
                 st.i_hat = st.i_hat * self.decay + drive * self.ts_over_l;
                 // ê_{k+1} = R(ω̂ T_s)·ê_k + (m T_s/L)·Γ
-                let rot = CosSin::of(omega_e_hat * self.t_s);
+                let rot = CosSin::small(omega_e_hat * self.t_s);
                 st.e_hat = st.e_hat.rotate(rot) + g * self.m_ts_over_l;
             }
             ObserverKind::SmoLpf => {

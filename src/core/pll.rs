@@ -30,7 +30,7 @@
 //! Angle tracker (SMO+LPF): a type-2 loop with the same dynamics on the angle error
 //! wrap(θ_atan − θ̂), where θ_atan = atan2(−ê_α, ê_β) + σ·atan(|ω̂|/ω_c) compensates the low-pass lag.
 
-use super::frames::{wrap_2pi, wrap_pi, AlphaBeta};
+use super::frames::{wrap_2pi, wrap_pi, AlphaBeta, CosSin};
 use super::params::{PllParams, PllShaping};
 
 /// PLL state: the estimates themselves.
@@ -140,16 +140,30 @@ impl PllCoeffs {
 
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
     #[inline]
-    pub fn step(&self, st: &mut PllState, e_hat: AlphaBeta, dir_cmd: f64, lpf_cutoff: f64) {
+    ///
+    /// `cs_theta` is cos/sin of `st.theta` (the caller has it already for the Park transform).
+    pub fn step(
+        &self,
+        st: &mut PllState,
+        cs_theta: CosSin,
+        e_hat: AlphaBeta,
+        dir_cmd: f64,
+        lpf_cutoff: f64,
+    ) {
         let p = &self.params;
         // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
         // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
+        let cs_pd = if p.midpoint {
+            cs_theta.plus(CosSin::small(0.5 * st.omega * self.t_s))
+        } else {
+            cs_theta
+        };
         let theta_pd = if p.midpoint {
             st.theta + 0.5 * st.omega * self.t_s
         } else {
             st.theta
         };
-        let (sin_t, cos_t) = theta_pd.sin_cos();
+        let (sin_t, cos_t) = (cs_pd.sin, cs_pd.cos);
         self.update_sigma(st, e_hat, cos_t, sin_t, dir_cmd);
         let (dtheta, lambda) = match self.mode {
             PllMode::Normalised => {
@@ -256,7 +270,8 @@ mod tests {
                 let mut theta: f64 = 0.0;
                 for _ in 0..n {
                     let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
-                    c.step(&mut st, e, omega.signum(), 0.0);
+                    let cs = CosSin::of(st.theta);
+                    c.step(&mut st, cs, e, omega.signum(), 0.0);
                     theta += omega * t_s;
                 }
                 let err = wrap_pi(st.theta - theta);
@@ -300,7 +315,8 @@ mod tests {
             for k in 0..20_000 {
                 let t = k as f64 * t_s;
                 let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
-                c.step(&mut st, e, -w0.signum(), 0.0);
+                let cs = CosSin::of(st.theta);
+                c.step(&mut st, cs, e, -w0.signum(), 0.0);
                 if t < 2.0 * w0.abs() / 1.2e5 {
                     omega += alpha * t_s;
                 }

@@ -49,6 +49,7 @@ impl State {
 
 /// The functions that take an instance.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(u8)]
 pub enum Func {
     SetDebugLogging,
     FreeInstance,
@@ -113,12 +114,21 @@ const TABLE: &[(Func, u8)] = &[
     (Func::GetStatus, DONE | FAIL | CANC | TERM),
 ];
 
+/// The table's masks indexed by `Func as usize` (built at compile time from TABLE).
+const MASKS: [u8; 16] = {
+    let mut m = [0u8; 16];
+    let mut i = 0;
+    while i < TABLE.len() {
+        m[TABLE[i].0 as usize] = TABLE[i].1;
+        i += 1;
+    }
+    m
+};
+
 /// Is `f` legal in state `s`?
+#[inline]
 pub fn allowed(f: Func, s: State) -> bool {
-    TABLE
-        .iter()
-        .find(|(g, _)| *g == f)
-        .is_some_and(|(_, mask)| mask & s.bit() != 0)
+    MASKS[f as usize] & s.bit() != 0
 }
 
 #[cfg(test)]
