@@ -11,6 +11,7 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
+use ifsmo_fmu::model::{controller::Controller, var_by_name, VarType};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -87,16 +88,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Unit::ok(u.fmu.setupExperiment(None, 0.0, None), "setup")?;
         Unit::ok(u.fmu.enterInitializationMode(), "enter")?;
     }
-    // The digital profile's values (flat JSON of numbers/booleans, enumerations by name).
+    // The profile's values (flat JSON: numbers, booleans, enumerations by item name).
     let text = std::fs::read_to_string(root.join(format!("packaging/profiles/{profile}.json")))?;
     for line in text.lines().filter(|l| l.contains(':')) {
         let (k, v) = line.split_once(':').unwrap();
         let name = k.trim().trim_matches('"');
         let v = v.trim().trim_end_matches(',');
         let vr = ctrl.vrs(&[name]);
-        let s = match v {
-            "true" | "false" => ctrl.fmu.setBoolean(&vr, &[(v == "true") as i32]),
-            _ => ctrl.fmu.setReal(&vr, &[v.parse()?]),
+        let var = var_by_name::<Controller>(name).ok_or(format!("unknown variable {name}"))?;
+        let s = match var.ty {
+            VarType::Boolean => ctrl.fmu.setBoolean(&vr, &[(v == "true") as i32]),
+            VarType::Enumeration(e) => {
+                let item = e.value_of(v.trim_matches('"')).ok_or(format!("{name} = {v}"))?;
+                ctrl.fmu.setInteger(&vr, &[item])
+            }
+            VarType::Integer => ctrl.fmu.setInteger(&vr, &[v.parse()?]),
+            VarType::Real => ctrl.fmu.setReal(&vr, &[v.parse()?]),
         };
         Unit::ok(s, name)?;
     }
