@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{5ec4e438-553f-56ee-31bd-d055ab30a373}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{67773cb6-4555-506c-ee54-46cc88714c5d}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -109,23 +109,23 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="i_a" valueReference="1" description="measured phase current a" causality="input" variability="continuous">
-      <Real unit="A" start="0.0"/>
+      <Real unit="A" min="-100000.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="i_b" valueReference="2" description="measured phase current b" causality="input" variability="continuous">
-      <Real unit="A" start="0.0"/>
+      <Real unit="A" min="-100000.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="i_c" valueReference="3" description="measured phase current c" causality="input" variability="continuous">
-      <Real unit="A" start="0.0"/>
+      <Real unit="A" min="-100000.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="u_dc" valueReference="4" description="DC-link voltage: sets the voltage limit u_dc/sqrt(3) and the duty cycles" causality="input" variability="continuous">
-      <Real unit="V" min="0.0" start="300.0"/>
+      <Real unit="V" min="0.0" max="100000.0" start="300.0"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="speed_ref" valueReference="5" description="mechanical speed reference" causality="input" variability="continuous">
-      <Real unit="rad/s" displayUnit="rpm" start="0.0"/>
+      <Real unit="rad/s" displayUnit="rpm" min="-100000.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 6 -->
     <ScalarVariable name="enable" valueReference="6" description="false: zero voltage, controller and observer held in reset" causality="input" variability="discrete">

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{dd0584b3-7f26-79bf-eb1d-13952458ba92}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{eac2f8bd-59aa-0a67-4e4f-d8805bd4ae2e}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -51,19 +51,19 @@
   <ModelVariables>
     <!-- index 1 -->
     <ScalarVariable name="u_a" valueReference="1" description="phase voltage a (to star point), held over the step" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="-1000000.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 2 -->
     <ScalarVariable name="u_b" valueReference="2" description="phase voltage b (to star point), held over the step" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="-1000000.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 3 -->
     <ScalarVariable name="u_c" valueReference="3" description="phase voltage c (to star point), held over the step" causality="input" variability="continuous">
-      <Real unit="V" start="0.0"/>
+      <Real unit="V" min="-1000000.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 4 -->
     <ScalarVariable name="load_torque" valueReference="4" description="load torque T_L opposing positive rotation" causality="input" variability="continuous">
-      <Real unit="N.m" start="0.0"/>
+      <Real unit="N.m" min="-1000000.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 5 -->
     <ScalarVariable name="i_a" valueReference="20" description="phase current a" causality="output" variability="continuous" initial="calculated">

@@ -60,3 +60,18 @@ fn committed_corpus() {
     }
     assert!(count > 0, "no corpus found");
 }
+
+/// Inputs the fuzzer found (fmi2OK with a NaN output: a denormal or absurd u_dc/current made
+/// 1/u_dc or the Clarke sum overflow). Fixed by the physical input ranges of the table and a
+/// DC-link floor in the modulator; each must now pass every invariant.
+#[test]
+fn fuzzer_findings_stay_fixed() {
+    let mut count = 0;
+    for f in files("fuzz/regressions") {
+        let data = std::fs::read(&f).unwrap();
+        let r = std::panic::catch_unwind(|| run(&data));
+        assert!(r.is_ok(), "{} fails again", f.display());
+        count += 1;
+    }
+    assert!(count >= 24, "regression inputs missing");
+}

@@ -103,11 +103,12 @@ pub fn svpwm_limit(u_dc: f64) -> f64 {
 /// Phase voltages (star-point referenced) and centred SVPWM duty cycles for the command u_αβ.
 ///
 /// Min-max zero-sequence injection: d_x = ½ + (u_x + u₀)/u_dc with u₀ = −(max + min)/2, clamped
-/// to [0, 1]. With u_dc ≤ 0 the duty cycles are ½ (zero average voltage).
+/// to [0, 1]. With u_dc below 1 µV (no DC link; also keeps 1/u_dc finite) the duty cycles are ½
+/// (zero average voltage).
 #[inline]
 pub fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
     let u_abc = inv_clarke(u);
-    if u_dc <= 0.0 {
+    if u_dc.is_nan() || u_dc < 1e-6 {
         return (u_abc, [0.5; 3]);
     }
     let max = u_abc[0].max(u_abc[1]).max(u_abc[2]);

@@ -274,16 +274,16 @@ use VarType::{Boolean as BOOL, Integer as INT, Real as REAL};
 /// The variables of IfsmoController, in value-reference order.
 pub static VARS: &[Var<Controller>] = &[
     // ---- inputs ----
-    input!(1, "i_a", REAL, Continuous, Some("A"), None, None, None,
+    input!(1, "i_a", REAL, Continuous, Some("A"), None, Some(-1e5), Some(1e5),
         "measured phase current a", |i| i.i_abc[0], |i, v| i.i_abc[0] = v),
-    input!(2, "i_b", REAL, Continuous, Some("A"), None, None, None,
+    input!(2, "i_b", REAL, Continuous, Some("A"), None, Some(-1e5), Some(1e5),
         "measured phase current b", |i| i.i_abc[1], |i, v| i.i_abc[1] = v),
-    input!(3, "i_c", REAL, Continuous, Some("A"), None, None, None,
+    input!(3, "i_c", REAL, Continuous, Some("A"), None, Some(-1e5), Some(1e5),
         "measured phase current c", |i| i.i_abc[2], |i, v| i.i_abc[2] = v),
-    input!(4, "u_dc", REAL, Continuous, Some("V"), None, Some(0.0), None,
+    input!(4, "u_dc", REAL, Continuous, Some("V"), None, Some(0.0), Some(1e5),
         "DC-link voltage: sets the voltage limit u_dc/sqrt(3) and the duty cycles",
         |i| i.u_dc, |i, v| i.u_dc = v),
-    input!(5, "speed_ref", REAL, Continuous, Some("rad/s"), RPM, None, None,
+    input!(5, "speed_ref", REAL, Continuous, Some("rad/s"), RPM, Some(-1e5), Some(1e5),
         "mechanical speed reference", |i| i.speed_ref, |i, v| i.speed_ref = v),
     input!(6, "enable", BOOL, Discrete, None, None, None, None,
         "false: zero voltage, controller and observer held in reset",
@@ -479,6 +479,7 @@ impl Model for Controller {
             description: "Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM",
             default_step: 1e-6,
             default_stop: 0.1,
+            guid: std::sync::OnceLock::new(),
             log_categories: crate::log_categories![(
                 "logController",
                 "controller supervision: lock, start-up, parameter changes"

@@ -40,6 +40,8 @@ pub struct ModelInfo {
     pub default_stop: f64,
     /// LogCategories (name, description).
     pub log_categories: &'static [(&'static str, &'static str)],
+    /// The GUID, computed from the table once per process (immutable afterwards).
+    pub guid: std::sync::OnceLock<String>,
 }
 
 /// How a step failed.
@@ -93,7 +95,10 @@ pub trait Model: Clone + Default + Send + 'static {
 
     /// The GUID: a hash of the variable table.
     fn guid() -> String {
-        var::guid_of(Self::info().model_identifier, Self::vars())
+        Self::info()
+            .guid
+            .get_or_init(|| var::guid_of(Self::info().model_identifier, Self::vars()))
+            .clone()
     }
 
     /// Start value of a variable (its value in the default model).

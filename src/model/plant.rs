@@ -81,8 +81,9 @@ macro_rules! input {
             variability: Variability::Continuous,
             unit: $unit,
             display_unit: None,
-            min: None,
-            max: None,
+            // physical bounds: far beyond any drive, small enough that the RK4 stays finite
+            min: Some(-1e6),
+            max: Some(1e6),
             description: $desc,
             get: |$m: &PlantModel| $get,
             set: Some(|$n: &mut PlantModel, $v: f64| $set),
@@ -277,6 +278,7 @@ impl Model for PlantModel {
             description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages",
             default_step: 1e-6,
             default_stop: 0.1,
+            guid: std::sync::OnceLock::new(),
             log_categories: crate::log_categories![],
         };
         &INFO

@@ -159,11 +159,12 @@ class Ctx:
             return
         if state == "StepFailed":
             assert self.mid == "SpmsmPlant"
-            # a huge voltage over the smallest inductance: the currents overflow to Inf, the
-            # plant refuses the step with fmi2Discard and Terminated = true
-            assert inst.set_real([self.vr("L_s"), self.vr("u_a")], [1e-9, 1e308]) == OK, \
+            # the largest voltage over the smallest inductance: R/L = 2e8 1/s makes the 1 µs RK4
+            # sub-steps unstable, the currents overflow to Inf within a 1 ms step, and the plant
+            # refuses the step with fmi2Discard and Terminated = true
+            assert inst.set_real([self.vr("L_s"), self.vr("u_a")], [1e-9, 1e6]) == OK, \
                 inst.messages
-            assert inst.step(0.0, T_S) == DISCARD, inst.messages
+            assert inst.step(0.0, 1e-3) == DISCARD, inst.messages
             t = c_int()
             assert inst.raw.fmi2GetBooleanStatus(inst.c, 3, byref(t)) == OK and t.value == 1
             return
