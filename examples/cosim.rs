@@ -99,7 +99,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let s = match var.ty {
             VarType::Boolean => ctrl.fmu.setBoolean(&vr, &[(v == "true") as i32]),
             VarType::Enumeration(e) => {
-                let item = e.value_of(v.trim_matches('"')).ok_or(format!("{name} = {v}"))?;
+                let item = e
+                    .value_of(v.trim_matches('"'))
+                    .ok_or(format!("{name} = {v}"))?;
                 ctrl.fmu.setInteger(&vr, &[item])
             }
             VarType::Integer => ctrl.fmu.setInteger(&vr, &[v.parse()?]),
