@@ -479,7 +479,6 @@ impl Model for Controller {
             description: "Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM",
             default_step: 1e-6,
             default_stop: 0.1,
-            guid: std::sync::OnceLock::new(),
             log_categories: crate::log_categories![(
                 "logController",
                 "controller supervision: lock, start-up, parameter changes"

@@ -40,8 +40,6 @@ pub struct ModelInfo {
     pub default_stop: f64,
     /// LogCategories (name, description).
     pub log_categories: &'static [(&'static str, &'static str)],
-    /// The GUID, computed from the table once per process (immutable afterwards).
-    pub guid: std::sync::OnceLock<String>,
 }
 
 /// How a step failed.
@@ -94,11 +92,11 @@ pub trait Model: Clone + Default + Send + 'static {
     }
 
     /// The GUID: a hash of the variable table.
+    ///
+    /// Computed on each call (a few µs; only Instantiate and the FMU-state serialisation need it):
+    /// a cached copy in a static would stay allocated after the library is unloaded.
     fn guid() -> String {
-        Self::info()
-            .guid
-            .get_or_init(|| var::guid_of(Self::info().model_identifier, Self::vars()))
-            .clone()
+        var::guid_of(Self::info().model_identifier, Self::vars())
     }
 
     /// Start value of a variable (its value in the default model).

@@ -278,7 +278,6 @@ impl Model for PlantModel {
             description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages",
             default_step: 1e-6,
             default_stop: 0.1,
-            guid: std::sync::OnceLock::new(),
             log_categories: crate::log_categories![],
         };
         &INFO
