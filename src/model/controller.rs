@@ -1,6 +1,6 @@
 //! IfsmoController: the variable table (SPEC §3) and the model behind it (timing of SPEC §5).
 
-use super::var::{Causality, EnumType, Var, VarType, Variability};
+use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::core::{
     Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, LossOfLockAction,
@@ -197,75 +197,77 @@ const DEG: Option<&str> = Some("deg");
 macro_rules! param {
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
      $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: $ty,
-            causality: Causality::Parameter,
-            variability: Variability::$var,
-            unit: $unit,
-            display_unit: $disp,
-            min: $min,
-            max: $max,
-            description: $desc,
-            get: |m: &Controller| {
+        crate::var!(
+            Controller,
+            Parameter,
+            $vr,
+            $name,
+            $ty,
+            $var,
+            $unit,
+            $disp,
+            $min,
+            $max,
+            $desc,
+            |m| {
                 let $p = &m.params;
                 $get
             },
-            set: Some(|m: &mut Controller, $v: f64| {
+            |m, $v| {
                 let $q = &mut m.params;
                 $set
-            }),
-        }
+            }
+        )
     };
 }
 
 macro_rules! input {
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
      $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: $ty,
-            causality: Causality::Input,
-            variability: Variability::$var,
-            unit: $unit,
-            display_unit: $disp,
-            min: $min,
-            max: $max,
-            description: $desc,
-            get: |m: &Controller| {
+        crate::var!(
+            Controller,
+            Input,
+            $vr,
+            $name,
+            $ty,
+            $var,
+            $unit,
+            $disp,
+            $min,
+            $max,
+            $desc,
+            |m| {
                 let $p = &m.inputs;
                 $get
             },
-            set: Some(|m: &mut Controller, $v: f64| {
+            |m, $v| {
                 let $q = &mut m.inputs;
                 $set
-            }),
-        }
+            }
+        )
     };
 }
 
 macro_rules! output {
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $desc:expr,
      |$o:ident| $get:expr) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: $ty,
-            causality: Causality::Output,
-            variability: Variability::$var,
-            unit: $unit,
-            display_unit: $disp,
-            min: None,
-            max: None,
-            description: $desc,
-            get: |m: &Controller| {
+        crate::var!(
+            Controller,
+            Output,
+            $vr,
+            $name,
+            $ty,
+            $var,
+            $unit,
+            $disp,
+            None,
+            None,
+            $desc,
+            |m| {
                 let $o = m.drive.outputs();
                 $get
-            },
-            set: None,
-        }
+            }
+        )
     };
 }
 

@@ -1,6 +1,6 @@
 //! SpmsmPlant: the reference plant (SPEC §4) as a model with one table of variables.
 
-use super::var::{Causality, Var, VarType, Variability};
+use super::var::{Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::core::frames::AlphaBeta;
 use crate::core::{Plant, PlantParams, PlantState};
@@ -31,20 +31,8 @@ impl Default for PlantModel {
 macro_rules! param {
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
      $desc:expr, $($field:ident)+) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: $ty,
-            causality: Causality::Parameter,
-            variability: Variability::$var,
-            unit: $unit,
-            display_unit: $disp,
-            min: $min,
-            max: $max,
-            description: $desc,
-            get: |m: &PlantModel| param!(@get m.params, $($field)+),
-            set: Some(|m: &mut PlantModel, v: f64| param!(@set m.params, v, $($field)+)),
-        }
+        crate::var!(PlantModel, Parameter, $vr, $name, $ty, $var, $unit, $disp, $min, $max, $desc,
+            |m| param!(@get m.params, $($field)+), |m, v| param!(@set m.params, v, $($field)+))
     };
     (@get $p:expr, pole_pairs) => { $p.pole_pairs as f64 };
     (@get $p:expr, $f:ident) => { $p.$f };
@@ -54,40 +42,41 @@ macro_rules! param {
 
 macro_rules! output {
     ($vr:expr, $name:expr, $unit:expr, $disp:expr, $desc:expr, |$m:ident| $get:expr) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: VarType::Real,
-            causality: Causality::Output,
-            variability: Variability::Continuous,
-            unit: $unit,
-            display_unit: $disp,
-            min: None,
-            max: None,
-            description: $desc,
-            get: |$m: &PlantModel| $get,
-            set: None,
-        }
+        crate::var!(
+            PlantModel,
+            Output,
+            $vr,
+            $name,
+            VarType::Real,
+            Continuous,
+            $unit,
+            $disp,
+            None,
+            None,
+            $desc,
+            |$m| $get
+        )
     };
 }
 
+// Inputs: physical bounds far beyond any drive, small enough that the RK4 stays finite.
 macro_rules! input {
     ($vr:expr, $name:expr, $unit:expr, $desc:expr, |$m:ident| $get:expr, |$n:ident, $v:ident| $set:expr) => {
-        Var {
-            name: $name,
-            vr: $vr,
-            ty: VarType::Real,
-            causality: Causality::Input,
-            variability: Variability::Continuous,
-            unit: $unit,
-            display_unit: None,
-            // physical bounds: far beyond any drive, small enough that the RK4 stays finite
-            min: Some(-1e6),
-            max: Some(1e6),
-            description: $desc,
-            get: |$m: &PlantModel| $get,
-            set: Some(|$n: &mut PlantModel, $v: f64| $set),
-        }
+        crate::var!(
+            PlantModel,
+            Input,
+            $vr,
+            $name,
+            VarType::Real,
+            Continuous,
+            $unit,
+            None,
+            Some(-1e6),
+            Some(1e6),
+            $desc,
+            |$m| $get,
+            |$n, $v| $set
+        )
     };
 }
 

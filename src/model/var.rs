@@ -169,6 +169,32 @@ impl<M> Var<M> {
     }
 }
 
+/// One row of a variable table: `var!(Model, Causality, vr, name, type, variability, unit,
+/// display unit, min, max, description, |m| get [, |m, v| set])`. The models' own row macros are
+/// thin wrappers that say where in the model a causality's values live.
+#[macro_export]
+macro_rules! var {
+    ($model:ty, $caus:ident, $vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr,
+     $min:expr, $max:expr, $desc:expr, |$m:ident| $get:expr $(, |$n:ident, $v:ident| $set:expr)?) => {
+        $crate::model::var::Var {
+            name: $name,
+            vr: $vr,
+            ty: $ty,
+            causality: $crate::model::var::Causality::$caus,
+            variability: $crate::model::var::Variability::$var,
+            unit: $unit,
+            display_unit: $disp,
+            min: $min,
+            max: $max,
+            description: $desc,
+            get: |$m: &$model| $get,
+            set: $crate::var!(@set $model $(, |$n, $v| $set)?),
+        }
+    };
+    (@set $model:ty) => { None };
+    (@set $model:ty, |$n:ident, $v:ident| $set:expr) => { Some(|$n: &mut $model, $v: f64| $set) };
+}
+
 /// A unit with its SI base-unit exponents and optional display unit (name, factor).
 pub struct UnitDef {
     pub name: &'static str,
