@@ -408,9 +408,11 @@ def write_report(out, runs, results, quick, elapsed):
                 for key in ("fluctuation", "angle_err_max", "max_speed_err_steady"):
                     diffs.append(abs(a[key] - b[key]))
     if diffs:
+        tol = 1e-3
+        verdict = "within" if max(diffs) <= tol else "**NOT within**"
         L.append(f"**FMPy vs in-process**: the largest difference of fluctuation, steady speed error and "
-                 f"angle error over all runs is {max(diffs):.2e} (r/min or rad); the report asserts "
-                 f"agreement within 1e-3. Both masters run the same Jacobi loop at h = T_s, so they agree "
+                 f"angle error over all runs is {max(diffs):.2e} (r/min or rad), {verdict} the stated "
+                 f"tolerance {tol:g}. Both masters run the same Jacobi loop at h = T_s, so they agree "
                  f"to rounding.")
         L.append("")
     L.append("## Load step (S3: 2 N·m at 0.05 s, 1000 r/min)")
