@@ -1,0 +1,192 @@
+//! Allocation accounting with a counting global allocator: zero heap allocations per step (core
+//! and through the FMI glue, with the Set/DoStep/Get calls a master makes every sample), and the
+//! heap an instance holds.
+
+use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
+use ifsmo_fmu::fmi2::glue;
+use ifsmo_fmu::fmi2::types::*;
+use ifsmo_fmu::model::controller::Controller;
+use ifsmo_fmu::model::plant::PlantModel;
+use ifsmo_fmu::model::Model;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::ffi::{c_char, c_int, CString};
+use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+static BYTES: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator and only counts.
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, SeqCst);
+        BYTES.fetch_add(l.size(), SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        BYTES.fetch_sub(l.size(), SeqCst);
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, SeqCst);
+        BYTES.fetch_add(n, SeqCst);
+        BYTES.fetch_sub(l.size(), SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static A: Counting = Counting;
+
+unsafe extern "C" fn quiet(
+    _: fmi2ComponentEnvironment,
+    _: fmi2String,
+    _: fmi2Status,
+    _: fmi2String,
+    _: fmi2String,
+    _: *const c_char,
+) {
+}
+
+fn callbacks() -> fmi2CallbackFunctions {
+    type Six = unsafe extern "C" fn(
+        fmi2ComponentEnvironment,
+        fmi2String,
+        fmi2Status,
+        fmi2String,
+        fmi2String,
+        *const c_char,
+    );
+    // SAFETY: the FMUs call the logger with exactly one vararg (a string); on x86-64 System V a
+    // call through the variadic pointer type is the same as this six-argument function.
+    let logger = unsafe { std::mem::transmute::<Six, fmi2CallbackLogger>(quiet as Six) };
+    fmi2CallbackFunctions {
+        logger: Some(logger),
+        allocateMemory: None,
+        freeMemory: None,
+        stepFinished: None,
+        componentEnvironment: std::ptr::null_mut(),
+    }
+}
+
+fn vrs<M: Model>(names: &[&str]) -> Vec<u32> {
+    names
+        .iter()
+        .map(|n| M::vars().iter().find(|v| v.name == *n).unwrap().vr)
+        .collect()
+}
+
+/// Instantiate and initialize; returns the instance and the heap bytes it holds.
+fn instance<M: Model>() -> (fmi2Component, usize) {
+    let cb = callbacks();
+    let guid = CString::new(M::guid()).unwrap();
+    let before = BYTES.load(SeqCst);
+    // SAFETY: valid FMI 2.0 arguments.
+    let c = unsafe {
+        let c = glue::instantiate::<M>(
+            c"a".as_ptr(),
+            fmi2CoSimulation,
+            guid.as_ptr(),
+            std::ptr::null(),
+            &cb,
+            fmi2False,
+            fmi2False,
+        );
+        assert!(!c.is_null());
+        assert_eq!(glue::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), 0);
+        assert_eq!(glue::enter_initialization_mode::<M>(c), 0);
+        assert_eq!(glue::exit_initialization_mode::<M>(c), 0);
+        c
+    };
+    (c, BYTES.load(SeqCst) - before)
+}
+
+#[test]
+fn no_allocation_per_step_and_small_instances() {
+    // core: drive + plant in closed loop
+    let mut d = Drive::new(DriveParams::default()).unwrap();
+    let mut p = Plant::new(PlantParams::default()).unwrap();
+    let mut inp = DriveInputs {
+        speed_ref: 104.7,
+        ..Default::default()
+    };
+    let before = ALLOCS.load(SeqCst);
+    for _ in 0..20_000 {
+        inp.i_abc = p.i_abc();
+        let u = d.step(&inp).unwrap().u_abc;
+        p.step(u, 0.0, 1e-6);
+    }
+    assert_eq!(ALLOCS.load(SeqCst) - before, 0, "core step allocates");
+
+    // through the glue: what a master calls every sample
+    let (c, c_bytes) = instance::<Controller>();
+    let (pl, p_bytes) = instance::<PlantModel>();
+    let c_in = vrs::<Controller>(&["i_a", "i_b", "i_c", "u_dc", "speed_ref"]);
+    let c_out = vrs::<Controller>(&["u_a", "u_b", "u_c", "theta_est", "speed_est"]);
+    let p_in = vrs::<PlantModel>(&["u_a", "u_b", "u_c", "load_torque"]);
+    let p_out = vrs::<PlantModel>(&["i_a", "i_b", "i_c", "theta_e", "omega_m"]);
+    let (mut y, mut o) = ([0.0; 5], [0.0; 5]);
+    let mut before = ALLOCS.load(SeqCst);
+    let mut at_start = 0;
+    for k in 0..20_000u64 {
+        if k == 10 {
+            // The first samples raise a logged event (the start-up phase becomes closed_loop):
+            // a log message allocates, by design. From here on nothing may.
+            at_start = ALLOCS.load(SeqCst) - before;
+            before = ALLOCS.load(SeqCst);
+        }
+        let t = k as f64 * 1e-6;
+        // SAFETY: live instances, arrays of the stated lengths.
+        unsafe {
+            let x = [y[0], y[1], y[2], 300.0, 104.7];
+            assert_eq!(
+                glue::set_real::<Controller>(c, c_in.as_ptr(), 5, x.as_ptr()),
+                0
+            );
+            assert_eq!(glue::do_step::<Controller>(c, t, 1e-6, 1) as c_int, 0);
+            let u = [o[0], o[1], o[2], 0.0];
+            assert_eq!(
+                glue::set_real::<PlantModel>(pl, p_in.as_ptr(), 4, u.as_ptr()),
+                0
+            );
+            assert_eq!(glue::do_step::<PlantModel>(pl, t, 1e-6, 1), 0);
+            assert_eq!(
+                glue::get_real::<Controller>(c, c_out.as_ptr(), 5, o.as_mut_ptr()),
+                0
+            );
+            assert_eq!(
+                glue::get_real::<PlantModel>(pl, p_out.as_ptr(), 5, y.as_mut_ptr()),
+                0
+            );
+        }
+    }
+    assert_eq!(
+        ALLOCS.load(SeqCst) - before,
+        0,
+        "a sample through the glue allocates"
+    );
+    assert!(
+        (o[4] * 60.0 / std::f64::consts::TAU - 1000.0).abs() < 20.0,
+        "the loop ran: {o:?}"
+    );
+    println!(
+        "heap per instance: controller {c_bytes} B, plant {p_bytes} B; {at_start} allocations for the start-up event"
+    );
+    assert!(
+        at_start <= 16,
+        "{at_start} allocations for one logged event"
+    );
+    assert!(
+        c_bytes <= 4096,
+        "controller instance holds {c_bytes} B of heap (target 4 KiB)"
+    );
+    assert!(
+        p_bytes <= 4096,
+        "plant instance holds {p_bytes} B of heap (target 4 KiB)"
+    );
+    // SAFETY: live instances, freed once.
+    unsafe {
+        glue::free_instance::<Controller>(c);
+        glue::free_instance::<PlantModel>(pl);
+    }
+}
