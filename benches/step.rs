@@ -34,6 +34,76 @@ fn running_drive(kind: ObserverKind) -> (Drive, Plant, DriveInputs) {
     (d, plant, inp)
 }
 
+/// The baseline the ratios refer to (issue 7): one IFSMO controller sample written as plainly as
+/// possible — the same arithmetic as `Drive::step` in the locked steady state (Clarke, Park,
+/// speed and current PI, inverse Park, SVPWM, IFSMO current/EMF update with powf and tanh, EMF
+/// rotation, normalised PLL with asin), no structs, no checks, no supervision.
+#[inline(never)]
+fn plain_sample(x: &mut [f64; 12], i_abc: [f64; 3], speed_ref: f64) -> [f64; 3] {
+    let (r, l, psi, p, ts) = (0.205, 1e-4, 0.25, 4.0, 1e-6);
+    let (k, m, chi, gam, delta) = (200.0, 125.0, 2.0, 0.6, 50.0);
+    let (lam, wcrit) = (6000.0, 10.0);
+    // x: i_hat a/b, e_hat a/b, theta, omega, int_speed, int_d, int_q, u_prev a/b, unused
+    let ia = (2.0 / 3.0) * (i_abc[0] - 0.5 * i_abc[1] - 0.5 * i_abc[2]);
+    let ib = (i_abc[1] - i_abc[2]) * 0.577_350_269_189_625_8;
+    let (sn, cs) = x[4].sin_cos();
+    let id = cs * ia + sn * ib;
+    let iq = -sn * ia + cs * ib;
+    let err_w = speed_ref - x[5] / p;
+    x[6] += 62.5 * ts * err_w;
+    let iq_ref = (0.5 * err_w + x[6]).clamp(-100.0, 100.0);
+    let ed = cs * x[2] + sn * x[3];
+    let eq = -sn * x[2] + cs * x[3];
+    x[7] += 400.0 * ts * (0.0 - id);
+    x[8] += 400.0 * ts * (iq_ref - iq);
+    let ud = 0.3 * (0.0 - id) + x[7] + ed - x[5] * l * iq;
+    let uq = 0.3 * (iq_ref - iq) + x[8] + eq + x[5] * l * id;
+    let ua = cs * ud - sn * uq;
+    let ub = sn * ud + cs * uq;
+    let pa = ua;
+    let pb = -0.5 * ua + 0.866_025_403_784_438_6 * ub;
+    let pc = -0.5 * ua - 0.866_025_403_784_438_6 * ub;
+    let u0 = -0.5 * (pa.max(pb).max(pc) + pa.min(pb).min(pc));
+    let duty = [
+        0.5 + (pa + u0) / 300.0,
+        0.5 + (pb + u0) / 300.0,
+        0.5 + (pc + u0) / 300.0,
+    ];
+    let gamma = |e: f64| {
+        let s = e + chi * e.abs().powf(gam) * e.signum();
+        if s.abs() >= delta {
+            s.signum()
+        } else {
+            (std::f64::consts::PI * s / delta).tanh()
+        }
+    };
+    let (ga, gb) = (gamma(x[0] - ia), gamma(x[1] - ib));
+    let (ea, eb) = (x[2], x[3]);
+    x[0] += ts / l * (-r * x[0] + x[9] - ea - k * ga);
+    x[1] += ts / l * (-r * x[1] + x[10] - eb - k * gb);
+    let (rs, rc) = (x[5] * ts).sin_cos();
+    x[2] = rc * ea - rs * eb + m * ts / l * ga;
+    x[3] = rs * ea + rc * eb + m * ts / l * gb;
+    let eps = (-ea * cs - eb * sn) / (psi * x[5].abs().max(wcrit) * x[5].signum());
+    let dth = eps.clamp(-1.0, 1.0).asin();
+    let w = x[5];
+    x[5] += ts * lam * lam * dth;
+    x[4] = (x[4] + ts * (w + 2.0 * lam * dth)).rem_euclid(std::f64::consts::TAU);
+    x[9] = ua;
+    x[10] = ub;
+    duty
+}
+
+fn reference(c: &mut Criterion) {
+    let mut x = [0.0; 12];
+    x[5] = 418.9;
+    x[2] = -0.0;
+    x[3] = 104.7;
+    c.bench_function("reference/plain_loop_ifsmo", |b| {
+        b.iter(|| black_box(plain_sample(&mut x, black_box([3.0, -1.5, -1.5]), 104.72)))
+    });
+}
+
 fn core_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("core_step");
     for kind in [
@@ -260,5 +330,5 @@ fn abi_raw(c: &mut Criterion) {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-criterion_group!(benches, core_step, abi, abi_raw);
+criterion_group!(benches, reference, core_step, abi, abi_raw);
 criterion_main!(benches);
