@@ -61,9 +61,11 @@ fn committed_corpus() {
     assert!(count > 0, "no corpus found");
 }
 
-/// Inputs the fuzzer found (fmi2OK with a NaN output: a denormal or absurd u_dc/current made
-/// 1/u_dc or the Clarke sum overflow). Fixed by the physical input ranges of the table and a
-/// DC-link floor in the modulator; each must now pass every invariant.
+/// Inputs the fuzzer found: (1) fmi2OK with a NaN output (a denormal or absurd u_dc/current made
+/// 1/u_dc or the Clarke sum overflow), fixed by the physical input ranges of the table and a
+/// DC-link floor in the modulator; (2) an intact FMU state saved before initialization, with
+/// parameters not yet coherent, refused by fmi2DeSerializeFMUstate, fixed by checking coherence
+/// only for states after initialization. Each must now pass every invariant.
 #[test]
 fn fuzzer_findings_stay_fixed() {
     let mut count = 0;
@@ -73,5 +75,5 @@ fn fuzzer_findings_stay_fixed() {
         assert!(r.is_ok(), "{} fails again", f.display());
         count += 1;
     }
-    assert!(count >= 24, "regression inputs missing");
+    assert!(count >= 27, "regression inputs missing");
 }

@@ -1079,8 +1079,15 @@ fn deserialize_sim<M: Model>(buf: &[u8]) -> Result<Sim<M>, String> {
         v.check_value(x)?;
         (v.set.expect("settable"))(&mut model, x);
     }
-    model.validate()?;
-    model.load_state(&mut r)?;
+    if matches!(state, State::Instantiated | State::InitializationMode) {
+        // Before initialization ends the parameters need not be coherent yet (they are checked
+        // as a set at fmi2ExitInitializationMode) and the dynamic state is the initial one: the
+        // bytes are checked by reading them into a default model, then the initial state is kept.
+        M::default().load_state(&mut r)?;
+    } else {
+        model.validate()?;
+        model.load_state(&mut r)?;
+    }
     if r.remaining() != 0 {
         return Err(format!(
             "serialized state has {} unexpected trailing bytes",
