@@ -75,5 +75,5 @@ fn fuzzer_findings_stay_fixed() {
         assert!(r.is_ok(), "{} fails again", f.display());
         count += 1;
     }
-    assert!(count >= 27, "regression inputs missing");
+    assert!(count >= 28, "regression inputs missing");
 }
