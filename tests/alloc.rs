@@ -9,8 +9,11 @@ use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::Model;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::ffi::{c_char, c_int, CString};
+use std::ffi::{c_int, CString};
 use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
+
+mod common;
+use common::callbacks;
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -37,37 +40,6 @@ unsafe impl GlobalAlloc for Counting {
 
 #[global_allocator]
 static A: Counting = Counting;
-
-unsafe extern "C" fn quiet(
-    _: fmi2ComponentEnvironment,
-    _: fmi2String,
-    _: fmi2Status,
-    _: fmi2String,
-    _: fmi2String,
-    _: *const c_char,
-) {
-}
-
-fn callbacks() -> fmi2CallbackFunctions {
-    type Six = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        *const c_char,
-    );
-    // SAFETY: the FMUs call the logger with exactly one vararg (a string); on x86-64 System V a
-    // call through the variadic pointer type is the same as this six-argument function.
-    let logger = unsafe { std::mem::transmute::<Six, fmi2CallbackLogger>(quiet as Six) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    }
-}
 
 fn vrs<M: Model>(names: &[&str]) -> Vec<u32> {
     names

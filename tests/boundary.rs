@@ -8,44 +8,15 @@ use ifsmo_fmu::fmi2::types::*;
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::Model;
-use std::ffi::{c_char, c_int, CString};
+use std::ffi::{c_int, CString};
 use std::sync::Barrier;
+
+mod common;
+use common::callbacks;
 
 const T_S: f64 = 1e-6;
 const OK: c_int = Status::Ok as c_int;
 const ERROR: c_int = Status::Error as c_int;
-
-/// A logger with the one string argument our FMUs pass (`"%s", message`). Rust cannot define a
-/// variadic function; on x86-64 System V a call through the variadic pointer type is the same.
-unsafe extern "C" fn quiet(
-    _: fmi2ComponentEnvironment,
-    _: fmi2String,
-    _: fmi2Status,
-    _: fmi2String,
-    _: fmi2String,
-    _: *const c_char,
-) {
-}
-
-fn callbacks() -> fmi2CallbackFunctions {
-    type Six = unsafe extern "C" fn(
-        fmi2ComponentEnvironment,
-        fmi2String,
-        fmi2Status,
-        fmi2String,
-        fmi2String,
-        *const c_char,
-    );
-    // SAFETY: see `quiet`; the FMUs always call the logger with exactly one vararg (a string).
-    let logger = unsafe { std::mem::transmute::<Six, fmi2CallbackLogger>(quiet as Six) };
-    fmi2CallbackFunctions {
-        logger: Some(logger),
-        allocateMemory: None,
-        freeMemory: None,
-        stepFinished: None,
-        componentEnvironment: std::ptr::null_mut(),
-    }
-}
 
 fn vr<M: Model>(name: &str) -> u32 {
     M::vars()
