@@ -132,16 +132,42 @@ impl Logger for Quiet {
     fn log_message(&self, _: fmi2Status, _: &str, _: &str) {}
 }
 
-fn abi(c: &mut Criterion) {
+/// The packaged controller FMU extracted into a fresh directory, with the value references of
+/// the inputs a master sets and the outputs it reads each sample; None before packaging.
+fn extracted_controller(
+    tag: &str,
+) -> Option<(std::path::PathBuf, ModelDescription, Vec<u32>, Vec<u32>)> {
     let fmu_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/IfsmoController.fmu");
     if !fmu_file.exists() {
         eprintln!("skipping ABI benchmarks: run packaging/build-fmu first");
-        return;
+        return None;
     }
-    let dir = std::env::temp_dir().join(format!("ifsmo-bench-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("ifsmo-bench-{tag}-{}", std::process::id()));
     fmi_rs::zip::extract_zip_archive(&fmu_file, &dir).unwrap();
     let md = ModelDescription::from_path(&dir.join("modelDescription.xml")).unwrap();
-    let vr = |n: &str| md.variable_by_name(n).unwrap().valueReference;
+    let vrs = |names: &[&str]| -> Vec<u32> {
+        names
+            .iter()
+            .map(|n| md.variable_by_name(n).unwrap().valueReference)
+            .collect()
+    };
+    let inputs = vrs(&["i_a", "i_b", "i_c", "u_dc", "speed_ref"]);
+    let outputs = vrs(&[
+        "u_a",
+        "u_b",
+        "u_c",
+        "theta_est",
+        "speed_est",
+        "e_alpha_est",
+        "e_beta_est",
+    ]);
+    Some((dir, md, inputs, outputs))
+}
+
+fn abi(c: &mut Criterion) {
+    let Some((dir, md, inputs, outputs)) = extracted_controller("fmi-rs") else {
+        return;
+    };
     let fmu = FMU2::<CS>::new(
         &dir,
         "IfsmoController",
@@ -157,22 +183,6 @@ fn abi(c: &mut Criterion) {
     fmu.setupExperiment(None, 0.0, None);
     fmu.enterInitializationMode();
     fmu.exitInitializationMode();
-    let inputs: Vec<u32> = ["i_a", "i_b", "i_c", "u_dc", "speed_ref"]
-        .iter()
-        .map(|n| vr(n))
-        .collect();
-    let outputs: Vec<u32> = [
-        "u_a",
-        "u_b",
-        "u_c",
-        "theta_est",
-        "speed_est",
-        "e_alpha_est",
-        "e_beta_est",
-    ]
-    .iter()
-    .map(|n| vr(n))
-    .collect();
     let t_s = 1e-6;
     let mut t = 0.0;
     let mut k: u64 = 0;
@@ -234,30 +244,9 @@ fn abi_raw(c: &mut Criterion) {
         _: *const c_char,
     ) {
     }
-    let dir = std::env::temp_dir().join(format!("ifsmo-bench-raw-{}", std::process::id()));
-    let fmu_file = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/fmu/IfsmoController.fmu");
-    if !fmu_file.exists() {
+    let Some((dir, md, inputs, outputs)) = extracted_controller("raw") else {
         return;
-    }
-    fmi_rs::zip::extract_zip_archive(&fmu_file, &dir).unwrap();
-    let md = ModelDescription::from_path(&dir.join("modelDescription.xml")).unwrap();
-    let vr = |n: &str| md.variable_by_name(n).unwrap().valueReference;
-    let inputs: Vec<u32> = ["i_a", "i_b", "i_c", "u_dc", "speed_ref"]
-        .iter()
-        .map(|n| vr(n))
-        .collect();
-    let outputs: Vec<u32> = [
-        "u_a",
-        "u_b",
-        "u_c",
-        "theta_est",
-        "speed_est",
-        "e_alpha_est",
-        "e_beta_est",
-    ]
-    .iter()
-    .map(|n| vr(n))
-    .collect();
+    };
     // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
     unsafe {
         let lib =
