@@ -22,6 +22,9 @@ pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use core::fmt;
 
+/// cos/sin of θ̂ are recomputed with `sin_cos` every this many samples (rotated in between).
+const RESYNC: u64 = 64;
+
 /// Inputs of one sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveInputs {
@@ -65,8 +68,27 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
+/// Inputs that passed [`DriveInputs::checked`]: all finite. A master that holds its inputs over
+/// many samples checks them once and steps with [`Drive::step_checked`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CheckedInputs(DriveInputs);
+
+impl CheckedInputs {
+    pub fn get(&self) -> &DriveInputs {
+        &self.0
+    }
+}
+
 impl DriveInputs {
+    /// The inputs, once checked to be finite.
+    #[inline]
+    pub fn checked(self) -> Result<CheckedInputs, InputError> {
+        self.check()?;
+        Ok(CheckedInputs(self))
+    }
+
     /// Reject non-finite inputs before anything is computed.
+    #[inline]
     pub fn check(&self) -> Result<(), InputError> {
         let named = [
             ("i_a", self.i_abc[0]),
@@ -269,8 +291,15 @@ impl Drive {
     }
 
     /// Process one sample. Non-finite inputs are rejected and leave the state untouched.
+    #[inline]
     pub fn step(&mut self, inp: &DriveInputs) -> Result<&DriveOutputs, InputError> {
-        inp.check()?;
+        let inp = inp.checked()?;
+        Ok(self.step_checked(&inp))
+    }
+
+    /// Process one sample with inputs checked beforehand (no per-sample validation).
+    pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
+        let inp = inp.get();
         let st = &mut self.state;
         let c = &self.coeffs;
         let prm = &self.params;
@@ -279,7 +308,7 @@ impl Drive {
         if !inp.enable {
             st.hold_in_reset();
             st.k += 1;
-            return Ok(&st.out);
+            return &st.out;
         }
 
         // 0. start-up sequencer: what the current control does in this sample
@@ -296,15 +325,17 @@ impl Drive {
                 startup_phase: st.startup.phase,
                 ..DriveOutputs::default()
             };
-            return Ok(&st.out);
+            return &st.out;
         }
 
         // 1. measurement at t_k
         let i_ab = clarke(inp.i_abc);
         let theta_k = st.pll.theta;
         let omega_k = st.pll.omega;
-        // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector
-        let cs_k = CosSin::of(theta_k);
+        // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector: carried
+        // over from the PLL's last step by rotation, recomputed exactly every RESYNC samples
+        // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
+        let cs_k = st.pll.cos_sin(st.k % RESYNC == 0);
         let e_hat_k = st.observer.e_hat;
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
@@ -497,7 +528,7 @@ impl Drive {
             event,
         };
         st.u_applied = u_cmd;
-        Ok(&st.out)
+        &st.out
     }
 }
 

@@ -130,17 +130,50 @@ impl CosSin {
         Self { cos, sin }
     }
 
-    /// cos and sin of a small angle (the advance of one sample, ω·T_s) by their Taylor series
-    /// to x⁴/x⁵ for |x| ≤ 0.05, where the truncation error is below x⁶/720 = 2·10⁻¹¹; larger
-    /// angles are computed exactly.
+    /// cos and sin of a small angle (the advance of one sample, ω·T_s) by their Taylor series,
+    /// to full double precision: for |x| ≤ 10⁻³ to x⁵/x⁶ (the first omitted terms are below
+    /// 2·10⁻²⁵), for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger angles are computed with
+    /// `sin_cos`. A dozen multiply-adds instead of an argument reduction and two kernels.
     #[inline]
     pub fn small(x: f64) -> Self {
-        if x.abs() <= 0.05 {
-            let x2 = x * x;
+        let a = x.abs();
+        let x2 = x * x;
+        if a <= 1e-3 {
             Self {
-                cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0)),
+                cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0))),
                 sin: x * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0))),
             }
+        } else if a <= 0.25 {
+            // Horner in x² with the factorial ratios:
+            // sin = x(1 − x²/(2·3)(1 − x²/(4·5)(1 − …))), cos = 1 − x²/(1·2)(1 − x²/(3·4)(1 − …))
+            const S: [f64; 7] = [
+                1.0 / 6.0,
+                1.0 / 20.0,
+                1.0 / 42.0,
+                1.0 / 72.0,
+                1.0 / 110.0,
+                1.0 / 156.0,
+                1.0 / 210.0,
+            ];
+            const C: [f64; 8] = [
+                1.0 / 2.0,
+                1.0 / 12.0,
+                1.0 / 30.0,
+                1.0 / 56.0,
+                1.0 / 90.0,
+                1.0 / 132.0,
+                1.0 / 182.0,
+                1.0 / 240.0,
+            ];
+            let mut s = 1.0;
+            for r in S.iter().rev() {
+                s = 1.0 - x2 * r * s;
+            }
+            let mut c = 1.0;
+            for r in C.iter().rev() {
+                c = 1.0 - x2 * r * c;
+            }
+            Self { cos: c, sin: x * s }
         } else {
             Self::of(x)
         }
@@ -193,7 +226,19 @@ pub fn inv_park(dq: Dq, cs: CosSin) -> AlphaBeta {
 /// Wrap an angle to [0, 2π).
 #[inline]
 pub fn wrap_2pi(x: f64) -> f64 {
-    let y = x.rem_euclid(TAU);
+    // One revolution either way (every per-sample advance) without the division of rem_euclid;
+    // the same results: x − 2π is exact there (Sterbenz), and x + 2π is what rem_euclid adds.
+    if (0.0..TAU).contains(&x) {
+        return x;
+    }
+    if (TAU..2.0 * TAU).contains(&x) {
+        return x - TAU;
+    }
+    let y = if (-TAU..0.0).contains(&x) {
+        x + TAU
+    } else {
+        x.rem_euclid(TAU)
+    };
     // rem_euclid can round up to exactly TAU for tiny negative inputs.
     if y >= TAU {
         0.0
@@ -211,6 +256,34 @@ pub fn wrap_pi(x: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The series of `CosSin::small` are as exact as `sin_cos` (a few 10⁻¹⁷ apart) on the whole
+    /// range where they are used, both signs, including the switch-over points.
+    #[test]
+    fn small_angle_series_match_sin_cos_to_rounding() {
+        let mut worst: f64 = 0.0;
+        for k in -30_000..=30_000 {
+            let x = k as f64 * (0.26 / 30_000.0);
+            let (s, c) = x.sin_cos();
+            let r = CosSin::small(x);
+            worst = worst.max((r.sin - s).abs()).max((r.cos - c).abs());
+        }
+        for &x in &[
+            1e-3,
+            -1e-3,
+            1.000001e-3,
+            0.25,
+            -0.25,
+            0.2500001,
+            1e-300,
+            0.0,
+        ] {
+            let (s, c) = f64::sin_cos(x);
+            let r = CosSin::small(x);
+            worst = worst.max((r.sin - s).abs()).max((r.cos - c).abs());
+        }
+        assert!(worst <= 2.3e-16, "largest difference {worst:e}");
+    }
 
     #[test]
     fn clarke_round_trip_and_amplitude_invariance() {

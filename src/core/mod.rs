@@ -9,7 +9,7 @@ pub mod plant;
 pub mod pll;
 pub mod startup;
 
-pub use drive::{Drive, DriveInputs, DriveOutputs, DriveState, InputError};
+pub use drive::{CheckedInputs, Drive, DriveInputs, DriveOutputs, DriveState, InputError};
 pub use params::*;
 pub use plant::{Plant, PlantParams, PlantState};
 pub use startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};

@@ -44,6 +44,25 @@ pub struct PllState {
     pub sigma: f64,
     /// Last normalised phase error ε (1), for supervision.
     pub eps: f64,
+    /// cos/sin of θ̂ carried from the last step by rotating the previous pair by the increment
+    /// of θ̂ (valid while `cs_of == theta`; see [`PllState::cos_sin`]).
+    pub cs: CosSin,
+    /// The θ̂ that `cs` belongs to.
+    pub cs_of: f64,
+}
+
+impl PllState {
+    /// cos/sin of θ̂: the incrementally rotated pair when it belongs to the current θ̂ and
+    /// `exact` is false, otherwise computed with `sin_cos` (after θ̂ was set from outside, and
+    /// whenever the caller resynchronises to bound the rounding drift of repeated rotations).
+    #[inline]
+    pub fn cos_sin(&self, exact: bool) -> CosSin {
+        if !exact && self.cs_of == self.theta {
+            self.cs
+        } else {
+            CosSin::of(self.theta)
+        }
+    }
 }
 
 impl Default for PllState {
@@ -53,6 +72,8 @@ impl Default for PllState {
             omega: 0.0,
             sigma: 1.0,
             eps: 0.0,
+            cs: CosSin { cos: 1.0, sin: 0.0 },
+            cs_of: 0.0,
         }
     }
 }
@@ -198,7 +219,11 @@ impl PllCoeffs {
         };
         let omega_k = st.omega;
         st.omega += self.t_s * lambda * lambda * dtheta;
-        st.theta = wrap_2pi(st.theta + self.t_s * (omega_k + 2.0 * lambda * dtheta));
+        let advance = self.t_s * (omega_k + 2.0 * lambda * dtheta);
+        st.theta = wrap_2pi(st.theta + advance);
+        // cos/sin of the new θ̂ by rotating those of the old one (a short series, no sin_cos)
+        st.cs = cs_theta.plus(CosSin::small(advance));
+        st.cs_of = st.theta;
     }
 }
 
@@ -262,9 +287,7 @@ mod tests {
                 };
                 let mut st = PllState {
                     theta: 1.0,
-                    omega: 0.0,
-                    sigma: 1.0,
-                    eps: 0.0,
+                    ..Default::default()
                 };
                 let n = 100_000;
                 let mut theta: f64 = 0.0;
@@ -305,10 +328,9 @@ mod tests {
             };
             let alpha = -w0.signum() * 1.2e5;
             let mut st = PllState {
-                theta: 0.0,
                 omega: w0,
                 sigma: w0.signum(),
-                eps: 0.0,
+                ..Default::default()
             };
             let (mut theta, mut omega) = (0.0f64, w0);
             let mut worst = 0.0f64;

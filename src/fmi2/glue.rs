@@ -18,7 +18,7 @@ const INSTANCE_MAGIC: u64 = 0x4946_534d_4f5f_494e; // "IFSMO_IN"
 const SNAPSHOT_MAGIC: u64 = 0x4946_534d_4f5f_534e; // "IFSMO_SN"
 /// Header of the serialized FMU state.
 const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
-const SER_VERSION: u32 = 1;
+const SER_VERSION: u32 = 2;
 
 /// Why a call failed.
 pub enum Fail {
@@ -114,8 +114,17 @@ pub struct Instance<M> {
     /// Enabled log categories, bit i = `ModelInfo::log_categories[i]`.
     categories: u64,
     sim: Sim<M>,
-    /// Index into the variable table by value reference.
-    by_vr: Vec<Option<u16>>,
+    /// The variable table resolved by value reference.
+    by_vr: Vec<Option<Slot>>,
+}
+
+/// A value reference resolved at instantiation: its row in the variable table and the Get/Set
+/// family that serves it, so that resolving a reference in the per-sample calls is one
+/// bounds-checked load and one compare.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    row: u16,
+    access: AccessType,
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -180,20 +189,41 @@ impl<M: Model> Instance<M> {
 }
 
 /// The variable with value reference `vr` served by the Get/Set family `ty`.
+#[inline]
 fn lookup<M: Model>(
-    by_vr: &[Option<u16>],
+    by_vr: &[Option<Slot>],
+    vr: u32,
+    ty: AccessType,
+) -> Result<&'static Var<M>, Fail> {
+    if let Some(Some(s)) = by_vr.get(vr as usize) {
+        if s.access == ty {
+            if let Some(v) = M::vars().get(s.row as usize) {
+                return Ok(v);
+            }
+        }
+    }
+    lookup_failed::<M>(by_vr, vr, ty)
+}
+
+/// Why `vr` does not resolve for `ty` (kept out of line: the per-sample path never gets here).
+#[cold]
+#[inline(never)]
+fn lookup_failed<M: Model>(
+    by_vr: &[Option<Slot>],
     vr: u32,
     ty: AccessType,
 ) -> Result<&'static Var<M>, Fail> {
     let vars = M::vars();
     match by_vr.get(vr as usize).copied().flatten() {
-        Some(i) if vars[i as usize].ty.access_type() == ty => Ok(&vars[i as usize]),
-        Some(i) => err(format!(
-            "value reference {vr} is {} of type {}, not {}",
-            vars[i as usize].name,
-            vars[i as usize].ty.access_type().name(),
-            ty.name()
-        )),
+        Some(s) => {
+            let v = &vars[s.row as usize];
+            err(format!(
+                "value reference {vr} is {} of type {}, not {}",
+                v.name,
+                v.ty.access_type().name(),
+                ty.name()
+            ))
+        }
         None => err(format!(
             "unknown value reference {vr} for type {}",
             ty.name()
@@ -350,7 +380,10 @@ pub unsafe fn instantiate<M: Model>(
         let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
         inst.by_vr = vec![None; max_vr + 1];
         for (i, v) in vars.iter().enumerate() {
-            inst.by_vr[v.vr as usize] = Some(i as u16);
+            inst.by_vr[v.vr as usize] = Some(Slot {
+                row: i as u16,
+                access: v.ty.access_type(),
+            });
         }
         // The models use no resources; the location is accepted in any form, or NULL.
         inst.log(
@@ -581,6 +614,7 @@ unsafe fn get<M: Model, T>(
 }
 
 /// May `v` be set in state `s`?
+#[inline]
 fn settable<M>(v: &Var<M>, s: State) -> Result<(), Fail> {
     match (v.causality, v.variability, s) {
         (Causality::Output, _, _) => err(format!("{} is an output and cannot be set", v.name)),
@@ -797,7 +831,6 @@ pub unsafe fn do_step<M: Model>(
                     return err(format!("the step to {} passes the stop time {stop}", t + h));
                 }
             }
-            sim.model.check_inputs().map_err(Fail::Error)?;
             let result = sim.model.do_step(sim.time, h);
             // Events are rare: no allocation unless there is one.
             let mut events = Vec::new();

@@ -509,10 +509,6 @@ impl Model for Controller {
             .map_err(|e| e.to_string())
     }
 
-    fn check_inputs(&self) -> Result<(), String> {
-        self.inputs.check().map_err(|e| e.to_string())
-    }
-
     fn time_resolution(&self) -> f64 {
         self.t_s()
     }
@@ -523,15 +519,21 @@ impl Model for Controller {
         let x = (t + h - self.t_start) / t_s;
         // Sample instants strictly before t+h; a relative 1e-6 of T_s absorbs rounding of t+h.
         let target = (x - 1e-6).ceil().max(0.0) as u64;
+        // Inputs are held over the communication step: checked once, before any sample.
+        let inputs = self
+            .inputs
+            .checked()
+            .map_err(|e| StepError::Error(e.to_string()))?;
         let done = self.drive.samples();
         for k in done..target {
             let before = self.drive.outputs().startup_phase;
-            let out = *self
-                .drive
-                .step(&self.inputs)
-                .map_err(|e| StepError::Error(e.to_string()))?;
+            let out = self.drive.step_checked(&inputs);
+            let (event, phase) = (out.event, out.startup_phase);
+            if event.is_none() && phase == before {
+                continue;
+            }
             let t_k = self.t_start + (k + 1) as f64 * t_s;
-            if let Some(ev) = out.event {
+            if let Some(ev) = event {
                 let text = format!("sample time {t_k:.6} s: {ev}");
                 self.events.push(ModelEvent {
                     warning: true,
@@ -541,7 +543,7 @@ impl Model for Controller {
                 if ev.action == FaultAction::Stop {
                     return Err(StepError::Terminate(text));
                 }
-            } else if out.startup_phase != before && self.events.len() < 64 {
+            } else if self.events.len() < 64 {
                 let name = |p: StartupPhase| {
                     STARTUP_PHASE
                         .items
@@ -555,7 +557,7 @@ impl Model for Controller {
                     text: format!(
                         "sample time {t_k:.6} s: start-up phase {} -> {}",
                         name(before),
-                        name(out.startup_phase)
+                        name(phase)
                     ),
                 });
             }

@@ -72,11 +72,10 @@ pub trait Model: Clone + Default + Send + 'static {
     fn start(&mut self, t_start: f64) -> Result<(), String>;
     /// Pass changed tunable parameters to the running core (state kept).
     fn apply_params(&mut self) -> Result<(), String>;
-    /// Check the inputs before a step (NaN/Inf are refused without touching the state).
-    fn check_inputs(&self) -> Result<(), String>;
     /// Time resolution (s) of the model, for the communication-point tolerance.
     fn time_resolution(&self) -> f64;
-    /// Advance from t to t+h.
+    /// Advance from t to t+h. Inputs are checked first: NaN/Inf are refused with
+    /// `StepError::Error` without touching the state.
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError>;
     /// Append the dynamic state (not the parameters and inputs) as little-endian bytes.
     fn save_state(&self, w: &mut Vec<u8>);

@@ -259,6 +259,27 @@ pub static VARS: &[Var<PlantModel>] = &[
     ),
 ];
 
+impl PlantModel {
+    /// NaN/Inf inputs are refused before the state is touched.
+    fn check_inputs(&self) -> Result<(), String> {
+        let names = ["u_a", "u_b", "u_c", "load_torque"];
+        let vals = [
+            self.u_abc[0],
+            self.u_abc[1],
+            self.u_abc[2],
+            self.load_torque,
+        ];
+        for (n, v) in names.iter().zip(vals) {
+            if !v.is_finite() {
+                return Err(format!(
+                    "input {n} = {v} is not a finite number; the step was not taken"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 impl Model for PlantModel {
     fn info() -> &'static ModelInfo {
         static INFO: ModelInfo = ModelInfo {
@@ -299,29 +320,12 @@ impl Model for PlantModel {
             .map_err(|e| e.to_string())
     }
 
-    fn check_inputs(&self) -> Result<(), String> {
-        let names = ["u_a", "u_b", "u_c", "load_torque"];
-        let vals = [
-            self.u_abc[0],
-            self.u_abc[1],
-            self.u_abc[2],
-            self.load_torque,
-        ];
-        for (n, v) in names.iter().zip(vals) {
-            if !v.is_finite() {
-                return Err(format!(
-                    "input {n} = {v} is not a finite number; the step was not taken"
-                ));
-            }
-        }
-        Ok(())
-    }
-
     fn time_resolution(&self) -> f64 {
         self.params.h_int
     }
 
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), StepError> {
+        self.check_inputs().map_err(StepError::Error)?;
         let before = *self.plant.state();
         self.plant.step(self.u_abc, self.load_torque, h);
         let s = self.plant.state();

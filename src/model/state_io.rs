@@ -72,7 +72,15 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
         f(x);
     }
     let p = &mut s.pll;
-    for x in [&mut p.theta, &mut p.omega, &mut p.sigma, &mut p.eps] {
+    for x in [
+        &mut p.theta,
+        &mut p.omega,
+        &mut p.sigma,
+        &mut p.eps,
+        &mut p.cs.cos,
+        &mut p.cs.sin,
+        &mut p.cs_of,
+    ] {
         f(x);
     }
     f(&mut s.speed_pi.integral);
