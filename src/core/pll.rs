@@ -101,8 +101,23 @@ pub fn shape(shaping: PllShaping, eps: f64) -> f64 {
     let e = eps.clamp(-1.0, 1.0);
     match shaping {
         PllShaping::Paper => e + e * e * e / 3.0,
-        PllShaping::Asin => e.asin(),
+        PllShaping::Asin => asin_near_lock(e),
         PllShaping::Linear => e,
+    }
+}
+
+/// asin(ε): near lock (|ε| ≤ 0.05, where the PLL spends its time) by its series to ε¹¹ (the
+/// first omitted term, 231ε¹³/13312, is below 3·10⁻¹⁹), beyond with `asin`.
+#[inline]
+fn asin_near_lock(e: f64) -> f64 {
+    if e.abs() <= 0.05 {
+        let e2 = e * e;
+        e * (1.0
+            + e2 * (1.0 / 6.0
+                + e2 * (3.0 / 40.0
+                    + e2 * (5.0 / 112.0 + e2 * (35.0 / 1152.0 + e2 * (63.0 / 2816.0))))))
+    } else {
+        e.asin()
     }
 }
 
@@ -152,7 +167,7 @@ impl PllCoeffs {
         if st.sigma * e_q < -0.1 * e_floor {
             st.sigma = -st.sigma;
         } else if dir_cmd != 0.0
-            && e_hat.norm() < e_floor
+            && e_hat.alpha * e_hat.alpha + e_hat.beta * e_hat.beta < e_floor * e_floor
             && st.omega.abs() < self.params.omega_crit
         {
             st.sigma = dir_cmd;
@@ -248,6 +263,15 @@ mod tests {
                     assert!((eps - d.sin()).abs() < 1e-12, "ε = sin(θ − θ̂)");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn asin_series_matches_asin_to_rounding() {
+        for k in -10_000..=10_000 {
+            let e = k as f64 * (0.06 / 10_000.0);
+            let d = (asin_near_lock(e) - e.asin()).abs();
+            assert!(d <= 1.5e-17_f64.max(e.abs() * 2.3e-16), "ε = {e}: {d:e}");
         }
     }
 

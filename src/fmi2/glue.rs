@@ -118,13 +118,26 @@ pub struct Instance<M> {
     by_vr: Vec<Option<Slot>>,
 }
 
-/// A value reference resolved at instantiation: its row in the variable table and the Get/Set
-/// family that serves it, so that resolving a reference in the per-sample calls is one
-/// bounds-checked load and one compare.
+/// A value reference resolved at instantiation: its row in the variable table, the Get/Set
+/// family that serves it, and whether it is a plain input (settable in every state where Set is
+/// allowed, checked against its declared range only), so that the per-sample fmi2Set/GetXXX
+/// resolve a reference with one bounds-checked load and one compare (4 bytes per reference).
 #[derive(Clone, Copy, Debug)]
 struct Slot {
     row: u16,
     access: AccessType,
+    plain_input: bool,
+}
+
+impl Slot {
+    fn of<M>(row: usize, v: &Var<M>) -> Self {
+        Self {
+            row: row as u16,
+            access: v.ty.access_type(),
+            plain_input: v.causality == Causality::Input
+                && !matches!(v.ty, crate::model::VarType::Enumeration(_)),
+        }
+    }
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -184,35 +197,31 @@ impl<M: Model> Instance<M> {
     }
 
     fn var(&self, vr: u32, ty: AccessType) -> Result<&'static Var<M>, Fail> {
-        lookup::<M>(&self.by_vr, vr, ty)
+        Ok(slot::<M>(&self.by_vr, vr, ty)?.0)
     }
 }
 
-/// The variable with value reference `vr` served by the Get/Set family `ty`.
+/// The variable with value reference `vr` served by the Get/Set family `ty`, and its slot.
 #[inline]
-fn lookup<M: Model>(
+fn slot<M: Model>(
     by_vr: &[Option<Slot>],
     vr: u32,
     ty: AccessType,
-) -> Result<&'static Var<M>, Fail> {
+) -> Result<(&'static Var<M>, Slot), Fail> {
     if let Some(Some(s)) = by_vr.get(vr as usize) {
         if s.access == ty {
             if let Some(v) = M::vars().get(s.row as usize) {
-                return Ok(v);
+                return Ok((v, *s));
             }
         }
     }
-    lookup_failed::<M>(by_vr, vr, ty)
+    lookup_failed::<M, _>(by_vr, vr, ty)
 }
 
 /// Why `vr` does not resolve for `ty` (kept out of line: the per-sample path never gets here).
 #[cold]
 #[inline(never)]
-fn lookup_failed<M: Model>(
-    by_vr: &[Option<Slot>],
-    vr: u32,
-    ty: AccessType,
-) -> Result<&'static Var<M>, Fail> {
+fn lookup_failed<M: Model, T>(by_vr: &[Option<Slot>], vr: u32, ty: AccessType) -> Result<T, Fail> {
     let vars = M::vars();
     match by_vr.get(vr as usize).copied().flatten() {
         Some(s) => {
@@ -380,10 +389,7 @@ pub unsafe fn instantiate<M: Model>(
         let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
         inst.by_vr = vec![None; max_vr + 1];
         for (i, v) in vars.iter().enumerate() {
-            inst.by_vr[v.vr as usize] = Some(Slot {
-                row: i as u16,
-                access: v.ty.access_type(),
-            });
+            inst.by_vr[v.vr as usize] = Some(Slot::of(i, v));
         }
         // The models use no resources; the location is accepted in any form, or NULL.
         inst.log(
@@ -589,7 +595,7 @@ unsafe fn get<M: Model, T>(
             let out = slice_mut(value, n, "value")?;
             // Resolve every reference before writing anything.
             for &r in vrs {
-                inst.var(r, ty)?;
+                slot::<M>(&inst.by_vr, r, ty)?;
             }
             // In Initialization Mode the outputs are the initial values the parameters set so
             // far imply (e.g. the plant's initial angle): read them from a started copy.
@@ -606,7 +612,7 @@ unsafe fn get<M: Model, T>(
                 &inst.sim.model
             };
             for (o, &r) in out.iter_mut().zip(vrs) {
-                *o = conv((inst.var(r, ty)?.get)(model));
+                *o = conv((slot::<M>(&inst.by_vr, r, ty)?.0.get)(model));
             }
             Ok(Status::Ok)
         })
@@ -644,6 +650,26 @@ unsafe fn set<M: Model, T: Copy>(
         call::<M>(c, Func::Set, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let vals = slice(value, n, "value")?;
+            let by_vr = &inst.by_vr;
+            let apply = |m: &mut M| {
+                for (&r, &x) in vrs.iter().zip(vals) {
+                    if let Ok((Var { set: Some(set), .. }, _)) = slot::<M>(by_vr, r, ty) {
+                        set(m, conv(x));
+                    }
+                }
+            };
+            // The per-sample case: only inputs, every value inside its range.
+            let plain = vrs.iter().zip(vals).all(|(&r, &x)| {
+                let v = conv(x);
+                matches!(slot::<M>(by_vr, r, ty), Ok((var, s)) if s.plain_input
+                    && v >= var.min.unwrap_or(-f64::MAX)
+                    && v <= var.max.unwrap_or(f64::MAX))
+            });
+            if plain {
+                apply(&mut inst.sim.model);
+                return Ok(Status::Ok);
+            }
+            // Everything else, with the checks that name the variable and the limit.
             let state = inst.sim.state;
             let mut any_param = false;
             for (&r, &x) in vrs.iter().zip(vals) {
@@ -652,14 +678,6 @@ unsafe fn set<M: Model, T: Copy>(
                 v.check_value(conv(x)).map_err(Fail::Error)?;
                 any_param |= v.causality == Causality::Parameter;
             }
-            let by_vr = &inst.by_vr;
-            let apply = |m: &mut M| {
-                for (&r, &x) in vrs.iter().zip(vals) {
-                    if let Ok(v) = lookup::<M>(by_vr, r, ty) {
-                        (v.set.expect("checked settable"))(m, conv(x));
-                    }
-                }
-            };
             if any_param && state == State::StepComplete {
                 let mut trial = inst.sim.model.clone();
                 apply(&mut trial);
