@@ -1,38 +1,103 @@
-//! Cost of one controller sample: the core step per observer, the plant step, and one sample
-//! through the C ABI of the packaged FMU (SetReal of the inputs, DoStep with h = T_s, GetReal of
-//! the outputs) loaded by the fmi-rs importer, and per sample of a DoStep covering 1000 samples.
+//! Cost of one controller sample: the core step per observer and sample period, the plant step,
+//! one sample through the C ABI of the packaged FMU (SetReal of the inputs, DoStep with h = T_s,
+//! GetReal of the outputs) from a C-like host and through the fmi-rs importer, per sample of a
+//! DoStep covering 1000 samples, and the plain reference loop the ratios refer to.
 //!
-//! `cargo bench --bench step` (the ABI rows need `packaging/build-fmu` first).
+//! Every controller row replays the same recorded closed loop: the drive and the plant run in
+//! process until the drive is locked at 1000 r/min, then the controller's inputs of the next
+//! `RING` samples are recorded. A row restores the controller's state at the start of the ring
+//! and feeds it those inputs, so it runs exactly the locked steady state of the closed loop
+//! (with frozen inputs the observer would leave it within a few samples and a row would time a
+//! saturated, unrepresentative regime).
+//!
+//! `cargo bench --bench step` (the ABI rows need `packaging/build-fmu` first);
+//! `packaging/perf-table` prints the rows with their ratios and issue 7's targets.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use fmi_rs::fmi2::log::Logger;
-use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
+use fmi_rs::fmi2::types::{fmi2FMUstate, fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, ObserverKind, Plant, PlantParams};
+use ifsmo_fmu::core::frames::AlphaBeta;
+use ifsmo_fmu::core::{
+    Drive, DriveInputs, DriveParams, DriveState, ObserverKind, Plant, PlantParams,
+};
 use std::path::Path;
 use std::sync::Arc;
 
-/// A drive brought to 1000 r/min in closed loop, so that the benchmark measures the locked
-/// steady state, not the start.
-fn running_drive(kind: ObserverKind) -> (Drive, Plant, DriveInputs) {
-    let mut p = DriveParams::default();
-    p.observer.kind = kind;
-    let mut d = Drive::new(p).unwrap();
-    let mut plant = Plant::new(PlantParams::default()).unwrap();
-    let mut inp = DriveInputs {
-        speed_ref: 104.72,
-        ..Default::default()
-    };
-    let mut u = ifsmo_fmu::core::frames::AlphaBeta::ZERO;
-    for _ in 0..30_000 {
-        inp.i_abc = plant.i_abc();
-        let o = *d.step(&inp).unwrap();
-        plant.step_ab(u, 0.0, 1e-6);
-        u = o.u_ab;
-    }
-    (d, plant, inp)
+/// Samples replayed per row before the state is restored.
+const RING: usize = 4096;
+/// 1000 r/min (mechanical rad/s).
+const SPEED_REF: f64 = 104.72;
+
+/// A recorded closed loop: the controller inputs of `warm` samples from standstill to the locked
+/// state, followed by `RING` samples in it, and the drive's state at the start of the ring.
+struct Trace {
+    params: DriveParams,
+    warm: usize,
+    inputs: Vec<DriveInputs>,
+    start: DriveState,
 }
+
+impl Trace {
+    /// Drive and reference plant at 1000 r/min; `warm` samples must reach the locked state.
+    fn record(params: DriveParams, warm: usize) -> Self {
+        let t_s = params.control.t_s;
+        let mut d = Drive::new(params).unwrap();
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        let mut inputs = Vec::with_capacity(warm + RING);
+        let mut start = *d.state();
+        let mut u = AlphaBeta::ZERO;
+        for k in 0..warm + RING {
+            if k == warm {
+                start = *d.state();
+            }
+            let inp = DriveInputs {
+                i_abc: plant.i_abc(),
+                speed_ref: SPEED_REF,
+                ..Default::default()
+            };
+            inputs.push(inp);
+            let o = *d.step(&inp).unwrap();
+            plant.step_ab(u, 0.0, t_s);
+            u = o.u_ab;
+        }
+        if !d.outputs().observer_locked {
+            eprintln!(
+                "note: {:?} at T_s = {} s is not locked at the end of the recorded ring",
+                params.observer.kind, t_s
+            );
+        }
+        Trace {
+            params,
+            warm,
+            inputs,
+            start,
+        }
+    }
+
+    fn ring(&self) -> &[DriveInputs] {
+        &self.inputs[self.warm..]
+    }
+
+    /// The FMU's input values of sample k (the order of `INPUTS`).
+    fn fmu_values(&self, k: usize) -> [f64; 5] {
+        let i = &self.inputs[k];
+        [i.i_abc[0], i.i_abc[1], i.i_abc[2], i.u_dc, i.speed_ref]
+    }
+}
+
+/// The FMU inputs a master sets and the outputs it reads every sample.
+const INPUTS: [&str; 5] = ["i_a", "i_b", "i_c", "u_dc", "speed_ref"];
+const OUTPUTS: [&str; 7] = [
+    "u_a",
+    "u_b",
+    "u_c",
+    "theta_est",
+    "speed_est",
+    "e_alpha_est",
+    "e_beta_est",
+];
 
 /// The baseline the ratios refer to (issue 7): one IFSMO controller sample written as plainly as
 /// possible — the same arithmetic as `Drive::step` in the locked steady state (Clarke, Park,
@@ -95,31 +160,75 @@ fn plain_sample(x: &mut [f64; 12], i_abc: [f64; 3], speed_ref: f64) -> [f64; 3] 
 }
 
 fn reference(c: &mut Criterion) {
-    let mut x = [0.0; 12];
-    x[5] = 418.9;
-    x[2] = -0.0;
-    x[3] = 104.7;
+    // The plain loop replays the paper-profile ring from the drive's state at its start.
+    let tr = Trace::record(DriveParams::default(), 30_000);
+    let st = &tr.start;
+    let mut x0 = [0.0; 12];
+    x0[0] = st.observer.i_hat.alpha;
+    x0[1] = st.observer.i_hat.beta;
+    x0[2] = st.observer.e_hat.alpha;
+    x0[3] = st.observer.e_hat.beta;
+    x0[4] = st.pll.theta;
+    x0[5] = st.pll.omega;
+    x0[6] = st.speed_pi.integral;
+    x0[7] = st.current_pi.integral.d;
+    x0[8] = st.current_pi.integral.q;
+    x0[9] = st.u_applied.alpha;
+    x0[10] = st.u_applied.beta;
+    let mut x = x0;
+    let ring = tr.ring();
+    let mut i = 0;
     c.bench_function("reference/plain_loop_ifsmo", |b| {
-        b.iter(|| black_box(plain_sample(&mut x, black_box([3.0, -1.5, -1.5]), 104.72)))
+        b.iter(|| {
+            if i == ring.len() {
+                x = x0;
+                i = 0;
+            }
+            let d = plain_sample(&mut x, black_box(ring[i].i_abc), SPEED_REF);
+            i += 1;
+            black_box(d)
+        })
     });
+}
+
+/// The profiles the core rows run: the paper's (T_s = 1 µs) and the sampled drive (100 µs).
+fn profiles() -> [(&'static str, DriveParams, usize); 2] {
+    [
+        ("1us", DriveParams::default(), 30_000),
+        ("100us", DriveParams::digital_10k(), 30_000),
+    ]
 }
 
 fn core_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("core_step");
-    for kind in [
-        ObserverKind::Ifsmo,
-        ObserverKind::Fsmo,
-        ObserverKind::SmoLpf,
-    ] {
-        let (mut d, _, inp) = running_drive(kind);
-        g.bench_function(format!("{kind:?}"), |b| {
-            b.iter(|| {
-                let o = d.step(black_box(&inp)).unwrap();
-                black_box(o.u_ab);
-            })
-        });
+    for (ts_name, base, warm) in profiles() {
+        for kind in [
+            ObserverKind::Ifsmo,
+            ObserverKind::Fsmo,
+            ObserverKind::SmoLpf,
+        ] {
+            let mut p = base;
+            p.observer.kind = kind;
+            let tr = Trace::record(p, warm);
+            let mut d = Drive::new(tr.params).unwrap();
+            d.set_state(tr.start);
+            let ring = tr.ring();
+            let mut i = 0;
+            g.bench_function(format!("{kind:?}_{ts_name}"), |b| {
+                b.iter(|| {
+                    if i == ring.len() {
+                        d.set_state(tr.start);
+                        i = 0;
+                    }
+                    let o = d.step(black_box(&ring[i])).unwrap();
+                    i += 1;
+                    black_box(o.u_ab);
+                })
+            });
+        }
     }
-    let (_, mut plant, _) = running_drive(ObserverKind::Ifsmo);
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    plant.step_ab(AlphaBeta::new(5.0, 1.0), 0.0, 1e-3);
     g.bench_function("plant_rk4_1us", |b| {
         b.iter(|| plant.step(black_box([10.0, -5.0, -5.0]), 0.0, 1e-6))
     });
@@ -133,7 +242,7 @@ impl Logger for Quiet {
 }
 
 /// The packaged controller FMU extracted into a fresh directory, with the value references of
-/// the inputs a master sets and the outputs it reads each sample; None before packaging.
+/// `INPUTS` and `OUTPUTS`; None before packaging.
 fn extracted_controller(
     tag: &str,
 ) -> Option<(std::path::PathBuf, ModelDescription, Vec<u32>, Vec<u32>)> {
@@ -151,16 +260,7 @@ fn extracted_controller(
             .map(|n| md.variable_by_name(n).unwrap().valueReference)
             .collect()
     };
-    let inputs = vrs(&["i_a", "i_b", "i_c", "u_dc", "speed_ref"]);
-    let outputs = vrs(&[
-        "u_a",
-        "u_b",
-        "u_c",
-        "theta_est",
-        "speed_est",
-        "e_alpha_est",
-        "e_beta_est",
-    ]);
+    let (inputs, outputs) = (vrs(&INPUTS), vrs(&OUTPUTS));
     Some((dir, md, inputs, outputs))
 }
 
@@ -183,32 +283,47 @@ fn abi(c: &mut Criterion) {
     fmu.setupExperiment(None, 0.0, None);
     fmu.enterInitializationMode();
     fmu.exitInitializationMode();
-    let t_s = 1e-6;
-    let mut t = 0.0;
-    let mut k: u64 = 0;
+    // the FMU's start values are the paper profile: replay its recorded closed loop
+    let tr = Trace::record(DriveParams::default(), 30_000);
+    let t_s = tr.params.control.t_s;
     let mut out = [0.0; 7];
+    for k in 0..tr.warm {
+        fmu.setReal(&inputs, &tr.fmu_values(k));
+        assert_eq!(fmu.doStep(k as f64 * t_s, t_s, fmi2True), fmi2Status::Ok);
+    }
+    let mut snap: fmi2FMUstate = std::ptr::null_mut();
+    assert_eq!(fmu.getFMUstate(&mut snap), fmi2Status::Ok);
+    let mut i = 0;
     let mut g = c.benchmark_group("abi");
     g.bench_function("sample_h_eq_Ts", |b| {
         b.iter(|| {
-            fmu.setReal(&inputs, black_box(&[3.0, -1.5, -1.5, 300.0, 104.72]));
-            fmu.doStep(t, t_s, fmi2True);
+            if i == RING {
+                fmu.setFMUstate(snap);
+                i = 0;
+            }
+            let k = tr.warm + i;
+            fmu.setReal(&inputs, black_box(&tr.fmu_values(k)));
+            fmu.doStep(k as f64 * t_s, t_s, fmi2True);
             fmu.getReal(&outputs, &mut out);
-            k += 1;
-            t = k as f64 * t_s;
+            i += 1;
             black_box(out[0]);
         })
     });
+    // One DoStep over 1000 samples with the inputs of the ring's first sample held (a coarse
+    // master): the state is restored before every call, so each one starts locked.
+    let held = tr.fmu_values(tr.warm);
+    let t0 = tr.warm as f64 * t_s;
     g.bench_function("doStep_1000_samples", |b| {
         b.iter(|| {
-            fmu.setReal(&inputs, black_box(&[3.0, -1.5, -1.5, 300.0, 104.72]));
-            fmu.doStep(t, 1000.0 * t_s, fmi2True);
+            fmu.setFMUstate(snap);
+            fmu.setReal(&inputs, black_box(&held));
+            fmu.doStep(t0, 1000.0 * t_s, fmi2True);
             fmu.getReal(&outputs, &mut out);
-            k += 1000;
-            t = k as f64 * t_s;
             black_box(out[0]);
         })
     });
     g.finish();
+    fmu.freeFMUstate(&mut snap);
     drop(fmu);
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -247,6 +362,7 @@ fn abi_raw(c: &mut Criterion) {
     let Some((dir, md, inputs, outputs)) = extracted_controller("raw") else {
         return;
     };
+    let tr = Trace::record(DriveParams::default(), 30_000);
     // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
     unsafe {
         let lib =
@@ -277,6 +393,13 @@ fn abi_raw(c: &mut Criterion) {
         > = lib.get(b"fmi2GetReal").unwrap();
         let do_step: libloading::Symbol<unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int> =
             lib.get(b"fmi2DoStep").unwrap();
+        let get_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int> =
+            lib.get(b"fmi2GetFMUstate").unwrap();
+        let set_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut c_void) -> c_int> =
+            lib.get(b"fmi2SetFMUstate").unwrap();
+        let free_state: libloading::Symbol<
+            unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int,
+        > = lib.get(b"fmi2FreeFMUstate").unwrap();
         let free: libloading::Symbol<unsafe extern "C" fn(Comp)> =
             lib.get(b"fmi2FreeInstance").unwrap();
         let cb = Callbacks {
@@ -300,20 +423,32 @@ fn abi_raw(c: &mut Criterion) {
         assert_eq!(setup(comp, 0, 0.0, 0.0, 0, 0.0), 0);
         assert_eq!(enter(comp), 0);
         assert_eq!(exit(comp), 0);
-        let t_s = 1e-6;
-        let mut k: u64 = 0;
+        let t_s = tr.params.control.t_s;
+        for k in 0..tr.warm {
+            let v = tr.fmu_values(k);
+            set_real(comp, inputs.as_ptr(), 5, v.as_ptr());
+            assert_eq!(do_step(comp, k as f64 * t_s, t_s, 1), 0);
+        }
+        let mut snap: *mut c_void = std::ptr::null_mut();
+        assert_eq!(get_state(comp, &mut snap), 0);
         let mut out = [0.0f64; 7];
-        let vals = [3.0, -1.5, -1.5, 300.0, 104.72];
+        let mut i = 0;
         c.bench_function("abi_raw/sample_h_eq_Ts", |b| {
             b.iter(|| {
-                let t = k as f64 * t_s;
-                set_real(comp, inputs.as_ptr(), 5, black_box(vals.as_ptr()));
-                do_step(comp, t, t_s, 1);
+                if i == RING {
+                    set_state(comp, snap);
+                    i = 0;
+                }
+                let k = tr.warm + i;
+                let v = tr.fmu_values(k);
+                set_real(comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
+                do_step(comp, k as f64 * t_s, t_s, 1);
                 get_real(comp, outputs.as_ptr(), 7, out.as_mut_ptr());
-                k += 1;
+                i += 1;
                 black_box(out[0]);
             })
         });
+        free_state(comp, &mut snap);
         free(comp);
     }
     let _ = std::fs::remove_dir_all(&dir);
