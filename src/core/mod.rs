@@ -2,6 +2,7 @@
 
 pub mod control;
 pub mod drive;
+pub mod fastmath;
 pub mod frames;
 pub mod observer;
 pub mod params;
