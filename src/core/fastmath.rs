@@ -54,7 +54,7 @@
 //! 8.5 ns), a whole axis Γ(s(ĩ)) 10.4 / 18.8 ns (std 23.9 / 37.1 ns): about 2.3× faster.
 //!
 //! Plain safe Rust: no allocation, no `unsafe`, no dependencies; the only tables are the
-//! 32 constants `INV` and the per-γ tables inside `PowGamma` (66 f64).
+//! 32 constants `INV` and the per-γ tables inside `PowGamma` (64 f64).
 
 // The polynomial constants are written as published (fdlibm/musl log, Cephes tanh) with all
 // their digits; they round to the intended doubles (some checked bit for bit in the tests).
@@ -267,7 +267,7 @@ const TAB_RANGE: u64 = 128 << 52;
 ///   the module doc), valid from the smallest subnormal to f64::MAX.
 ///
 /// Max relative error measured against std `powf`: 6.3e-16 (table path), 4.6e-16 (exp path).
-/// Size: 66 f64 (≈ 540 bytes), `Copy`.
+/// Size: 69 f64 + a tag (≈ 560 bytes), `Copy`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PowGamma {
     gamma: f64,
