@@ -397,9 +397,8 @@ fn abi_raw(c: &mut Criterion) {
             lib.get(b"fmi2GetFMUstate").unwrap();
         let set_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut c_void) -> c_int> =
             lib.get(b"fmi2SetFMUstate").unwrap();
-        let free_state: libloading::Symbol<
-            unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int,
-        > = lib.get(b"fmi2FreeFMUstate").unwrap();
+        let free_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int> =
+            lib.get(b"fmi2FreeFMUstate").unwrap();
         let free: libloading::Symbol<unsafe extern "C" fn(Comp)> =
             lib.get(b"fmi2FreeInstance").unwrap();
         let cb = Callbacks {

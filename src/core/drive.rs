@@ -563,6 +563,49 @@ fn speed_error(prm: &DriveParams, speed_ref: f64, omega_e_hat: f64, p: f64) -> f
 mod tests {
     use super::*;
 
+    /// The cos/sin of θ̂ carried by rotation between resynchronisations stays within rounding
+    /// of `sin_cos(θ̂)` through a closed-loop start to 1000 r/min, at both sample periods (the
+    /// 100 µs profile rotates by up to 0.04 rad per sample, the long series).
+    #[test]
+    fn rotated_cos_sin_of_theta_stays_exact() {
+        use crate::core::{Plant, PlantParams};
+        for (p, n) in [
+            (DriveParams::default(), 40_000),
+            (DriveParams::digital_10k(), 4_000),
+        ] {
+            let t_s = p.control.t_s;
+            let mut d = Drive::new(p).unwrap();
+            let mut plant = Plant::new(PlantParams::default()).unwrap();
+            let mut u = AlphaBeta::ZERO;
+            let mut worst: f64 = 0.0;
+            for _ in 0..n {
+                let inp = DriveInputs {
+                    i_abc: plant.i_abc(),
+                    speed_ref: 104.72,
+                    ..Default::default()
+                };
+                let u_next = d.step(&inp).unwrap().u_ab;
+                plant.step_ab(u, 0.0, t_s);
+                u = u_next;
+                let pll = &d.state().pll;
+                if pll.cs_of == pll.theta {
+                    let exact = CosSin::of(pll.theta);
+                    worst = worst
+                        .max((pll.cs.cos - exact.cos).abs())
+                        .max((pll.cs.sin - exact.sin).abs());
+                }
+            }
+            assert!(
+                (d.outputs().speed_est - 104.72).abs() < 2.0,
+                "T_s = {t_s}: the loop ran"
+            );
+            assert!(
+                worst < 1e-13,
+                "T_s = {t_s}: rotated cos/sin off by {worst:e}"
+            );
+        }
+    }
+
     #[test]
     fn nan_input_is_rejected_without_touching_state() {
         let mut d = Drive::new(DriveParams::default()).unwrap();

@@ -24,6 +24,7 @@
 //! ê + kΓ, and ê is a first-order low-pass of z with cut-off ω_c = max(r·|ω̂|, ω_c,min); its phase
 //! lag atan(|ω̂|/ω_c) is added back when the angle is taken with atan2.
 
+use super::fastmath::{self, PowGamma};
 use super::frames::{AlphaBeta, CosSin};
 use super::params::{FsmoSwitch, MotorParams, ObserverKind, ObserverParams};
 use core::f64::consts::PI;
@@ -40,21 +41,21 @@ fn sgn(x: f64) -> f64 {
     }
 }
 
-/// IFSMO sliding variable s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7).
+/// IFSMO sliding variable s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7); `pow` is |x|^γ for the fixed γ
+/// (table-driven, within 1e-15 relative of `powf`, see [`fastmath`](super::fastmath)).
 #[inline]
-pub fn ifsmo_surface(i_err: f64, chi: f64, gamma: f64) -> f64 {
-    let a = i_err.abs();
-    i_err + chi * a.powf(gamma) * sgn(i_err)
+pub fn ifsmo_surface(i_err: f64, chi: f64, pow: &PowGamma) -> f64 {
+    i_err + chi * pow.pow(i_err.abs()) * sgn(i_err)
 }
 
-/// Variable boundary layer switching function, eq. (6): sgn(s) for |s| ≥ Δ, tanh(π·s/Δ) inside.
-/// (The paper writes tanh as 1 − 2/(e^{2δs} + 1), δ = π/Δ.)
+/// Variable boundary layer switching function, eq. (6): sgn(s) for |s| ≥ Δ, tanh(π·s/Δ) inside
+/// (`pi_over_delta` = π/Δ). The paper writes tanh as 1 − 2/(e^{2δs} + 1), δ = π/Δ.
 #[inline]
-pub fn boundary_layer(s: f64, delta: f64) -> f64 {
+pub fn boundary_layer(s: f64, delta: f64, pi_over_delta: f64) -> f64 {
     if s.abs() >= delta {
         sgn(s)
     } else {
-        (PI * s / delta).tanh()
+        fastmath::tanh(pi_over_delta * s)
     }
 }
 
@@ -86,9 +87,11 @@ pub struct ObserverCoeffs {
     /// m·T_s/L_s (V per unit of Γ per sample).
     m_ts_over_l: f64,
     chi: f64,
-    gamma: f64,
+    /// |x|^γ for the configured γ.
+    pow: PowGamma,
     delta: f64,
     inv_delta: f64,
+    pi_over_delta: f64,
     lpf_ratio: f64,
     lpf_min: f64,
     t_s: f64,
@@ -105,9 +108,10 @@ impl ObserverCoeffs {
             k: p.k,
             m_ts_over_l: p.m * ts_over_l,
             chi: p.chi,
-            gamma: p.gamma,
+            pow: PowGamma::new(p.gamma),
             delta: p.delta,
             inv_delta: 1.0 / p.delta,
+            pi_over_delta: PI / p.delta,
             lpf_ratio: p.lpf_ratio,
             lpf_min: p.lpf_min,
             t_s,
@@ -123,7 +127,8 @@ impl ObserverCoeffs {
     fn gamma_fn(&self, i_err: f64) -> f64 {
         match self.kind {
             ObserverKind::Ifsmo => {
-                boundary_layer(ifsmo_surface(i_err, self.chi, self.gamma), self.delta)
+                let s = ifsmo_surface(i_err, self.chi, &self.pow);
+                boundary_layer(s, self.delta, self.pi_over_delta)
             }
             ObserverKind::Fsmo => match self.fsmo_switch {
                 FsmoSwitch::Saturation => sat(i_err * self.inv_delta),
@@ -176,18 +181,24 @@ mod tests {
     #[test]
     fn surface_is_odd_monotone_and_steeper_than_identity() {
         let (chi, gamma) = (2.0, 0.6);
+        let pow = PowGamma::new(gamma);
         let mut prev = f64::NEG_INFINITY;
         for k in -200..=200 {
             let x = k as f64 * 0.05;
-            let s = ifsmo_surface(x, chi, gamma);
+            let s = ifsmo_surface(x, chi, &pow);
             assert!(s > prev || x == -10.0, "monotone");
-            assert!((s + ifsmo_surface(-x, chi, gamma)).abs() < 1e-12, "odd");
+            assert!((s + ifsmo_surface(-x, chi, &pow)).abs() < 1e-12, "odd");
+            let reference = x + chi * x.abs().powf(gamma) * x.signum();
+            assert!(
+                (s - reference).abs() <= 1e-15 * reference.abs(),
+                "|ĩ|^γ as powf"
+            );
             assert_eq!(sgn(s), sgn(x), "sgn(s) = sgn(ĩ)");
             assert!(s.abs() >= x.abs());
             prev = s;
         }
-        assert!((boundary_layer(5.0, 2.0) - 1.0).abs() < 1e-15);
-        assert!((boundary_layer(1.0, 2.0) - (PI / 2.0).tanh()).abs() < 1e-15);
+        assert!((boundary_layer(5.0, 2.0, PI / 2.0) - 1.0).abs() < 1e-15);
+        assert!((boundary_layer(1.0, 2.0, PI / 2.0) - (PI / 2.0).tanh()).abs() < 1e-15);
     }
 
     /// Feed the observer the currents and voltages of a motor spinning at constant speed with a
