@@ -37,6 +37,8 @@ struct Trace {
     warm: usize,
     inputs: Vec<DriveInputs>,
     start: DriveState,
+    /// Locked at both ends of the ring.
+    locked: bool,
 }
 
 impl Trace {
@@ -62,17 +64,12 @@ impl Trace {
             plant.step_ab(u, 0.0, t_s);
             u = o.u_ab;
         }
-        if !d.outputs().observer_locked {
-            eprintln!(
-                "note: {:?} at T_s = {} s is not locked at the end of the recorded ring",
-                params.observer.kind, t_s
-            );
-        }
         Trace {
             params,
             warm,
             inputs,
             start,
+            locked: d.outputs().observer_locked && start.out.observer_locked,
         }
     }
 
@@ -162,6 +159,7 @@ fn plain_sample(x: &mut [f64; 12], i_abc: [f64; 3], speed_ref: f64) -> [f64; 3] 
 fn reference(c: &mut Criterion) {
     // The plain loop replays the paper-profile ring from the drive's state at its start.
     let tr = Trace::record(DriveParams::default(), 30_000);
+    assert!(tr.locked, "the paper-profile loop must be locked");
     let st = &tr.start;
     let mut x0 = [0.0; 12];
     x0[0] = st.observer.i_hat.alpha;
@@ -210,6 +208,11 @@ fn core_step(c: &mut Criterion) {
             let mut p = base;
             p.observer.kind = kind;
             let tr = Trace::record(p, warm);
+            if !tr.locked {
+                // (SMO+LPF at 100 µs does not hold lock at 1000 r/min: docs/tuning.md, S7a)
+                eprintln!("skipping core_step/{kind:?}_{ts_name}: the recorded loop is not locked");
+                continue;
+            }
             let mut d = Drive::new(tr.params).unwrap();
             d.set_state(tr.start);
             let ring = tr.ring();
@@ -285,6 +288,7 @@ fn abi(c: &mut Criterion) {
     fmu.exitInitializationMode();
     // the FMU's start values are the paper profile: replay its recorded closed loop
     let tr = Trace::record(DriveParams::default(), 30_000);
+    assert!(tr.locked, "the paper-profile loop must be locked");
     let t_s = tr.params.control.t_s;
     let mut out = [0.0; 7];
     for k in 0..tr.warm {
@@ -363,6 +367,7 @@ fn abi_raw(c: &mut Criterion) {
         return;
     };
     let tr = Trace::record(DriveParams::default(), 30_000);
+    assert!(tr.locked, "the paper-profile loop must be locked");
     // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
     unsafe {
         let lib =
