@@ -9,7 +9,9 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, ObserverKind, Plant, PlantParams};
+use ifsmo_fmu::core::{
+    Drive, DriveInputs, DriveParams, IntegrationMethod, ObserverKind, Plant, PlantParams,
+};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -119,9 +121,40 @@ fn core_step(c: &mut Criterion) {
             })
         });
     }
-    let (_, mut plant, _) = running_drive(ObserverKind::Ifsmo);
+    let (_, plant, _) = running_drive(ObserverKind::Ifsmo);
+    let mut rk4 = Plant::new(PlantParams {
+        method: IntegrationMethod::Rk4,
+        ..*plant.params()
+    })
+    .unwrap();
+    rk4.set_state(*plant.state());
     g.bench_function("plant_rk4_1us", |b| {
-        b.iter(|| plant.step(black_box([10.0, -5.0, -5.0]), 0.0, 1e-6))
+        b.iter(|| rk4.step(black_box([10.0, -5.0, -5.0]), 0.0, 1e-6))
+    });
+    let mut exp = Plant::new(PlantParams {
+        method: IntegrationMethod::Exponential,
+        ..*plant.params()
+    })
+    .unwrap();
+    exp.set_state(*plant.state());
+    g.bench_function("plant_exp_1us", |b| {
+        b.iter(|| exp.step(black_box([10.0, -5.0, -5.0]), 0.0, 1e-6))
+    });
+    // One 100 µs sample of the digital-10k profile's plant (its integration_step).
+    let mut exp100 = Plant::new(ifsmo_fmu::model::profiles::digital_10k_plant()).unwrap();
+    exp100.set_state(*plant.state());
+    g.bench_function("plant_exp_100us", |b| {
+        b.iter(|| exp100.step(black_box([10.0, -5.0, -5.0]), 0.0, 100e-6))
+    });
+    // The same with one sub-step per sample (integration_step = 100 µs), for comparison.
+    let mut exp100_1 = Plant::new(PlantParams {
+        h_int: 100e-6,
+        ..ifsmo_fmu::model::profiles::digital_10k_plant()
+    })
+    .unwrap();
+    exp100_1.set_state(*plant.state());
+    g.bench_function("plant_exp_100us_1sub", |b| {
+        b.iter(|| exp100_1.step(black_box([10.0, -5.0, -5.0]), 0.0, 100e-6))
     });
     g.finish();
 }

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{eac2f8bd-59aa-0a67-4e4f-d8805bd4ae2e}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{7f1a1a0f-77b7-1a51-aaaa-fb4c942a8686}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages, exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -40,6 +40,14 @@
       <BaseUnit kg="1" m="2" s="-1" rad="-1"/>
     </Unit>
   </UnitDefinitions>
+  <TypeDefinitions>
+    <SimpleType name="IntegrationMethod" description="integration method of an internal sub-step">
+      <Enumeration>
+        <Item name="rk4" value="1" description="classical fourth-order Runge-Kutta on currents, angle and speed"/>
+        <Item name="exponential" value="2" description="exact electrical solution at a frozen (predicted mean) speed, third-order mechanical coupling"/>
+      </Enumeration>
+    </SimpleType>
+  </TypeDefinitions>
   <LogCategories>
     <Category name="logEvents" description="FMI calls and events"/>
     <Category name="logStatusWarning" description="warnings"/>
@@ -122,8 +130,12 @@
       <Real unit="rad/s" displayUnit="rpm" min="-100000.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 19 -->
-    <ScalarVariable name="integration_step" valueReference="108" description="longest internal RK4 step; each communication step is split into equal sub-steps" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="integration_step" valueReference="108" description="longest internal sub-step: each communication step is split into the fewest equal sub-steps no longer than this, each integrated by integration_method (rk4: error fourth order in it; exponential: currents exact at constant speed, error third order in it through the speed change)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" displayUnit="us" min="1e-9" max="0.001" start="1e-6"/>
+    </ScalarVariable>
+    <!-- index 20 -->
+    <ScalarVariable name="integration_method" valueReference="109" description="integration method of a sub-step: rk4 or exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="IntegrationMethod" start="2"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

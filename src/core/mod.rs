@@ -11,5 +11,5 @@ pub mod startup;
 
 pub use drive::{Drive, DriveInputs, DriveOutputs, DriveState, InputError};
 pub use params::*;
-pub use plant::{Plant, PlantParams, PlantState};
+pub use plant::{IntegrationMethod, Plant, PlantParams, PlantState};
 pub use startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};

@@ -2,16 +2,84 @@
 //!
 //! ```text
 //! L_s di_αβ/dt = −R_s i_αβ + u_αβ − e,   e = ψ_f ω_e [−sin θ_e, cos θ_e]ᵀ
-//! dθ_e/dt = p ω_m
+//! dθ_e/dt = ω_e = p ω_m
 //! J dω_m/dt = 1.5 p ψ_f i_q − T_L − B ω_m,   i_q = −sin θ_e i_α + cos θ_e i_β
 //! ```
 //!
 //! Inputs are held constant over a call of [`Plant::step`] (zero-order hold); the interval is
-//! divided into the smallest number of equal sub-steps no longer than `h_int` and integrated with
-//! the classical fourth-order Runge–Kutta method.
+//! divided into the smallest number of equal sub-steps no longer than `h_int`, each integrated
+//! with one of two methods ([`IntegrationMethod`]):
+//!
+//! * **rk4**: the classical fourth-order Runge–Kutta method on all four states (four `sin_cos`
+//!   per sub-step).
+//! * **exponential** (the default): over a sub-step of length dt the electrical speed is frozen
+//!   at ω_e = p (ω_m0 + ½ dt dω_m/dt(0) + ⅙ dt² d²ω_m/dt²(0)), a prediction of its mean over the
+//!   sub-step (d²ω_m/dt² through di_q/dt from the stator equation), so that θ_e(t) = θ_e0 + ω_e t
+//!   and the stator equation is linear with a rotating forcing. In complex form
+//!   (i = i_α + j i_β, u likewise, e = j ψ_f ω_e e^{jθ_e}) its exact solution is
+//!
+//!   ```text
+//!   i(t) = e^{−t/τ} (i_0 − C e^{jθ_e0}) + C e^{jθ_e(t)} + g(t) u,   τ = L_s/R_s
+//!   C    = −j ψ_f ω_e / (R_s + j ω_e L_s)   (A; 0 when R_s = ω_e = 0: no forcing)
+//!   g(t) = (1 − e^{−t/τ}) / R_s            (A/V; → t/L_s as R_s → 0, computed with expm1)
+//!   ```
+//!
+//!   The torque is integrated exactly along that solution: in the frame of θ_e(t),
+//!   x = i e^{−jθ_e} obeys L_s dx/dt = −(R_s + jω_e L_s) x + u e^{−jθ_e} − jψ_f ω_e, hence
+//!
+//!   ```text
+//!   ∫₀^dt x dt = [u e^{−jθ_e0} ∫₀^dt e^{−jω_e t} dt − jψ_f ω_e dt − L_s (x_1 − x_0)] / (R_s + jω_e L_s)
+//!   ```
+//!
+//!   (below |R_s/L_s + jω_e|·dt = 10⁻³, where that quotient cancels, by the end-point-corrected
+//!   trapezoidal rule instead, error < 10⁻¹² relative). The speed change within the sub-step is
+//!   then accounted for to first order in the mean electrical acceleration α_e: the mean i_q
+//!   gains α_e dt² (ψ_f/L_s + i_d)/12 and the end current −j ψ_f α_e (R_s/L_s) dt³/(12 L_s)
+//!   e^{jθ_e,mid}. The mean i_q drives the mechanics, friction by the trapezoidal rule:
+//!   ω_m1 = ω_m0 + dt/J (1.5 p ψ_f ī_q − T_L − B (ω_m0 + ω_m1)/2); θ_e1 = θ_e0 + ω_e dt.
+//!
+//!   So the electrical part is exact for a constant speed at any dt, and the error is that of
+//!   the coupling through the speed: local O(dt⁴), third order over a run. One `sin_cos` per
+//!   sub-step (e^{jθ_e1}; e^{jθ_e0} is the previous sub-step's, memoised across calls).
+//!   Against rk4 at h_int = 0.1 µs (`cargo test --release --lib core::plant -- --nocapture`,
+//!   test `exponential_matches_rk4_reference`: an open-loop V/f start to 300 rad/s electrical
+//!   with load steps, 130 A peak, in 100 µs ZOH steps), the largest errors over the run are
+//!
+//!   | sub-step | current | angle | speed |
+//!   |---|---|---|---|
+//!   | 1 µs | 2.2·10⁻⁹ A | 1.8·10⁻¹² rad | 3.0·10⁻⁹ rad/s |
+//!   | 10 µs | 2.3·10⁻⁶ A | 1.9·10⁻⁹ rad | 3.1·10⁻⁶ rad/s |
+//!   | 100 µs | 2.1·10⁻³ A | 1.9·10⁻⁶ rad | 3.1·10⁻³ rad/s |
+//!
+//!   (rk4 at 1 µs: 1.5·10⁻¹⁰ A, 8·10⁻¹² rad/s). With a locked rotor the error is rounding
+//!   (≤ 10⁻¹² A) at any sub-step. In the closed loop the accelerations are larger (the
+//!   current limit gives 10⁵ rad/s²): see docs/performance.md for the figures that set the
+//!   digital-10k profile's 10 µs sub-step.
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta};
 use super::params::ParamError;
+
+/// How [`Plant`] integrates a sub-step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum IntegrationMethod {
+    /// Classical fourth-order Runge–Kutta on (i_α, i_β, θ_e, ω_m).
+    Rk4 = 1,
+    /// Exact electrical solution at a frozen (predicted mean) speed, third-order coupling
+    /// through the speed (see the module documentation).
+    #[default]
+    Exponential = 2,
+}
+
+impl IntegrationMethod {
+    /// From the enumeration value of the FMU interface (1 = rk4, 2 = exponential); anything
+    /// else is the default.
+    pub fn from_value(v: f64) -> Self {
+        match v as i32 {
+            1 => Self::Rk4,
+            _ => Self::Exponential,
+        }
+    }
+}
 
 /// Plant data (the "true" motor, independent of what the controller assumes).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -32,8 +100,10 @@ pub struct PlantParams {
     pub theta0: f64,
     /// Initial mechanical speed (rad/s).
     pub omega0: f64,
-    /// Longest internal integration step (s).
+    /// Longest internal integration sub-step (s).
     pub h_int: f64,
+    /// Integration method of a sub-step.
+    pub method: IntegrationMethod,
 }
 
 impl Default for PlantParams {
@@ -49,6 +119,7 @@ impl Default for PlantParams {
             theta0: 0.0,
             omega0: 0.0,
             h_int: 1e-6,
+            method: IntegrationMethod::default(),
         }
     }
 }
@@ -108,11 +179,138 @@ struct Deriv {
     domega: f64,
 }
 
+/// A complex number (re + j·im) for the exponential method; α-β vectors map to α + jβ.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Cx {
+    re: f64,
+    im: f64,
+}
+
+impl Cx {
+    #[inline]
+    const fn new(re: f64, im: f64) -> Self {
+        Self { re, im }
+    }
+    #[inline]
+    fn of(v: AlphaBeta) -> Self {
+        Self::new(v.alpha, v.beta)
+    }
+    #[inline]
+    fn ab(self) -> AlphaBeta {
+        AlphaBeta::new(self.re, self.im)
+    }
+    #[inline]
+    fn mul(self, o: Self) -> Self {
+        Self::new(
+            self.re * o.re - self.im * o.im,
+            self.re * o.im + self.im * o.re,
+        )
+    }
+    /// self · conj(o)
+    #[inline]
+    fn mul_conj(self, o: Self) -> Self {
+        Self::new(
+            self.re * o.re + self.im * o.im,
+            self.im * o.re - self.re * o.im,
+        )
+    }
+    #[inline]
+    fn scale(self, k: f64) -> Self {
+        Self::new(self.re * k, self.im * k)
+    }
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.re + o.re, self.im + o.im)
+    }
+    #[inline]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.re - o.re, self.im - o.im)
+    }
+}
+
+/// Step-length-dependent constants of the exponential method, recomputed when the sub-step
+/// length or the parameters change (derived data, not state).
+#[derive(Clone, Copy, Debug)]
+struct ExpCoef {
+    /// The sub-step dt (s) they are for; NaN = not computed.
+    dt: f64,
+    /// e^{−dt R_s/L_s} (1).
+    decay: f64,
+    /// (1 − e^{−dt R_s/L_s})/R_s, or dt/L_s at R_s = 0 (A/V).
+    gain: f64,
+    /// (R_s/L_s)² dt² (1), for the cancellation test of the torque integral.
+    a2dt2: f64,
+    /// (1 − b/2)/(1 + b/2) with b = B dt/J: trapezoidal friction (1).
+    fric: f64,
+    /// dt/(J (1 + b/2)) (rad/s per N·m).
+    dt_j: f64,
+    /// 1/dt (1/s), 1/L_s (1/H), 1/J (1/(kg·m²)), R_s/L_s (1/s), ψ_f/L_s (A).
+    inv_dt: f64,
+    inv_l: f64,
+    inv_j: f64,
+    a: f64,
+    psi_l: f64,
+    /// Torque constant 1.5 p ψ_f (N·m/A).
+    kt: f64,
+    /// ψ_f (R_s/L_s) dt³/(12 L_s) (A per rad/s²), of the end-current correction.
+    corr_i: f64,
+}
+
+impl ExpCoef {
+    const NONE: Self = Self {
+        dt: f64::NAN,
+        decay: 0.0,
+        gain: 0.0,
+        a2dt2: 0.0,
+        fric: 0.0,
+        dt_j: 0.0,
+        inv_dt: 0.0,
+        inv_l: 0.0,
+        inv_j: 0.0,
+        a: 0.0,
+        psi_l: 0.0,
+        kt: 0.0,
+        corr_i: 0.0,
+    };
+
+    fn new(p: &PlantParams, dt: f64) -> Self {
+        let a = p.r_s / p.l_s;
+        let em1 = (-a * dt).exp_m1(); // e^{−a dt} − 1, accurate for small a dt
+        let gain = if p.r_s > 0.0 {
+            -em1 / p.r_s
+        } else {
+            dt / p.l_s
+        };
+        let b = p.b * dt / p.j;
+        Self {
+            dt,
+            decay: 1.0 + em1,
+            gain,
+            a2dt2: a * a * dt * dt,
+            fric: (1.0 - 0.5 * b) / (1.0 + 0.5 * b),
+            dt_j: dt / (p.j * (1.0 + 0.5 * b)),
+            inv_dt: 1.0 / dt,
+            inv_l: 1.0 / p.l_s,
+            inv_j: 1.0 / p.j,
+            a,
+            psi_l: p.psi_f / p.l_s,
+            kt: 1.5 * p.pole_pairs as f64 * p.psi_f,
+            corr_i: p.psi_f * a * dt * dt * dt / (12.0 * p.l_s),
+        }
+    }
+}
+
 /// The plant model.
 #[derive(Clone, Debug)]
 pub struct Plant {
     params: PlantParams,
     state: PlantState,
+    /// Constants of the exponential method for the last sub-step length.
+    coef: ExpCoef,
+    /// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `cs_theta` (bit-exact key), so
+    /// that a sub-step reuses the previous one's end angle and `torque()` costs no `sin_cos`.
+    cs_theta: f64,
+    cs: Cx,
 }
 
 impl Plant {
@@ -125,6 +323,9 @@ impl Plant {
                 omega_m: params.omega0,
             },
             params,
+            coef: ExpCoef::NONE,
+            cs_theta: f64::NAN,
+            cs: Cx::default(),
         })
     }
 
@@ -136,6 +337,7 @@ impl Plant {
     pub fn set_params(&mut self, params: PlantParams) -> Result<(), ParamError> {
         params.validate()?;
         self.params = params;
+        self.coef = ExpCoef::NONE;
         Ok(())
     }
 
@@ -159,13 +361,26 @@ impl Plant {
 
     /// Electromagnetic torque T_e = 1.5 p ψ_f i_q (N·m).
     pub fn torque(&self) -> f64 {
-        self.torque_at(&self.state)
+        let th = self.state.theta_e;
+        let cs = if th.to_bits() == self.cs_theta.to_bits() {
+            self.cs
+        } else {
+            let (sin, cos) = th.sin_cos();
+            Cx::new(cos, sin)
+        };
+        let i_q = Cx::of(self.state.i_ab).mul_conj(cs).im;
+        1.5 * self.params.pole_pairs as f64 * self.params.psi_f * i_q
     }
 
-    fn torque_at(&self, s: &PlantState) -> f64 {
-        let (sin, cos) = s.theta_e.sin_cos();
-        let i_q = -sin * s.i_ab.alpha + cos * s.i_ab.beta;
-        1.5 * self.params.pole_pairs as f64 * self.params.psi_f * i_q
+    /// e^{jθ} through the memo.
+    #[inline]
+    fn unit(&mut self, theta: f64) -> Cx {
+        if theta.to_bits() != self.cs_theta.to_bits() {
+            let (sin, cos) = theta.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.cs_theta = theta;
+        }
+        self.cs
     }
 
     fn deriv(&self, s: &PlantState, u: AlphaBeta, t_load: f64) -> Deriv {
@@ -205,25 +420,129 @@ impl Plant {
         }
         let n = (h / self.params.h_int).ceil().max(1.0);
         let dt = h / n;
-        for _ in 0..n as u64 {
-            let s = self.state;
-            let k1 = self.deriv(&s, u, t_load);
-            let k2 = self.deriv(&Self::add(&s, &k1, 0.5 * dt), u, t_load);
-            let k3 = self.deriv(&Self::add(&s, &k2, 0.5 * dt), u, t_load);
-            let k4 = self.deriv(&Self::add(&s, &k3, dt), u, t_load);
-            let w = dt / 6.0;
-            self.state = PlantState {
-                i_ab: s.i_ab + (k1.di + k2.di * 2.0 + k3.di * 2.0 + k4.di) * w,
-                theta_e: s.theta_e
-                    + (k1.dtheta + 2.0 * k2.dtheta + 2.0 * k3.dtheta + k4.dtheta) * w,
-                omega_m: s.omega_m
-                    + (k1.domega + 2.0 * k2.domega + 2.0 * k3.domega + k4.domega) * w,
-            };
+        match self.params.method {
+            IntegrationMethod::Rk4 => {
+                for _ in 0..n as u64 {
+                    self.rk4(u, t_load, dt);
+                }
+            }
+            IntegrationMethod::Exponential => {
+                if dt.to_bits() != self.coef.dt.to_bits() {
+                    self.coef = ExpCoef::new(&self.params, dt);
+                }
+                for _ in 0..n as u64 {
+                    self.exponential(Cx::of(u), t_load);
+                }
+            }
         }
         // Keep the angle bounded over long runs without changing sin/cos.
         if self.state.theta_e.abs() > 1e6 {
             self.state.theta_e = wrap_2pi(self.state.theta_e);
         }
+    }
+
+    /// One classical RK4 sub-step of length `dt` (s).
+    fn rk4(&mut self, u: AlphaBeta, t_load: f64, dt: f64) {
+        let s = self.state;
+        let k1 = self.deriv(&s, u, t_load);
+        let k2 = self.deriv(&Self::add(&s, &k1, 0.5 * dt), u, t_load);
+        let k3 = self.deriv(&Self::add(&s, &k2, 0.5 * dt), u, t_load);
+        let k4 = self.deriv(&Self::add(&s, &k3, dt), u, t_load);
+        let w = dt / 6.0;
+        self.state = PlantState {
+            i_ab: s.i_ab + (k1.di + k2.di * 2.0 + k3.di * 2.0 + k4.di) * w,
+            theta_e: s.theta_e + (k1.dtheta + 2.0 * k2.dtheta + 2.0 * k3.dtheta + k4.dtheta) * w,
+            omega_m: s.omega_m + (k1.domega + 2.0 * k2.domega + 2.0 * k3.domega + k4.domega) * w,
+        };
+    }
+
+    /// One exponential sub-step of the length `self.coef.dt` (s) with the α-β voltage `u` (V,
+    /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
+    /// Returns the mean i_q over the sub-step (A).
+    fn exponential(&mut self, u: Cx, t_load: f64) -> f64 {
+        let p = self.params;
+        let k = self.coef;
+        let dt = k.dt;
+        let pp = p.pole_pairs as f64;
+        let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
+        let s0 = self.state;
+        let i0 = Cx::of(s0.i_ab);
+        let c0 = self.unit(s0.theta_e); // e^{jθ_e0}
+        let x0 = i0.mul_conj(c0); // i_d + j i_q at the start (A)
+        let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
+
+        // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
+        // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation).
+        let we0 = pp * s0.omega_m;
+        let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
+        let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
+        let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
+        let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
+        let theta1 = s0.theta_e + w * dt;
+        let c1 = self.unit(theta1); // e^{jθ_e1}: the one sin_cos of the sub-step
+
+        // Electrical: exact at the frozen speed w.
+        let wl = w * p.l_s; // ω_e L_s (Ω)
+        let den = p.r_s * p.r_s + wl * wl; // |R_s + jω_e L_s|² (Ω²)
+        let inv_den = if den > 0.0 { 1.0 / den } else { 0.0 };
+        // C = −jψ_f ω_e (R_s − jω_e L_s)/den (A); 0 (no forcing) when R_s = ω_e = 0.
+        let cc = Cx::new(-p.psi_f * w * wl, -p.psi_f * w * p.r_s).scale(inv_den);
+        let i1 = i0
+            .sub(cc.mul(c0))
+            .scale(k.decay)
+            .add(cc.mul(c1))
+            .add(u.scale(k.gain));
+        let x1 = i1.mul_conj(c1);
+
+        // Mean i_q over the sub-step along that solution (A).
+        let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
+        let iq_frozen = if sigma2 > 1e-6 {
+            // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
+            let x = w * dt;
+            let phi = if x.abs() <= 0.05 {
+                let x2 = x * x;
+                Cx::new(
+                    1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
+                    -x * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0)))),
+                )
+                .scale(dt)
+            } else {
+                let d = c1.mul_conj(c0); // e^{jx}
+                Cx::new(d.im, d.re - 1.0).scale(1.0 / w)
+            };
+            let num = u0
+                .mul(phi)
+                .sub(x1.sub(x0).scale(p.l_s))
+                .sub(Cx::new(0.0, p.psi_f * w * dt));
+            // Im(num/(R_s + jω_e L_s))/dt
+            (num.im * p.r_s - num.re * wl) * inv_den * k.inv_dt
+        } else {
+            // x' = −(a + jω_e) x + (u e^{−jθ_e} − jψ_f ω_e)/L_s; mean = (x0 + x1)/2 − dt (x1' − x0')/12.
+            let s = Cx::new(a, w);
+            let emf = Cx::new(0.0, p.psi_f * w);
+            let d0 = u0.sub(emf).scale(k.inv_l).sub(s.mul(x0));
+            let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
+            0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
+        };
+
+        // Corrections for the speed change within the sub-step (first order in the electrical
+        // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
+        // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
+        // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
+        // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
+        let ae = pp * (kt * iq_frozen - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
+        let iq_mean = iq_frozen + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (x0.re + x1.re));
+        let cm = c0.add(c1).scale(0.5); // ≈ e^{jθ_e,mid}
+        let i1 = i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
+
+        // Mechanics: mean torque, trapezoidal friction.
+        let omega1 = k.fric * s0.omega_m + k.dt_j * (kt * iq_mean - t_load);
+        self.state = PlantState {
+            i_ab: i1.ab(),
+            theta_e: theta1,
+            omega_m: omega1,
+        };
+        iq_mean
     }
 }
 
@@ -231,33 +550,42 @@ impl Plant {
 mod tests {
     use super::*;
 
+    const METHODS: [IntegrationMethod; 2] =
+        [IntegrationMethod::Rk4, IntegrationMethod::Exponential];
+
     /// Locked rotor (huge inertia), DC voltage along the d axis: i → u/R with time constant L/R.
     #[test]
     fn locked_rotor_current_is_u_over_r() {
-        let p = PlantParams {
-            j: 1e12,
-            ..Default::default()
-        };
-        let mut plant = Plant::new(p).unwrap();
-        let u = AlphaBeta::new(1.0, 0.0);
-        let tau = p.l_s / p.r_s;
-        let mut t = 0.0;
-        while t < tau {
-            plant.step_ab(u, 0.0, 1e-6);
-            t += 1e-6;
+        for method in METHODS {
+            let p = PlantParams {
+                j: 1e12,
+                method,
+                ..Default::default()
+            };
+            let mut plant = Plant::new(p).unwrap();
+            let u = AlphaBeta::new(1.0, 0.0);
+            let tau = p.l_s / p.r_s;
+            let mut t = 0.0;
+            while t < tau {
+                plant.step_ab(u, 0.0, 1e-6);
+                t += 1e-6;
+            }
+            let i1 = plant.state().i_ab.alpha;
+            let expect = (1.0 / p.r_s) * (1.0 - (-t / tau).exp());
+            assert!(
+                (i1 - expect).abs() < 1e-6 * expect,
+                "{method:?}: {i1} vs {expect}"
+            );
+            for _ in 0..(20.0 * tau / 1e-6) as usize {
+                plant.step_ab(u, 0.0, 1e-6);
+            }
+            assert!((plant.state().i_ab.alpha - 1.0 / p.r_s).abs() < 1e-6);
+            assert!(plant.state().i_ab.beta.abs() < 1e-9);
+            assert!(
+                plant.torque().abs() < 1e-9,
+                "d-axis current makes no torque"
+            );
         }
-        let i1 = plant.state().i_ab.alpha;
-        let expect = (1.0 / p.r_s) * (1.0 - (-t / tau).exp());
-        assert!((i1 - expect).abs() < 1e-6 * expect, "{i1} vs {expect}");
-        for _ in 0..(20.0 * tau / 1e-6) as usize {
-            plant.step_ab(u, 0.0, 1e-6);
-        }
-        assert!((plant.state().i_ab.alpha - 1.0 / p.r_s).abs() < 1e-6);
-        assert!(plant.state().i_ab.beta.abs() < 1e-9);
-        assert!(
-            plant.torque().abs() < 1e-9,
-            "d-axis current makes no torque"
-        );
     }
 
     /// Energy balance under an accelerating rotating voltage, friction and load:
@@ -266,68 +594,79 @@ mod tests {
     /// step is halved (it is the quadrature's error, not an energy leak of the model).
     #[test]
     fn energy_balance() {
-        let p = PlantParams {
-            b: 1e-3,
-            ..Default::default()
-        };
-        let residual = |h: f64| {
-            let mut plant = Plant::new(PlantParams { h_int: h, ..p }).unwrap();
-            let (mut e_in, mut e_loss) = (0.0, 0.0);
-            let energy = |pl: &Plant| {
-                let s = pl.state();
-                0.5 * p.j * s.omega_m * s.omega_m + 0.75 * p.l_s * s.i_ab.norm().powi(2)
+        for method in METHODS {
+            let p = PlantParams {
+                b: 1e-3,
+                method,
+                ..Default::default()
             };
-            let e0 = energy(&plant);
-            let t_load = 0.3;
-            let powers = |s: &PlantState, u: AlphaBeta| {
-                let p_in = 1.5 * (u.alpha * s.i_ab.alpha + u.beta * s.i_ab.beta);
-                let p_loss = 1.5 * p.r_s * s.i_ab.norm().powi(2)
-                    + p.b * s.omega_m.powi(2)
-                    + t_load * s.omega_m;
-                (p_in, p_loss)
+            let residual = |h: f64| {
+                let mut plant = Plant::new(PlantParams { h_int: h, ..p }).unwrap();
+                let (mut e_in, mut e_loss) = (0.0, 0.0);
+                let energy = |pl: &Plant| {
+                    let s = pl.state();
+                    0.5 * p.j * s.omega_m * s.omega_m + 0.75 * p.l_s * s.i_ab.norm().powi(2)
+                };
+                let e0 = energy(&plant);
+                let t_load = 0.3;
+                let powers = |s: &PlantState, u: AlphaBeta| {
+                    let p_in = 1.5 * (u.alpha * s.i_ab.alpha + u.beta * s.i_ab.beta);
+                    let p_loss = 1.5 * p.r_s * s.i_ab.norm().powi(2)
+                        + p.b * s.omega_m.powi(2)
+                        + t_load * s.omega_m;
+                    (p_in, p_loss)
+                };
+                let n = (0.05 / h).round() as usize;
+                for k in 0..n {
+                    let t = k as f64 * h;
+                    let th: f64 = 1e5 * t * t;
+                    let u = AlphaBeta::new(-th.sin(), th.cos()) * 20.0;
+                    let (a0, l0) = powers(plant.state(), u);
+                    plant.step_ab(u, t_load, h);
+                    let (a1, l1) = powers(plant.state(), u);
+                    e_in += 0.5 * h * (a0 + a1);
+                    e_loss += 0.5 * h * (l0 + l1);
+                }
+                assert!(e_in > 1.0, "the test must move energy: {e_in}");
+                (e_in - e_loss - (energy(&plant) - e0)) / e_in
             };
-            let n = (0.05 / h).round() as usize;
-            for k in 0..n {
-                let t = k as f64 * h;
-                let th: f64 = 1e5 * t * t;
-                let u = AlphaBeta::new(-th.sin(), th.cos()) * 20.0;
-                let (a0, l0) = powers(plant.state(), u);
-                plant.step_ab(u, t_load, h);
-                let (a1, l1) = powers(plant.state(), u);
-                e_in += 0.5 * h * (a0 + a1);
-                e_loss += 0.5 * h * (l0 + l1);
-            }
-            assert!(e_in > 1.0, "the test must move energy: {e_in}");
-            (e_in - e_loss - (energy(&plant) - e0)) / e_in
-        };
-        let r1 = residual(1e-6);
-        let r2 = residual(0.5e-6);
-        assert!(r1.abs() < 1e-5, "relative residual {r1}");
-        assert!(
-            r2.abs() < r1.abs() / 3.0,
-            "residual does not converge: {r1} -> {r2}"
-        );
+            let r1 = residual(1e-6);
+            let r2 = residual(0.5e-6);
+            assert!(r1.abs() < 1e-5, "{method:?}: relative residual {r1}");
+            assert!(
+                r2.abs() < r1.abs() / 3.0,
+                "{method:?}: residual does not converge: {r1} -> {r2}"
+            );
+        }
     }
 
-    /// Halving the internal step changes the 20 ms response by less than 1e-9 relative.
+    /// Halving the internal step changes the 20 ms response by less than 1e-9 relative (rk4)
+    /// or 1e-8 relative (exponential, third order in the mechanical coupling, measured 3·10⁻⁹).
     #[test]
     fn converged_in_the_internal_step() {
-        let run = |h_int: f64| {
-            let mut pl = Plant::new(PlantParams {
-                h_int,
-                ..Default::default()
-            })
-            .unwrap();
-            for k in 0..200 {
-                let th = k as f64 * 0.01;
-                pl.step_ab(AlphaBeta::new(-th.sin(), th.cos()) * 10.0, 0.1, 100e-6);
-            }
-            *pl.state()
-        };
-        let a = run(1e-6);
-        let b = run(0.5e-6);
-        assert!((a.omega_m - b.omega_m).abs() < 1e-9 * a.omega_m.abs().max(1.0));
-        assert!((a.i_ab - b.i_ab).norm() < 1e-7);
+        for (method, tol_w, tol_i) in [
+            (IntegrationMethod::Rk4, 1e-9, 1e-7),
+            (IntegrationMethod::Exponential, 1e-8, 1e-7),
+        ] {
+            let run = |h_int: f64| {
+                let mut pl = Plant::new(PlantParams {
+                    h_int,
+                    method,
+                    ..Default::default()
+                })
+                .unwrap();
+                for k in 0..200 {
+                    let th = k as f64 * 0.01;
+                    pl.step_ab(AlphaBeta::new(-th.sin(), th.cos()) * 10.0, 0.1, 100e-6);
+                }
+                *pl.state()
+            };
+            let a = run(1e-6);
+            let b = run(0.5e-6);
+            let dw = (a.omega_m - b.omega_m).abs() / a.omega_m.abs().max(1.0);
+            let di = (a.i_ab - b.i_ab).norm();
+            assert!(dw < tol_w && di < tol_i, "{method:?}: {dw:e} {di:e}");
+        }
     }
 
     #[test]
@@ -338,5 +677,261 @@ mod tests {
         })
         .unwrap_err();
         assert_eq!(e.name, "J");
+    }
+
+    fn rk4_reference(p: PlantParams) -> PlantParams {
+        PlantParams {
+            method: IntegrationMethod::Rk4,
+            h_int: 0.1e-6,
+            ..p
+        }
+    }
+
+    fn exp_at(p: PlantParams, h_int: f64) -> PlantParams {
+        PlantParams {
+            method: IntegrationMethod::Exponential,
+            h_int,
+            ..p
+        }
+    }
+
+    /// Open-loop V/f drive from standstill, 80 ms in communication steps of 100 µs (ZOH): the
+    /// voltage vector turns at ω_u ramping 0 → 300 rad/s (electrical) over 40 ms, amplitude
+    /// ψ_f ω_u + 2 V; load torque 0.5 N·m from 20 ms, 1.5 N·m from 45 ms, 0 from 60 ms. The
+    /// rotor pulls into step (130 A peak, 75 rad/s at the end). Returns the state after every
+    /// communication step.
+    fn vf_run(p: PlantParams) -> Vec<PlantState> {
+        let mut plant = Plant::new(p).unwrap();
+        let h = 100e-6;
+        let mut out = Vec::new();
+        for k in 0..800 {
+            let t = k as f64 * h;
+            let (w, th) = if t < 0.04 {
+                (300.0 * t / 0.04, 0.5 * 300.0 * t * t / 0.04)
+            } else {
+                (300.0, 6.0 + 300.0 * (t - 0.04))
+            };
+            let amp = p.psi_f * w + 2.0;
+            let u = AlphaBeta::new(th.cos(), th.sin()) * amp;
+            let t_load = if t >= 0.06 {
+                0.0
+            } else if t >= 0.045 {
+                1.5
+            } else if t >= 0.02 {
+                0.5
+            } else {
+                0.0
+            };
+            plant.step_ab(u, t_load, h);
+            out.push(*plant.state());
+        }
+        out
+    }
+
+    /// Locked rotor (J = 10¹² kg·m²) at θ_e = 0.3 rad, a 10 V step at 60° from α, 5 ms in
+    /// communication steps of 100 µs.
+    fn locked_step_run(p: PlantParams) -> Vec<PlantState> {
+        let mut plant = Plant::new(PlantParams {
+            j: 1e12,
+            theta0: 0.3,
+            ..p
+        })
+        .unwrap();
+        let u = AlphaBeta::new(0.5, 0.75f64.sqrt()) * 10.0;
+        (0..50)
+            .map(|_| {
+                plant.step_ab(u, 0.0, 100e-6);
+                *plant.state()
+            })
+            .collect()
+    }
+
+    /// Largest differences of two trajectories: (|Δi| A, |Δθ_e| rad, |Δω_m| rad/s).
+    fn max_err(a: &[PlantState], b: &[PlantState]) -> (f64, f64, f64) {
+        a.iter().zip(b).fold((0.0, 0.0, 0.0), |m, (x, y)| {
+            (
+                f64::max(m.0, (x.i_ab - y.i_ab).norm()),
+                f64::max(m.1, (x.theta_e - y.theta_e).abs()),
+                f64::max(m.2, (x.omega_m - y.omega_m).abs()),
+            )
+        })
+    }
+
+    /// Exponential against rk4 at h_int = 0.1 µs (the reference; rk4 at 1 µs is within
+    /// 2·10⁻¹⁰ A of it here). The electrical part is exact, so the error is the mechanical
+    /// coupling's: the method is third order in dt there (local error O(dt⁴) after the
+    /// first-order acceleration corrections), so the bounds scale as (dt/1 µs)³:
+    /// |Δi| ≤ 10⁻⁸ A, |Δθ_e| ≤ 10⁻¹¹ rad, |Δω_m| ≤ 10⁻⁸ rad/s at 1 µs, times (dt/1 µs)³.
+    /// Measured (V/f run): 1 µs 2.2e-9 A, 1.8e-12 rad, 3.0e-9 rad/s; 10 µs 2.3e-6 A,
+    /// 1.9e-9 rad, 3.1e-6 rad/s; 100 µs 2.1e-3 A, 1.9e-6 rad, 3.1e-3 rad/s. On the locked
+    /// rotor the electrical solution is exact: ≤ 10⁻⁹ A at any dt (measured ≈10⁻¹³).
+    #[test]
+    fn exponential_matches_rk4_reference() {
+        let p = PlantParams::default();
+        let reference = vf_run(rk4_reference(p));
+        let locked_ref = locked_step_run(rk4_reference(p));
+        assert!(
+            reference.last().unwrap().omega_m > 70.0,
+            "the V/f run must accelerate the rotor"
+        );
+        for dt in [1e-6, 10e-6, 100e-6] {
+            let (di, dth, dw) = max_err(&vf_run(exp_at(p, dt)), &reference);
+            let k = (dt / 1e-6f64).powi(3);
+            eprintln!("V/f, exponential at {dt:e} s: |di| {di:.2e} A, |dtheta| {dth:.2e} rad, |domega| {dw:.2e} rad/s");
+            assert!(di < 1e-8 * k, "V/f {dt:e}: current error {di:e} A");
+            assert!(dth < 1e-11 * k, "V/f {dt:e}: angle error {dth:e} rad");
+            assert!(dw < 1e-8 * k, "V/f {dt:e}: speed error {dw:e} rad/s");
+            let (di, dth, dw) = max_err(&locked_step_run(exp_at(p, dt)), &locked_ref);
+            eprintln!("locked rotor, exponential at {dt:e} s: |di| {di:.2e} A, |dtheta| {dth:.2e}, |domega| {dw:.2e}");
+            assert!(
+                di < 1e-9 && dth < 1e-12 && dw < 1e-12,
+                "locked {dt:e}: {di:e} {dth:e} {dw:e}"
+            );
+        }
+        // Order of convergence in the mechanical coupling: errors at 100, 50, 25 µs.
+        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
+            .iter()
+            .map(|&dt| max_err(&vf_run(exp_at(p, dt)), &reference))
+            .collect();
+        for w in e.windows(2) {
+            let order_w = (w[0].2 / w[1].2).log2();
+            let order_i = (w[0].0 / w[1].0).log2();
+            eprintln!("order: speed {order_w:.2}, current {order_i:.2}");
+            assert!(
+                order_w > 2.5 && order_i > 2.5,
+                "expected third order, got speed {order_w}, current {order_i}"
+            );
+        }
+    }
+
+    /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
+    /// sub-step: (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
+    /// with the mean i_q over a step; (b) a voltage vector turning with the rotor, held over
+    /// each 100 µs step (ZOH), from the discrete periodic steady state
+    /// i_k = I e^{jω_e t_k}, I = C e^{jθ_e0} + g_h U/(e^{jω_e h} − e^{−h/τ}).
+    #[test]
+    fn constant_speed_is_the_analytic_steady_state() {
+        let p0 = PlantParams {
+            j: 1e12,
+            omega0: 100.0,
+            theta0: 0.2,
+            ..Default::default()
+        };
+        let we = p0.pole_pairs as f64 * p0.omega0;
+        let (r, l, psi) = (p0.r_s, p0.l_s, p0.psi_f);
+        // C = −jψω/(R + jωL)
+        let den = r * r + (we * l).powi(2);
+        let c = Cx::new(-psi * we * we * l / den, -psi * we * r / den);
+        let e_at = |th: f64| Cx::new(th.cos(), th.sin());
+        let h = 100e-6;
+        for dt in [1e-6, 10e-6, 100e-6] {
+            // (a)
+            let u = Cx::new(3.0, -7.0);
+            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            let i_ss = |th: f64| u.scale(1.0 / r).add(c.mul(e_at(th)));
+            pl.set_state(PlantState {
+                i_ab: i_ss(p0.theta0).ab(),
+                ..*pl.state()
+            });
+            let scale = i_ss(0.0).re.hypot(i_ss(0.0).im);
+            for k in 1..=200 {
+                pl.step_ab(u.ab(), 0.0, h);
+                let th = p0.theta0 + we * k as f64 * h;
+                let s = pl.state();
+                let err = (s.i_ab - i_ss(th).ab()).norm() / scale;
+                assert!(
+                    err < 1e-12,
+                    "(a) dt {dt:e}, step {k}: relative error {err:e}"
+                );
+                assert!(
+                    (s.theta_e - th).abs() < 1e-12 * th,
+                    "(a) angle {}",
+                    s.theta_e
+                );
+            }
+            // mean i_q over one sub-step: x(t) = u e^{−jθ(t)}/R + C
+            pl.coef = ExpCoef::new(&pl.params, dt);
+            let th0 = pl.state().theta_e;
+            let iq = pl.exponential(u, 0.0);
+            let mean_rot = e_at(-th0)
+                .sub(e_at(-th0 - we * dt))
+                .mul(Cx::new(0.0, -1.0 / (we * dt)));
+            let want = c.im + u.scale(1.0 / r).mul(mean_rot).im;
+            assert!(
+                (iq - want).abs() < 1e-11 * scale,
+                "(a) dt {dt:e}: mean i_q {iq} vs {want}"
+            );
+            // (b)
+            let u0 = Cx::new(20.0, 45.0); // U: the vector at t = 0
+            let decay = (-h * r / l).exp();
+            let g = (1.0 - decay) / r;
+            let rot = e_at(we * h);
+            let q = rot.sub(Cx::new(decay, 0.0));
+            let qinv = Cx::new(q.re, -q.im).scale(1.0 / (q.re * q.re + q.im * q.im));
+            let big_i = c.mul(e_at(p0.theta0)).add(u0.scale(g).mul(qinv));
+            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            pl.set_state(PlantState {
+                i_ab: big_i.ab(),
+                ..*pl.state()
+            });
+            let scale = big_i.re.hypot(big_i.im);
+            for k in 0..200 {
+                let t = k as f64 * h;
+                pl.step_ab(u0.mul(e_at(we * t)).ab(), 0.0, h);
+                let want = big_i.mul(e_at(we * (t + h)));
+                let err = (pl.state().i_ab - want.ab()).norm() / scale;
+                assert!(
+                    err < 1e-12,
+                    "(b) dt {dt:e}, step {k}: relative error {err:e}"
+                );
+            }
+        }
+    }
+
+    /// R_s = 0: no decay (g = dt/L_s). Locked rotor: i = u t/L_s to rounding (also the R_s = ω_e = 0
+    /// corner: no forcing); V/f run against rk4 (bounds below).
+    #[test]
+    fn zero_resistance() {
+        let p = PlantParams {
+            r_s: 0.0,
+            ..Default::default()
+        };
+        for method in METHODS {
+            for dt in [1e-6, 100e-6] {
+                let mut pl = Plant::new(PlantParams {
+                    j: 1e12,
+                    method,
+                    h_int: dt,
+                    ..p
+                })
+                .unwrap();
+                let u = AlphaBeta::new(1.0, -2.0);
+                for _ in 0..10 {
+                    pl.step_ab(u, 0.0, 100e-6);
+                }
+                let want = u * (1e-3 / p.l_s);
+                let err = (pl.state().i_ab - want).norm() / want.norm();
+                // rounding only: at R_s = 0 and ω_e ≠ 0, |C| = ψ_f/L_s = 2500 A multiplies
+                // the rounding of e^{jθ_e1} − e^{jθ_e0} (2500 A·10⁻¹⁶ per sub-step)
+                assert!(err < 1e-10, "{method:?} {dt:e}: {err:e}");
+            }
+        }
+        // Without resistance the V/f run does not pull in: the current swings to 3900 A and
+        // the rotor runs backwards (accelerations ≈ 4·10⁶ rad/s², 300× the R_s > 0 run), so
+        // the bounds are relative to the peak current; measured at 1 µs 1.4e-8 of the peak,
+        // 1.8e-5 rad/s, and third order between 20 and 10 µs.
+        let reference = vf_run(rk4_reference(p));
+        assert!(reference.iter().all(|s| s.i_ab.is_finite()));
+        let peak = reference.iter().map(|s| s.i_ab.norm()).fold(0.0, f64::max);
+        let (di, dth, dw) = max_err(&vf_run(exp_at(p, 1e-6)), &reference);
+        eprintln!("R_s = 0, V/f, exponential at 1 us: {di:.2e} A (peak {peak:.0} A), {dth:.2e} rad, {dw:.2e} rad/s");
+        assert!(
+            di < 1e-7 * peak && dth < 1e-7 && dw < 1e-4,
+            "{di:e} {dth:e} {dw:e}"
+        );
+        let e10 = max_err(&vf_run(exp_at(p, 10e-6)), &reference);
+        let e20 = max_err(&vf_run(exp_at(p, 20e-6)), &reference);
+        let order = (e20.2 / e10.2).log2();
+        assert!(order > 2.5, "R_s = 0: speed error order {order}");
     }
 }

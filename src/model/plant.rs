@@ -1,9 +1,26 @@
 //! SpmsmPlant: the reference plant (SPEC §4) as a model with one table of variables.
 
-use super::var::{Var, VarType};
+use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::core::frames::AlphaBeta;
-use crate::core::{Plant, PlantParams, PlantState};
+use crate::core::{IntegrationMethod, Plant, PlantParams, PlantState};
+
+pub static INTEGRATION_METHOD: EnumType = EnumType {
+    name: "IntegrationMethod",
+    description: "integration method of an internal sub-step",
+    items: &[
+        (
+            "rk4",
+            1,
+            "classical fourth-order Runge-Kutta on currents, angle and speed",
+        ),
+        (
+            "exponential",
+            2,
+            "exact electrical solution at a frozen (predicted mean) speed, third-order mechanical coupling",
+        ),
+    ],
+};
 
 /// The model behind the SpmsmPlant FMU.
 #[derive(Clone, Debug)]
@@ -35,8 +52,10 @@ macro_rules! param {
             |m| param!(@get m.params, $($field)+), |m, v| param!(@set m.params, v, $($field)+))
     };
     (@get $p:expr, pole_pairs) => { $p.pole_pairs as f64 };
+    (@get $p:expr, method) => { $p.method as i32 as f64 };
     (@get $p:expr, $f:ident) => { $p.$f };
     (@set $p:expr, $v:ident, pole_pairs) => { $p.pole_pairs = $v as u32 };
+    (@set $p:expr, $v:ident, method) => { $p.method = IntegrationMethod::from_value($v) };
     (@set $p:expr, $v:ident, $f:ident) => { $p.$f = $v };
 }
 
@@ -59,7 +78,7 @@ macro_rules! output {
     };
 }
 
-// Inputs: physical bounds far beyond any drive, small enough that the RK4 stays finite.
+// Inputs: physical bounds far beyond any drive, small enough that the integration stays finite.
 macro_rules! input {
     ($vr:expr, $name:expr, $unit:expr, $desc:expr, |$m:ident| $get:expr, |$n:ident, $v:ident| $set:expr) => {
         crate::var!(
@@ -254,8 +273,20 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("us"),
         Some(1e-9),
         Some(1e-3),
-        "longest internal RK4 step; each communication step is split into equal sub-steps",
+        "longest internal sub-step: each communication step is split into the fewest equal sub-steps no longer than this, each integrated by integration_method (rk4: error fourth order in it; exponential: currents exact at constant speed, error third order in it through the speed change)",
         h_int
+    ),
+    param!(
+        109,
+        "integration_method",
+        VarType::Enumeration(&INTEGRATION_METHOD),
+        Tunable,
+        None,
+        None,
+        None,
+        None,
+        "integration method of a sub-step: rk4 or exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step)",
+        method
     ),
 ];
 
@@ -264,7 +295,7 @@ impl Model for PlantModel {
         static INFO: ModelInfo = ModelInfo {
             model_identifier: "SpmsmPlant",
             model_name: "SpmsmPlant",
-            description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), RK4 with zero-order-hold voltages",
+            description: "Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages, exponential (exact-electrical) or RK4 integration",
             default_step: 1e-6,
             default_stop: 0.1,
             log_categories: crate::log_categories![],
