@@ -20,8 +20,10 @@ use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
 use ifsmo_fmu::core::frames::AlphaBeta;
 use ifsmo_fmu::core::{
-    Drive, DriveInputs, DriveParams, DriveState, ObserverKind, Plant, PlantParams,
+    Drive, DriveInputs, DriveParams, DriveState, IntegrationMethod, ObserverKind, Plant,
+    PlantParams, PlantState,
 };
+use ifsmo_fmu::model::profiles::digital_10k_plant;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -37,22 +39,30 @@ struct Trace {
     warm: usize,
     inputs: Vec<DriveInputs>,
     start: DriveState,
+    /// The plant: its parameters, the voltage it was given at every sample, its state at the
+    /// start of the ring.
+    plant: PlantParams,
+    u_ab: Vec<AlphaBeta>,
+    plant_start: PlantState,
     /// Locked at both ends of the ring.
     locked: bool,
 }
 
 impl Trace {
-    /// Drive and reference plant at 1000 r/min; `warm` samples must reach the locked state.
-    fn record(params: DriveParams, warm: usize) -> Self {
+    /// Drive and plant at 1000 r/min; `warm` samples must reach the locked state.
+    fn record(params: DriveParams, plant_params: PlantParams, warm: usize) -> Self {
         let t_s = params.control.t_s;
         let mut d = Drive::new(params).unwrap();
-        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        let mut plant = Plant::new(plant_params).unwrap();
         let mut inputs = Vec::with_capacity(warm + RING);
+        let mut u_ab = Vec::with_capacity(warm + RING);
         let mut start = *d.state();
+        let mut plant_start = *plant.state();
         let mut u = AlphaBeta::ZERO;
         for k in 0..warm + RING {
             if k == warm {
                 start = *d.state();
+                plant_start = *plant.state();
             }
             let inp = DriveInputs {
                 i_abc: plant.i_abc(),
@@ -62,6 +72,7 @@ impl Trace {
             inputs.push(inp);
             let o = *d.step(&inp).unwrap();
             plant.step_ab(u, 0.0, t_s);
+            u_ab.push(u);
             u = o.u_ab;
         }
         Trace {
@@ -69,6 +80,9 @@ impl Trace {
             warm,
             inputs,
             start,
+            plant: plant_params,
+            u_ab,
+            plant_start,
             locked: d.outputs().observer_locked && start.out.observer_locked,
         }
     }
@@ -158,7 +172,7 @@ fn plain_sample(x: &mut [f64; 12], i_abc: [f64; 3], speed_ref: f64) -> [f64; 3] 
 
 fn reference(c: &mut Criterion) {
     // The plain loop replays the paper-profile ring from the drive's state at its start.
-    let tr = Trace::record(DriveParams::default(), 30_000);
+    let tr = Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     assert!(tr.locked, "the paper-profile loop must be locked");
     let st = &tr.start;
     let mut x0 = [0.0; 12];
@@ -189,17 +203,53 @@ fn reference(c: &mut Criterion) {
     });
 }
 
-/// The profiles the core rows run: the paper's (T_s = 1 µs) and the sampled drive (100 µs).
-fn profiles() -> [(&'static str, DriveParams, usize); 2] {
+/// The profiles the core rows run: the paper's (T_s = 1 µs) and the sampled drive (100 µs,
+/// plant sub-step 10 µs), each with the number of samples that reach the locked state.
+fn profiles() -> [(&'static str, DriveParams, PlantParams, usize); 2] {
     [
-        ("1us", DriveParams::default(), 30_000),
-        ("100us", DriveParams::digital_10k(), 30_000),
+        (
+            "1us",
+            DriveParams::default(),
+            PlantParams::default(),
+            30_000,
+        ),
+        (
+            "100us",
+            DriveParams::digital_10k(),
+            digital_10k_plant(),
+            30_000,
+        ),
     ]
+}
+
+/// One plant row: `plant` replays the trace's voltages from its state at the ring's start.
+fn plant_row(
+    g: &mut criterion::BenchmarkGroup<criterion::measurement::WallTime>,
+    name: &str,
+    tr: &Trace,
+    plant: PlantParams,
+) {
+    let mut pl = Plant::new(plant).unwrap();
+    pl.set_state(tr.plant_start);
+    let ring = &tr.u_ab[tr.warm..];
+    let t_s = tr.params.control.t_s;
+    let mut i = 0;
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            if i == ring.len() {
+                pl.set_state(tr.plant_start);
+                i = 0;
+            }
+            pl.step_ab(black_box(ring[i]), 0.0, t_s);
+            i += 1;
+        })
+    });
 }
 
 fn core_step(c: &mut Criterion) {
     let mut g = c.benchmark_group("core_step");
-    for (ts_name, base, warm) in profiles() {
+    let mut traces = Vec::new();
+    for (ts_name, base, plant, warm) in profiles() {
         for kind in [
             ObserverKind::Ifsmo,
             ObserverKind::Fsmo,
@@ -207,7 +257,7 @@ fn core_step(c: &mut Criterion) {
         ] {
             let mut p = base;
             p.observer.kind = kind;
-            let tr = Trace::record(p, warm);
+            let tr = Trace::record(p, plant, warm);
             if !tr.locked {
                 // (SMO+LPF at 100 µs does not hold lock at 1000 r/min: docs/tuning.md, S7a)
                 eprintln!("skipping core_step/{kind:?}_{ts_name}: the recorded loop is not locked");
@@ -228,13 +278,26 @@ fn core_step(c: &mut Criterion) {
                     black_box(o.u_ab);
                 })
             });
+            if kind == ObserverKind::Ifsmo {
+                traces.push(tr);
+            }
         }
     }
-    let mut plant = Plant::new(PlantParams::default()).unwrap();
-    plant.step_ab(AlphaBeta::new(5.0, 1.0), 0.0, 1e-3);
-    g.bench_function("plant_rk4_1us", |b| {
-        b.iter(|| plant.step(black_box([10.0, -5.0, -5.0]), 0.0, 1e-6))
-    });
+    // The plant of the same closed loops, per controller sample.
+    let (paper, digital) = (&traces[0], &traces[1]);
+    let rk4 = PlantParams {
+        method: IntegrationMethod::Rk4,
+        ..paper.plant
+    };
+    plant_row(&mut g, "plant_rk4_1us", paper, rk4);
+    plant_row(&mut g, "plant_exp_1us", paper, paper.plant);
+    // digital-10k: its integration_step of 10 µs, and one 100 µs sub-step for comparison
+    plant_row(&mut g, "plant_exp_100us", digital, digital.plant);
+    let one_sub = PlantParams {
+        h_int: 100e-6,
+        ..digital.plant
+    };
+    plant_row(&mut g, "plant_exp_100us_1sub", digital, one_sub);
     g.finish();
 }
 
@@ -287,7 +350,7 @@ fn abi(c: &mut Criterion) {
     fmu.enterInitializationMode();
     fmu.exitInitializationMode();
     // the FMU's start values are the paper profile: replay its recorded closed loop
-    let tr = Trace::record(DriveParams::default(), 30_000);
+    let tr = Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     assert!(tr.locked, "the paper-profile loop must be locked");
     let t_s = tr.params.control.t_s;
     let mut out = [0.0; 7];
@@ -366,7 +429,7 @@ fn abi_raw(c: &mut Criterion) {
     let Some((dir, md, inputs, outputs)) = extracted_controller("raw") else {
         return;
     };
-    let tr = Trace::record(DriveParams::default(), 30_000);
+    let tr = Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     assert!(tr.locked, "the paper-profile loop must be locked");
     // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
     unsafe {
