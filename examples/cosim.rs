@@ -11,7 +11,7 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::model::{controller::Controller, var_by_name, VarType};
+use ifsmo_fmu::model::{controller::Controller, plant::PlantModel, var_by_name, Model, VarType};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -54,6 +54,31 @@ impl Unit {
             .map(|n| self.md.variable_by_name(n).expect(n).valueReference)
             .collect()
     }
+    /// Set the values of a profile file (flat JSON: numbers, booleans, enumeration item names).
+    fn apply_profile<M: Model>(&self, path: &Path) -> Result<(), Box<dyn std::error::Error>> {
+        let text = std::fs::read_to_string(path)?;
+        for line in text.lines().filter(|l| l.contains(':')) {
+            let (k, v) = line.split_once(':').unwrap();
+            let name = k.trim().trim_matches('"');
+            let v = v.trim().trim_end_matches(',');
+            let vr = self.vrs(&[name]);
+            let var = var_by_name::<M>(name).ok_or(format!("unknown variable {name}"))?;
+            let s = match var.ty {
+                VarType::Boolean => self.fmu.setBoolean(&vr, &[(v == "true") as i32]),
+                VarType::Enumeration(e) => {
+                    let item = e
+                        .value_of(v.trim_matches('"'))
+                        .ok_or(format!("{name} = {v}"))?;
+                    self.fmu.setInteger(&vr, &[item])
+                }
+                VarType::Integer => self.fmu.setInteger(&vr, &[v.parse()?]),
+                VarType::Real => self.fmu.setReal(&vr, &[v.parse()?]),
+            };
+            Unit::ok(s, name)?;
+        }
+        Ok(())
+    }
+
     fn ok(s: fmi2Status, what: &str) -> Result<(), String> {
         match s {
             fmi2Status::Ok | fmi2Status::Warning => Ok(()),
@@ -88,27 +113,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Unit::ok(u.fmu.setupExperiment(None, 0.0, None), "setup")?;
         Unit::ok(u.fmu.enterInitializationMode(), "enter")?;
     }
-    // The profile's values (flat JSON: numbers, booleans, enumerations by item name).
-    let text = std::fs::read_to_string(root.join(format!("packaging/profiles/{profile}.json")))?;
-    for line in text.lines().filter(|l| l.contains(':')) {
-        let (k, v) = line.split_once(':').unwrap();
-        let name = k.trim().trim_matches('"');
-        let v = v.trim().trim_end_matches(',');
-        let vr = ctrl.vrs(&[name]);
-        let var = var_by_name::<Controller>(name).ok_or(format!("unknown variable {name}"))?;
-        let s = match var.ty {
-            VarType::Boolean => ctrl.fmu.setBoolean(&vr, &[(v == "true") as i32]),
-            VarType::Enumeration(e) => {
-                let item = e
-                    .value_of(v.trim_matches('"'))
-                    .ok_or(format!("{name} = {v}"))?;
-                ctrl.fmu.setInteger(&vr, &[item])
-            }
-            VarType::Integer => ctrl.fmu.setInteger(&vr, &[v.parse()?]),
-            VarType::Real => ctrl.fmu.setReal(&vr, &[v.parse()?]),
-        };
-        Unit::ok(s, name)?;
-    }
+    // The profile's values for both units (flat JSON: numbers, booleans, enumeration items).
+    let profiles = root.join("packaging/profiles");
+    ctrl.apply_profile::<Controller>(&profiles.join(format!("{profile}.json")))?;
+    plant.apply_profile::<PlantModel>(&profiles.join(format!("{profile}.plant.json")))?;
     Unit::ok(ctrl.fmu.exitInitializationMode(), "exit")?;
     Unit::ok(plant.fmu.exitInitializationMode(), "exit")?;
     let mut t_s = [0.0];
