@@ -159,9 +159,11 @@ class Ctx:
             return
         if state == "StepFailed":
             assert self.mid == "SpmsmPlant"
-            # the largest voltage over the smallest inductance: R/L = 2e8 1/s makes the 1 µs RK4
-            # sub-steps unstable, the currents overflow to Inf within a 1 ms step, and the plant
-            # refuses the step with fmi2Discard and Terminated = true
+            # RK4 with the largest voltage over the smallest inductance: R/L = 2e8 1/s makes the
+            # 1 µs sub-steps unstable, the currents overflow to Inf within a 1 ms step, and the
+            # plant refuses the step with fmi2Discard and Terminated = true (the default
+            # exponential method is exact for the currents and stays finite)
+            assert inst.set_integer([self.vr("integration_method")], [1]) == OK, inst.messages
             assert inst.set_real([self.vr("L_s"), self.vr("u_a")], [1e-9, 1e6]) == OK, \
                 inst.messages
             assert inst.step(0.0, 1e-3) == DISCARD, inst.messages
@@ -929,8 +931,11 @@ def _rows_for(mid, md, omd):  # noqa: C901 (one flat list of cases)
     deser_row("flipped-body-byte", ("checksum",),
               lambda ctx, b: b[:len(b) // 2] + bytes([b[len(b) // 2] ^ 0x40]) + b[len(b) // 2 + 1:])
     deser_row("zeros", ("wrong magic",), lambda ctx, b: bytes(len(b)))
-    deser_row("other-version", ("format version 2",),
-              lambda ctx, b: reseal(b[:8] + struct.pack("<I", 2) + b[12:-8]))
+    # the version after the one this FMU writes (read from the blob, so a format bump keeps it
+    # "other")
+    deser_row("other-version", ("has format version", "this FMU reads version"),
+              lambda ctx, b: reseal(b[:8] + struct.pack("<I", struct.unpack("<I", b[8:12])[0] + 1)
+                                    + b[12:-8]))
     deser_row("version-0xffffffff", ("format version 4294967295",),
               lambda ctx, b: reseal(b[:8] + struct.pack("<I", 0xFFFFFFFF) + b[12:-8]))
     deser_row("guid-length-huge", ("truncated",),
