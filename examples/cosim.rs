@@ -5,6 +5,7 @@
 //! ```text
 //! ./packaging/build-fmu
 //! cargo run --release --example cosim -- [--profile paper|digital-10k] [--duration S] [--rpm N]
+//!     [--plant-step S]   (the plant's integration_step instead of the profile's)
 //! ```
 
 use fmi_rs::fmi2::log::Logger;
@@ -97,12 +98,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut profile = "paper".to_string();
     let mut duration = 0.1;
     let mut rpm = 1000.0;
+    let mut plant_step: Option<f64> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
             "--profile" => profile = args.next().ok_or("--profile NAME")?,
             "--duration" => duration = args.next().ok_or("--duration S")?.parse()?,
             "--rpm" => rpm = args.next().ok_or("--rpm N")?.parse()?,
+            "--plant-step" => plant_step = Some(args.next().ok_or("--plant-step S")?.parse()?),
             _ => return Err(format!("unknown argument {a}").into()),
         }
     }
@@ -117,6 +120,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let profiles = root.join("packaging/profiles");
     ctrl.apply_profile::<Controller>(&profiles.join(format!("{profile}.json")))?;
     plant.apply_profile::<PlantModel>(&profiles.join(format!("{profile}.plant.json")))?;
+    if let Some(h) = plant_step {
+        // a coarser plant sub-step than the profile's, for sweeps that trade accuracy for speed
+        Unit::ok(
+            plant.fmu.setReal(&plant.vrs(&["integration_step"]), &[h]),
+            "integration_step",
+        )?;
+    }
     Unit::ok(ctrl.fmu.exitInitializationMode(), "exit")?;
     Unit::ok(plant.fmu.exitInitializationMode(), "exit")?;
     let mut t_s = [0.0];

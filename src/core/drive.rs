@@ -433,8 +433,17 @@ impl Drive {
         } else {
             CosSin::of(theta_c)
         };
+        // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
+        // EMF model and (closed loop, one sample of delay) the delay compensation.
+        let half = c.pll.half_sample(&st.pll);
+        let full = half.double();
         let cs_inv = if prm.control.delay_comp {
-            cs_c.plus(CosSin::small(omega_c * (0.5 + prm.control.n_delay) * t_s))
+            let rot = if omega_c == omega_k && prm.control.n_delay == 1.0 {
+                full.plus(half)
+            } else {
+                CosSin::small(omega_c * (0.5 + prm.control.n_delay) * t_s)
+            };
+            cs_c.plus(rot)
         } else {
             cs_c
         };
@@ -443,7 +452,7 @@ impl Drive {
 
         // 3. observer and PLL from t_k to t_k+1
         c.observer
-            .step(&mut st.observer, i_ab, st.u_applied, omega_k);
+            .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
         let dir_cmd = if inp.speed_ref > 0.0 {
             1.0
         } else if inp.speed_ref < 0.0 {
@@ -452,7 +461,7 @@ impl Drive {
             0.0
         };
         let w_c = c.observer.lpf_cutoff(omega_k);
-        c.pll.step(&mut st.pll, cs_k, e_hat_k, dir_cmd, w_c);
+        c.pll.step(&mut st.pll, cs_k, half, e_hat_k, dir_cmd, w_c);
         st.u_applied = u_cmd;
 
         // 4. supervision

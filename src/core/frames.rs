@@ -132,8 +132,9 @@ impl CosSin {
 
     /// cos and sin of a small angle (the advance of one sample, ω·T_s) by their Taylor series,
     /// to full double precision: for |x| ≤ 10⁻³ to x⁵/x⁶ (the first omitted terms are below
-    /// 2·10⁻²⁵), for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger angles are computed with
-    /// `sin_cos`. A dozen multiply-adds instead of an argument reduction and two kernels.
+    /// 2·10⁻²⁵), for |x| ≤ 0.05 to x¹¹/x¹², for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger
+    /// angles are computed with `sin_cos`. A few multiply-adds instead of an argument reduction
+    /// and two kernels.
     #[inline]
     pub fn small(x: f64) -> Self {
         let a = x.abs();
@@ -143,6 +144,27 @@ impl CosSin {
                 cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0))),
                 sin: x * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0))),
             }
+        } else if a <= 0.05 {
+            // to x¹¹/x¹²: the first omitted terms are below 3·10⁻²⁷ (the 10 kHz advance)
+            let s = 1.0
+                - x2 * (1.0 / 6.0)
+                    * (1.0
+                        - x2 * (1.0 / 20.0)
+                            * (1.0
+                                - x2 * (1.0 / 42.0)
+                                    * (1.0 - x2 * (1.0 / 72.0) * (1.0 - x2 * (1.0 / 110.0)))));
+            let c = 1.0
+                - x2 * 0.5
+                    * (1.0
+                        - x2 * (1.0 / 12.0)
+                            * (1.0
+                                - x2 * (1.0 / 30.0)
+                                    * (1.0
+                                        - x2 * (1.0 / 56.0)
+                                            * (1.0
+                                                - x2 * (1.0 / 90.0)
+                                                    * (1.0 - x2 * (1.0 / 132.0))))));
+            Self { cos: c, sin: x * s }
         } else if a <= 0.25 {
             // Horner in x² with the factorial ratios:
             // sin = x(1 − x²/(2·3)(1 − x²/(4·5)(1 − …))), cos = 1 − x²/(1·2)(1 − x²/(3·4)(1 − …))
@@ -176,6 +198,15 @@ impl CosSin {
             Self { cos: c, sin: x * s }
         } else {
             Self::of(x)
+        }
+    }
+
+    /// cos and sin of twice the angle: cos 2x = (c − s)(c + s), sin 2x = 2cs.
+    #[inline]
+    pub fn double(self) -> Self {
+        Self {
+            cos: (self.cos - self.sin) * (self.cos + self.sin),
+            sin: 2.0 * self.cos * self.sin,
         }
     }
 
@@ -259,6 +290,19 @@ mod tests {
 
     /// The series of `CosSin::small` are as exact as `sin_cos` (a few 10⁻¹⁷ apart) on the whole
     /// range where they are used, both signs, including the switch-over points.
+    #[test]
+    fn double_angle_matches_sin_cos() {
+        for k in -1000..=1000 {
+            let x = k as f64 * 1e-4;
+            let (s, c) = (2.0 * x).sin_cos();
+            let d = CosSin::small(x).double();
+            assert!(
+                (d.sin - s).abs() <= 4.5e-16 && (d.cos - c).abs() <= 4.5e-16,
+                "x = {x}"
+            );
+        }
+    }
+
     #[test]
     fn small_angle_series_match_sin_cos_to_rounding() {
         let mut worst: f64 = 0.0;

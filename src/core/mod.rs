@@ -12,5 +12,5 @@ pub mod startup;
 
 pub use drive::{CheckedInputs, Drive, DriveInputs, DriveOutputs, DriveState, InputError};
 pub use params::*;
-pub use plant::{IntegrationMethod, Plant, PlantParams, PlantState};
+pub use plant::{IntegrationMethod, Plant, PlantMemo, PlantParams, PlantState};
 pub use startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};

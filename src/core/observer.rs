@@ -151,6 +151,21 @@ impl ObserverCoeffs {
     /// or the low-pass cut-off (SMO+LPF).
     #[inline]
     pub fn step(&self, st: &mut ObserverState, i: AlphaBeta, u: AlphaBeta, omega_e_hat: f64) {
+        let rot = CosSin::small(omega_e_hat * self.t_s);
+        self.step_rot(st, i, u, omega_e_hat, rot);
+    }
+
+    /// [`step`](Self::step) with the rotation by ω̂·T_s of the EMF model supplied by the caller
+    /// (the drive derives it from the half-sample rotation it needs anyway).
+    #[inline]
+    pub fn step_rot(
+        &self,
+        st: &mut ObserverState,
+        i: AlphaBeta,
+        u: AlphaBeta,
+        omega_e_hat: f64,
+        rot: CosSin,
+    ) {
         let i_err = st.i_hat - i;
         let g = AlphaBeta::new(self.gamma_fn(i_err.alpha), self.gamma_fn(i_err.beta));
         match self.kind {
@@ -159,7 +174,6 @@ impl ObserverCoeffs {
                 let drive = u - st.e_hat - g * self.k;
                 st.i_hat = st.i_hat * self.decay + drive * self.ts_over_l;
                 // ê_{k+1} = R(ω̂ T_s)·ê_k + (m T_s/L)·Γ
-                let rot = CosSin::small(omega_e_hat * self.t_s);
                 st.e_hat = st.e_hat.rotate(rot) + g * self.m_ts_over_l;
             }
             ObserverKind::SmoLpf => {

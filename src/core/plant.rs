@@ -39,8 +39,10 @@
 //!   ω_m1 = ω_m0 + dt/J (1.5 p ψ_f ī_q − T_L − B (ω_m0 + ω_m1)/2); θ_e1 = θ_e0 + ω_e dt.
 //!
 //!   So the electrical part is exact for a constant speed at any dt, and the error is that of
-//!   the coupling through the speed: local O(dt⁴), third order over a run. One `sin_cos` per
-//!   sub-step (e^{jθ_e1}; e^{jθ_e0} is the previous sub-step's, memoised across calls).
+//!   the coupling through the speed: local O(dt⁴), third order over a run. No `sin_cos` in
+//!   most sub-steps: e^{jθ_e0} is the previous sub-step's (memoised across calls), and e^{jθ_e1}
+//!   is e^{jθ_e0} rotated through θ_e1 − θ_e0 by a full-precision series, recomputed with
+//!   `sin_cos` every 64 sub-steps (the memo is saved with an FMU state).
 //!   Against rk4 at h_int = 0.1 µs (`cargo test --release --lib core::plant -- --nocapture`,
 //!   test `exponential_matches_rk4_reference`: an open-loop V/f start to 300 rad/s electrical
 //!   with load steps, 130 A peak, in 100 µs ZOH steps), the largest errors over the run are
@@ -56,7 +58,7 @@
 //!   current limit gives 10⁵ rad/s²): see docs/performance.md for the figures that set the
 //!   digital-10k profile's 10 µs sub-step.
 
-use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta};
+use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;
 
 /// How [`Plant`] integrates a sub-step.
@@ -311,7 +313,25 @@ pub struct Plant {
     /// that a sub-step reuses the previous one's end angle and `torque()` costs no `sin_cos`.
     cs_theta: f64,
     cs: Cx,
+    /// Sub-steps since e^{jθ} was last computed with `sin_cos`: in between it is carried by
+    /// rotating through each sub-step's angle increment (a short series), see [`Plant::memo`].
+    cs_rotations: u32,
 }
+
+/// The exponential method's e^{jθ} memo, part of an FMU state so that a restored run repeats
+/// the original bit for bit: the angle it belongs to, cos, sin, and the rotations since it was
+/// last computed with `sin_cos`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlantMemo {
+    pub theta: f64,
+    pub cos: f64,
+    pub sin: f64,
+    pub rotations: u32,
+}
+
+/// e^{jθ} is recomputed with `sin_cos` after this many rotated sub-steps (the rotations'
+/// rounding drift stays below RESYNC·2.2·10⁻¹⁶).
+const RESYNC: u32 = 64;
 
 impl Plant {
     pub fn new(params: PlantParams) -> Result<Self, ParamError> {
@@ -324,8 +344,13 @@ impl Plant {
             },
             params,
             coef: ExpCoef::NONE,
-            cs_theta: f64::NAN,
-            cs: Cx::default(),
+            // the memo starts valid (finite, so that it serialises like any other number)
+            cs_theta: params.theta0,
+            cs: {
+                let (sin, cos) = params.theta0.sin_cos();
+                Cx::new(cos, sin)
+            },
+            cs_rotations: 0,
         })
     }
 
@@ -370,6 +395,40 @@ impl Plant {
         };
         let i_q = Cx::of(self.state.i_ab).mul_conj(cs).im;
         1.5 * self.params.pole_pairs as f64 * self.params.psi_f * i_q
+    }
+
+    /// The e^{jθ} memo (for FMU states).
+    pub fn memo(&self) -> PlantMemo {
+        PlantMemo {
+            theta: self.cs_theta,
+            cos: self.cs.re,
+            sin: self.cs.im,
+            rotations: self.cs_rotations,
+        }
+    }
+
+    /// Restore the memo saved with a state (after [`Plant::set_state`]).
+    pub fn set_memo(&mut self, m: PlantMemo) {
+        self.cs_theta = m.theta;
+        self.cs = Cx::new(m.cos, m.sin);
+        self.cs_rotations = m.rotations;
+    }
+
+    /// e^{jθ1} at the end of a sub-step that starts at θ0 with e^{jθ0} = `c0`: `c0` rotated by
+    /// the increment θ1 − θ0 (exact: the two are close), or `sin_cos` every `RESYNC` sub-steps and
+    /// for increments beyond the series' range.
+    #[inline]
+    fn advance_unit(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
+        let d = theta1 - theta0;
+        self.cs_rotations += 1;
+        if self.cs_rotations >= RESYNC || d.abs() > 0.25 {
+            self.cs_rotations = 0;
+            return self.unit(theta1);
+        }
+        let r = CosSin::small(d);
+        self.cs = c0.mul(Cx::new(r.cos, r.sin));
+        self.cs_theta = theta1;
+        self.cs
     }
 
     /// e^{jθ} through the memo.
@@ -479,7 +538,7 @@ impl Plant {
         let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
         let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
         let theta1 = s0.theta_e + w * dt;
-        let c1 = self.unit(theta1); // e^{jθ_e1}: the one sin_cos of the sub-step
+        let c1 = self.advance_unit(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
 
         // Electrical: exact at the frozen speed w.
         let wl = w * p.l_s; // ω_e L_s (Ω)
@@ -552,6 +611,33 @@ mod tests {
 
     const METHODS: [IntegrationMethod; 2] =
         [IntegrationMethod::Rk4, IntegrationMethod::Exponential];
+
+    /// The rotated e^{jθ} memo stays within rounding of sin_cos(θ) over a long spinning run,
+    /// at 1 µs and 10 µs sub-steps (200 and 2000 revolutions' worth of rotations).
+    #[test]
+    fn rotated_memo_of_the_angle_stays_exact() {
+        for h_int in [1e-6, 1e-5] {
+            let mut plant = Plant::new(PlantParams {
+                h_int,
+                omega0: 104.72,
+                ..Default::default()
+            })
+            .unwrap();
+            let mut worst: f64 = 0.0;
+            for k in 0..200_000 {
+                let th = 418.88 * k as f64 * h_int;
+                let u = AlphaBeta::new(-th.sin(), th.cos()) * 105.0;
+                plant.step_ab(u, 0.0, h_int);
+                let m = plant.memo();
+                if m.theta == plant.state().theta_e {
+                    let (s, c) = m.theta.sin_cos();
+                    worst = worst.max((m.cos - c).abs()).max((m.sin - s).abs());
+                }
+            }
+            assert!(plant.state().omega_m > 50.0, "spinning");
+            assert!(worst < 1e-13, "h_int = {h_int}: memo off by {worst:e}");
+        }
+    }
 
     /// Locked rotor (huge inertia), DC voltage along the d axis: i → u/R with time constant L/R.
     #[test]

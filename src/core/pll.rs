@@ -174,14 +174,22 @@ impl PllCoeffs {
         }
     }
 
+    /// The rotation by ½·ω̂_k·T_s of the state's speed estimate.
+    #[inline]
+    pub fn half_sample(&self, st: &PllState) -> CosSin {
+        CosSin::small(0.5 * st.omega * self.t_s)
+    }
+
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
     #[inline]
     ///
-    /// `cs_theta` is cos/sin of `st.theta` (the caller has it already for the Park transform).
+    /// `cs_theta` is cos/sin of `st.theta` (the caller has it already for the Park transform),
+    /// `half` the rotation by ½·ω̂·T_s ([`PllCoeffs::half_sample`], shared with the caller).
     pub fn step(
         &self,
         st: &mut PllState,
         cs_theta: CosSin,
+        half: CosSin,
         e_hat: AlphaBeta,
         dir_cmd: f64,
         lpf_cutoff: f64,
@@ -190,7 +198,7 @@ impl PllCoeffs {
         // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
         // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
         let cs_pd = if p.midpoint {
-            cs_theta.plus(CosSin::small(0.5 * st.omega * self.t_s))
+            cs_theta.plus(half)
         } else {
             cs_theta
         };
@@ -318,7 +326,8 @@ mod tests {
                 for _ in 0..n {
                     let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                     let cs = CosSin::of(st.theta);
-                    c.step(&mut st, cs, e, omega.signum(), 0.0);
+                    let half = c.half_sample(&st);
+                    c.step(&mut st, cs, half, e, omega.signum(), 0.0);
                     theta += omega * t_s;
                 }
                 let err = wrap_pi(st.theta - theta);
@@ -362,7 +371,8 @@ mod tests {
                 let t = k as f64 * t_s;
                 let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                 let cs = CosSin::of(st.theta);
-                c.step(&mut st, cs, e, -w0.signum(), 0.0);
+                let half = c.half_sample(&st);
+                c.step(&mut st, cs, half, e, -w0.signum(), 0.0);
                 if t < 2.0 * w0.abs() / 1.2e5 {
                     omega += alpha * t_s;
                 }

@@ -3,7 +3,7 @@
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::core::frames::AlphaBeta;
-use crate::core::{IntegrationMethod, Plant, PlantParams, PlantState};
+use crate::core::{IntegrationMethod, Plant, PlantMemo, PlantParams, PlantState};
 
 pub static INTEGRATION_METHOD: EnumType = EnumType {
     name: "IntegrationMethod",
@@ -372,9 +372,19 @@ impl Model for PlantModel {
 
     fn save_state(&self, w: &mut Vec<u8>) {
         let s = self.plant.state();
-        for x in [s.i_ab.alpha, s.i_ab.beta, s.theta_e, s.omega_m] {
+        let m = self.plant.memo();
+        for x in [
+            s.i_ab.alpha,
+            s.i_ab.beta,
+            s.theta_e,
+            s.omega_m,
+            m.theta,
+            m.cos,
+            m.sin,
+        ] {
             w.extend_from_slice(&x.to_le_bytes());
         }
+        w.extend_from_slice(&m.rotations.to_le_bytes());
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
@@ -383,8 +393,15 @@ impl Model for PlantModel {
             theta_e: r.f64()?,
             omega_m: r.f64()?,
         };
+        let memo = PlantMemo {
+            theta: r.f64()?,
+            cos: r.f64()?,
+            sin: r.f64()?,
+            rotations: r.u32()?,
+        };
         self.plant = Plant::new(self.params).map_err(|e| e.to_string())?;
         self.plant.set_state(s);
+        self.plant.set_memo(memo);
         Ok(())
     }
 }
