@@ -90,6 +90,16 @@ impl DriveInputs {
     /// Reject non-finite inputs before anything is computed.
     #[inline]
     pub fn check(&self) -> Result<(), InputError> {
+        let [a, b, c] = self.i_abc;
+        // one branch for the common case; the slow path names the input
+        if (a + b + c + self.u_dc + self.speed_ref).is_finite() {
+            return Ok(());
+        }
+        self.check_named()
+    }
+
+    #[cold]
+    fn check_named(&self) -> Result<(), InputError> {
         let named = [
             ("i_a", self.i_abc[0]),
             ("i_b", self.i_abc[1]),

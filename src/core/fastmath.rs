@@ -25,7 +25,8 @@
 //!   rounding error; exp takes the pair (its reduction x_hi − k·ln2_hi is exact). The error is
 //!   thus a few ulp over the whole range, not |γ·ln x|·ulp as with a plain exp(γ·ln x).
 //!   γ = 1 → x, γ = ½ → `sqrt` (one correctly rounded instruction).
-//! * [`tanh`]: |y| < 0.625: a + a·z·P(z)/Q(z), a = |y|, z = a² (Cephes rational, degrees 2/3,
+//! * [`tanh`]: |y| < 0.02 (the sliding manifold): the odd Taylor series to a⁹, a = |y|, no
+//!   division; |y| < 0.625: a + a·z·P(z)/Q(z), z = a² (Cephes rational, degrees 2/3,
 //!   no cancellation near 0); 0.625 ≤ |y| < 22: t = e^{−2|y|} ∈ (0, 0.287],
 //!   tanh = (1 − t)/(1 + t) (1 − t is benign for t ≤ 0.29, so no expm1 is needed); |y| ≥ 22: 1
 //!   exactly (tanh rounds to 1 above 19.06); the sign of y copied at the end (exactly odd,
@@ -436,7 +437,12 @@ pub fn tanh(y: f64) -> f64 {
     const Q1: f64 = 2.235_488_390_601_004_485_83e3;
     const Q2: f64 = 1.128_116_784_916_329_314_02e2;
     let a = y.abs();
-    let t = if a < 0.625 {
+    let t = if a < 0.02 {
+        // near the sliding manifold: the odd series to a⁹, no division (the first omitted term,
+        // 1382a¹¹/155925, is below 1e-19 of a)
+        let z = a * a;
+        a + a * z * (-1.0 / 3.0 + z * (2.0 / 15.0 + z * (-17.0 / 315.0 + z * (62.0 / 2835.0))))
+    } else if a < 0.625 {
         let z = a * a;
         let p = P0 + z * (P1 + z * P2);
         let q = Q0 + z * (Q1 + z * (Q2 + z));
@@ -680,6 +686,7 @@ mod tests {
         }
         for i in 0..=n {
             check(0.6 + 0.05 * i as f64 / n as f64); // dense around the switch at 0.625
+            check(0.019 + 0.002 * i as f64 / n as f64); // and around the series' end at 0.02
         }
         for y in geom(1e-300, 1e3, 200_000).chain(geom(1e-4, 0.1, 100_000)) {
             check(y);

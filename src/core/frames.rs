@@ -135,16 +135,25 @@ impl CosSin {
     /// 2·10⁻²⁵), for |x| ≤ 0.05 to x¹¹/x¹², for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger
     /// angles are computed with `sin_cos`. A few multiply-adds instead of an argument reduction
     /// and two kernels.
-    #[inline]
+    #[inline(always)]
     pub fn small(x: f64) -> Self {
-        let a = x.abs();
         let x2 = x * x;
-        if a <= 1e-3 {
+        if x.abs() <= 1e-3 {
             Self {
                 cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0))),
                 sin: x * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0))),
             }
-        } else if a <= 0.05 {
+        } else {
+            Self::small_longer(x)
+        }
+    }
+
+    /// The longer series of [`CosSin::small`] (|x| > 10⁻³), out of line.
+    #[inline(never)]
+    fn small_longer(x: f64) -> Self {
+        let a = x.abs();
+        let x2 = x * x;
+        if a <= 0.05 {
             // to x¹¹/x¹²: the first omitted terms are below 3·10⁻²⁷ (the 10 kHz advance)
             let s = 1.0
                 - x2 * (1.0 / 6.0)

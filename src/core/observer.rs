@@ -45,7 +45,9 @@ fn sgn(x: f64) -> f64 {
 /// (table-driven, within 1e-15 relative of `powf`, see [`fastmath`](super::fastmath)).
 #[inline]
 pub fn ifsmo_surface(i_err: f64, chi: f64, pow: &PowGamma) -> f64 {
-    i_err + chi * pow.pow(i_err.abs()) * sgn(i_err)
+    // χ|ĩ|^γ·sgn(ĩ) without a branch on the sign (ĩ changes sign at random on the manifold);
+    // at ĩ = 0 the term is ±0, and s = 0 as with sgn(0) = 0
+    i_err + (chi * pow.pow(i_err.abs())).copysign(i_err)
 }
 
 /// Variable boundary layer switching function, eq. (6): sgn(s) for |s| ≥ Δ, tanh(π·s/Δ) inside
@@ -123,7 +125,7 @@ impl ObserverCoeffs {
     }
 
     /// Switching function Γ of one axis for the current error ĩ.
-    #[inline]
+    #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
         match self.kind {
             ObserverKind::Ifsmo => {

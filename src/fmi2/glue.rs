@@ -597,26 +597,36 @@ unsafe fn get<M: Model, T>(
             for &r in vrs {
                 slot::<M>(&inst.by_vr, r, ty)?;
             }
-            // In Initialization Mode the outputs are the initial values the parameters set so
-            // far imply (e.g. the plant's initial angle): read them from a started copy.
-            let preview;
-            let model = if inst.sim.state == State::InitializationMode {
-                let mut m = inst.sim.model.clone();
-                if m.validate().is_ok() && m.start(inst.sim.start_time).is_ok() {
-                    preview = m;
-                    &preview
-                } else {
-                    &inst.sim.model
-                }
-            } else {
-                &inst.sim.model
-            };
+            if inst.sim.state == State::InitializationMode {
+                return get_preview(inst, vrs, out, ty, conv);
+            }
+            let model = &inst.sim.model;
             for (o, &r) in out.iter_mut().zip(vrs) {
                 *o = conv((slot::<M>(&inst.by_vr, r, ty)?.0.get)(model));
             }
             Ok(Status::Ok)
         })
     }
+}
+
+/// In Initialization Mode the outputs are the initial values the parameters set so far imply
+/// (e.g. the plant's initial angle): read them from a started copy. (Out of line: the copy's
+/// stack frame stays out of the per-sample fmi2GetXXX.)
+#[inline(never)]
+fn get_preview<M: Model, T>(
+    inst: &Instance<M>,
+    vrs: &[fmi2ValueReference],
+    out: &mut [T],
+    ty: AccessType,
+    conv: fn(f64) -> T,
+) -> R {
+    let mut m = inst.sim.model.clone();
+    let started = m.validate().is_ok() && m.start(inst.sim.start_time).is_ok();
+    let model = if started { &m } else { &inst.sim.model };
+    for (o, &r) in out.iter_mut().zip(vrs) {
+        *o = conv((slot::<M>(&inst.by_vr, r, ty)?.0.get)(model));
+    }
+    Ok(Status::Ok)
 }
 
 /// May `v` be set in state `s`?
@@ -650,51 +660,88 @@ unsafe fn set<M: Model, T: Copy>(
         call::<M>(c, Func::Set, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let vals = slice(value, n, "value")?;
-            let by_vr = &inst.by_vr;
-            let apply = |m: &mut M| {
-                for (&r, &x) in vrs.iter().zip(vals) {
-                    if let Ok((Var { set: Some(set), .. }, _)) = slot::<M>(by_vr, r, ty) {
-                        set(m, conv(x));
+            // The per-sample case: up to PLAIN_MAX inputs, every value inside its range; the
+            // setters are resolved while checking, then called.
+            const PLAIN_MAX: usize = 16;
+            if n <= PLAIN_MAX {
+                let mut sets: [Option<Setter<M>>; PLAIN_MAX] = [None; PLAIN_MAX];
+                let mut xs = [0.0; PLAIN_MAX];
+                let plain = vrs.iter().zip(vals).enumerate().all(|(i, (&r, &x))| {
+                    let v = conv(x);
+                    match slot::<M>(&inst.by_vr, r, ty) {
+                        Ok((var, s))
+                            if s.plain_input
+                                && v >= var.min.unwrap_or(-f64::MAX)
+                                && v <= var.max.unwrap_or(f64::MAX) =>
+                        {
+                            sets[i] = var.set;
+                            xs[i] = v;
+                            true
+                        }
+                        _ => false,
                     }
+                });
+                if plain {
+                    let m = &mut inst.sim.model;
+                    for (set, &v) in sets.iter().zip(&xs).take(n) {
+                        if let Some(set) = set {
+                            set(m, v);
+                        }
+                    }
+                    return Ok(Status::Ok);
                 }
-            };
-            // The per-sample case: only inputs, every value inside its range.
-            let plain = vrs.iter().zip(vals).all(|(&r, &x)| {
-                let v = conv(x);
-                matches!(slot::<M>(by_vr, r, ty), Ok((var, s)) if s.plain_input
-                    && v >= var.min.unwrap_or(-f64::MAX)
-                    && v <= var.max.unwrap_or(f64::MAX))
-            });
-            if plain {
-                apply(&mut inst.sim.model);
-                return Ok(Status::Ok);
             }
-            // Everything else, with the checks that name the variable and the limit.
-            let state = inst.sim.state;
-            let mut any_param = false;
-            for (&r, &x) in vrs.iter().zip(vals) {
-                let v = inst.var(r, ty)?;
-                settable(v, state)?;
-                v.check_value(conv(x)).map_err(Fail::Error)?;
-                any_param |= v.causality == Causality::Parameter;
-            }
-            if any_param && state == State::StepComplete {
-                let mut trial = inst.sim.model.clone();
-                apply(&mut trial);
-                trial.validate().map_err(Fail::Error)?;
-                trial.apply_params().map_err(Fail::Error)?;
-                inst.sim.model = trial;
-                inst.log(
-                    Status::Ok,
-                    "logEvents",
-                    &format!("{name}: parameters changed"),
-                );
-            } else {
-                apply(&mut inst.sim.model);
-            }
-            Ok(Status::Ok)
+            set_checked(inst, name, ty, vrs, vals, conv)
         })
     }
+}
+
+/// A variable's write accessor (the `set` of its table row).
+type Setter<M> = fn(&mut M, f64);
+
+/// fmi2SetXXX with every check that names the variable and the limit, and parameters changed
+/// after initialization validated as a set on a trial copy (out of line: the copy's stack
+/// frame stays out of the per-sample path).
+#[inline(never)]
+fn set_checked<M: Model, T: Copy>(
+    inst: &mut Instance<M>,
+    name: &str,
+    ty: AccessType,
+    vrs: &[fmi2ValueReference],
+    vals: &[T],
+    conv: fn(T) -> f64,
+) -> R {
+    let by_vr = &inst.by_vr;
+    let apply = |m: &mut M| {
+        for (&r, &x) in vrs.iter().zip(vals) {
+            if let Ok((Var { set: Some(set), .. }, _)) = slot::<M>(by_vr, r, ty) {
+                set(m, conv(x));
+            }
+        }
+    };
+    let state = inst.sim.state;
+    let mut any_param = false;
+    for (&r, &x) in vrs.iter().zip(vals) {
+        let v = inst.var(r, ty)?;
+        settable(v, state)?;
+        v.check_value(conv(x)).map_err(Fail::Error)?;
+        any_param |= v.causality == Causality::Parameter;
+    }
+    if any_param && state == State::StepComplete {
+        let mut trial = inst.sim.model.clone();
+        apply(&mut trial);
+        trial.validate().map_err(Fail::Error)?;
+        trial.apply_params().map_err(Fail::Error)?;
+        inst.sim.model = trial;
+        inst.log(
+            Status::Ok,
+            "logEvents",
+            &format!("{name}: parameters changed"),
+        );
+    } else {
+        apply(&mut inst.sim.model);
+    }
+    Ok(Status::Ok)
 }
 
 fn real_out(x: f64) -> f64 {
@@ -850,9 +897,11 @@ pub unsafe fn do_step<M: Model>(
                 }
             }
             let result = sim.model.do_step(sim.time, h);
-            // Events are rare: no allocation unless there is one.
+            // Events are rare: no allocation and no call unless there is one.
             let mut events = Vec::new();
-            sim.model.drain_events(&mut |e| events.push(e));
+            if sim.model.has_events() {
+                sim.model.drain_events(&mut |e| events.push(e));
+            }
             for e in &events {
                 let status = if e.warning {
                     Status::Warning

@@ -565,6 +565,10 @@ impl Model for Controller {
         Ok(())
     }
 
+    fn has_events(&self) -> bool {
+        !self.events.is_empty()
+    }
+
     fn drain_events(&mut self, sink: &mut dyn FnMut(ModelEvent)) {
         for e in self.events.drain(..) {
             sink(e);

@@ -82,6 +82,11 @@ pub trait Model: Clone + Default + Send + 'static {
     /// Restore what `save_state` wrote; parameters have been restored already.
     fn load_state(&mut self, r: &mut state_io::Reader) -> Result<(), String>;
 
+    /// Are there events for [`Model::drain_events`]? (Checked after every step.)
+    fn has_events(&self) -> bool {
+        false
+    }
+
     /// Hand over the events raised since the last call (the glue logs them after each step).
     fn drain_events(&mut self, _sink: &mut dyn FnMut(ModelEvent)) {}
 

@@ -373,18 +373,13 @@ impl Model for PlantModel {
     fn save_state(&self, w: &mut Vec<u8>) {
         let s = self.plant.state();
         let m = self.plant.memo();
-        for x in [
-            s.i_ab.alpha,
-            s.i_ab.beta,
-            s.theta_e,
-            s.omega_m,
-            m.theta,
-            m.cos,
-            m.sin,
-        ] {
+        for x in [s.i_ab.alpha, s.i_ab.beta, s.theta_e, s.omega_m] {
             w.extend_from_slice(&x.to_le_bytes());
         }
         w.extend_from_slice(&m.rotations.to_le_bytes());
+        for x in [m.theta, m.cos, m.sin] {
+            w.extend_from_slice(&x.to_le_bytes());
+        }
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
@@ -393,11 +388,12 @@ impl Model for PlantModel {
             theta_e: r.f64()?,
             omega_m: r.f64()?,
         };
+        let rotations = r.u32()?;
         let memo = PlantMemo {
             theta: r.f64()?,
             cos: r.f64()?,
             sin: r.f64()?,
-            rotations: r.u32()?,
+            rotations,
         };
         self.plant = Plant::new(self.params).map_err(|e| e.to_string())?;
         self.plant.set_state(s);
