@@ -116,28 +116,73 @@ pub struct Instance<M> {
     sim: Sim<M>,
     /// The variable table resolved by value reference.
     by_vr: Vec<Option<Slot>>,
+    /// Read accessors by table row.
+    getters: Vec<Getter<M>>,
+    /// The plain inputs (see [`Slot::input`]).
+    inputs: Vec<InputSlot<M>>,
 }
 
 /// A value reference resolved at instantiation: its row in the variable table, the Get/Set
-/// family that serves it, and whether it is a plain input (settable in every state where Set is
-/// allowed, checked against its declared range only), so that the per-sample fmi2Set/GetXXX
-/// resolve a reference with one bounds-checked load and one compare (4 bytes per reference).
+/// family that serves it, and for a plain input (settable in every state where Set is allowed,
+/// checked against its declared range only) its index in [`Instance::inputs`], so that the
+/// per-sample fmi2Set/GetXXX resolve a reference with one bounds-checked load and one compare
+/// (4 bytes per reference) and then touch only small dense tables, not the variable table.
 #[derive(Clone, Copy, Debug)]
 struct Slot {
     row: u16,
     access: AccessType,
-    plain_input: bool,
+    /// Index into `Instance::inputs`, or `NOT_PLAIN`.
+    input: u8,
 }
 
-impl Slot {
-    fn of<M>(row: usize, v: &Var<M>) -> Self {
-        Self {
+const NOT_PLAIN: u8 = u8::MAX;
+
+/// What SetXXX of a plain input needs: the accepted range (±f64::MAX where none is declared, so
+/// that ±Inf and NaN fall outside) and the write accessor.
+struct InputSlot<M> {
+    lo: f64,
+    hi: f64,
+    set: fn(&mut M, f64),
+}
+
+impl<M> Clone for InputSlot<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for InputSlot<M> {}
+
+/// Resolve the variable table for an instance: slots by value reference, read accessors by
+/// row, plain inputs densely (a few hundred bytes for our models).
+fn resolve<M: Model>(inst: &mut Instance<M>) {
+    let vars = M::vars();
+    let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
+    let mut by_vr = vec![None; max_vr + 1];
+    let mut inputs = Vec::new();
+    for (row, v) in vars.iter().enumerate() {
+        let plain = v.causality == Causality::Input
+            && !matches!(v.ty, crate::model::VarType::Enumeration(_))
+            && inputs.len() < NOT_PLAIN as usize;
+        let input = match (plain, v.set) {
+            (true, Some(set)) => {
+                inputs.push(InputSlot {
+                    lo: v.min.unwrap_or(-f64::MAX),
+                    hi: v.max.unwrap_or(f64::MAX),
+                    set,
+                });
+                (inputs.len() - 1) as u8
+            }
+            _ => NOT_PLAIN,
+        };
+        by_vr[v.vr as usize] = Some(Slot {
             row: row as u16,
             access: v.ty.access_type(),
-            plain_input: v.causality == Causality::Input
-                && !matches!(v.ty, crate::model::VarType::Enumeration(_)),
-        }
+            input,
+        });
     }
+    inst.getters = vars.iter().map(|v| v.get).collect();
+    inst.by_vr = by_vr;
+    inst.inputs = inputs;
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -216,6 +261,15 @@ fn slot<M: Model>(
         }
     }
     lookup_failed::<M, _>(by_vr, vr, ty)
+}
+
+/// The slot of `vr` for the family `ty`, without touching the variable table.
+#[inline]
+fn slot_only<M: Model>(by_vr: &[Option<Slot>], vr: u32, ty: AccessType) -> Result<Slot, Fail> {
+    match by_vr.get(vr as usize) {
+        Some(Some(s)) if s.access == ty => Ok(*s),
+        _ => lookup_failed::<M, _>(by_vr, vr, ty),
+    }
 }
 
 /// Why `vr` does not resolve for `ty` (kept out of line: the per-sample path never gets here).
@@ -355,6 +409,8 @@ pub unsafe fn instantiate<M: Model>(
             categories: all_categories,
             sim: Sim::new(),
             by_vr: Vec::new(),
+            getters: Vec::new(),
+            inputs: Vec::new(),
         };
         let refuse = |msg: String| {
             inst.log(
@@ -385,12 +441,7 @@ pub unsafe fn instantiate<M: Model>(
             Some(_) => {}
         }
         let mut inst = inst;
-        let vars = M::vars();
-        let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
-        inst.by_vr = vec![None; max_vr + 1];
-        for (i, v) in vars.iter().enumerate() {
-            inst.by_vr[v.vr as usize] = Some(Slot::of(i, v));
-        }
+        resolve(&mut inst);
         // The models use no resources; the location is accepted in any form, or NULL.
         inst.log(
             Status::Ok,
@@ -595,14 +646,15 @@ unsafe fn get<M: Model, T>(
             let out = slice_mut(value, n, "value")?;
             // Resolve every reference before writing anything.
             for &r in vrs {
-                slot::<M>(&inst.by_vr, r, ty)?;
+                slot_only::<M>(&inst.by_vr, r, ty)?;
             }
             if inst.sim.state == State::InitializationMode {
                 return get_preview(inst, vrs, out, ty, conv);
             }
             let model = &inst.sim.model;
             for (o, &r) in out.iter_mut().zip(vrs) {
-                *o = conv((slot::<M>(&inst.by_vr, r, ty)?.0.get)(model));
+                let row = slot_only::<M>(&inst.by_vr, r, ty)?.row as usize;
+                *o = conv((inst.getters[row])(model));
             }
             Ok(Status::Ok)
         })
@@ -666,15 +718,16 @@ unsafe fn set<M: Model, T: Copy>(
             if n <= PLAIN_MAX {
                 let mut sets: [Option<Setter<M>>; PLAIN_MAX] = [None; PLAIN_MAX];
                 let mut xs = [0.0; PLAIN_MAX];
+                let inputs = &inst.inputs;
                 let plain = vrs.iter().zip(vals).enumerate().all(|(i, (&r, &x))| {
                     let v = conv(x);
-                    match slot::<M>(&inst.by_vr, r, ty) {
-                        Ok((var, s))
-                            if s.plain_input
-                                && v >= var.min.unwrap_or(-f64::MAX)
-                                && v <= var.max.unwrap_or(f64::MAX) =>
-                        {
-                            sets[i] = var.set;
+                    let input = match slot_only::<M>(&inst.by_vr, r, ty) {
+                        Ok(s) => inputs.get(s.input as usize),
+                        Err(_) => None,
+                    };
+                    match input {
+                        Some(p) if v >= p.lo && v <= p.hi => {
+                            sets[i] = Some(p.set);
                             xs[i] = v;
                             true
                         }
@@ -698,6 +751,8 @@ unsafe fn set<M: Model, T: Copy>(
 
 /// A variable's write accessor (the `set` of its table row).
 type Setter<M> = fn(&mut M, f64);
+/// A variable's read accessor (the `get` of its table row).
+type Getter<M> = fn(&M) -> f64;
 
 /// fmi2SetXXX with every check that names the variable and the limit, and parameters changed
 /// after initialization validated as a set on a trial copy (out of line: the copy's stack
