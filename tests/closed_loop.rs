@@ -286,3 +286,83 @@ proptest! {
         prop_assert_eq!(*d.state(), before);
     }
 }
+
+/// Issue 7: the fast kernels (table-driven |ĩ|^γ, series tanh/asin, cos/sin of θ̂ by rotation,
+/// shared small-angle series) against the libm reference kernels (`Kernels::Libm`) on the same
+/// closed loops. Tolerances: every metric of the core issue within 1e-6 of its unit (r/min, rad,
+/// ms; the report prints 1e-3 r/min, 1e-5 rad, 0.01 ms), and the whole speed and angle traces,
+/// start transients included, within 0.01 r/min and 1e-5 rad. Measured: metrics within 1.4e-7,
+/// traces within 1.5e-3 r/min and 3.7e-7 rad (the differences of rounding, 1e-16, grow in the
+/// start transient, where the estimate is most sensitive, and shrink again once locked).
+#[test]
+fn fast_kernels_match_the_libm_reference() {
+    use ifsmo_fmu::core::Kernels;
+    let cases = [
+        ("S1", ObserverKind::Ifsmo),
+        ("S2", ObserverKind::Ifsmo),
+        ("S3", ObserverKind::Ifsmo),
+        ("S5", ObserverKind::Ifsmo),
+        ("S1", ObserverKind::Fsmo),
+        ("S7a", ObserverKind::Ifsmo),
+        ("S10", ObserverKind::Ifsmo),
+    ];
+    for (name, kind) in cases {
+        let fast = named(name, kind);
+        let mut reference = fast.clone();
+        reference.drive.control.kernels = Kernels::Libm;
+        assert_eq!(fast.drive.control.kernels, Kernels::Fast);
+        let (tf, tr) = (sim::run(&fast).unwrap(), sim::run(&reference).unwrap());
+        let max_diff = |a: &[f64], b: &[f64], wrap: bool| {
+            a.iter()
+                .zip(b)
+                .map(|(x, y)| {
+                    let d = x - y;
+                    if wrap {
+                        ifsmo_fmu::core::frames::wrap_pi(d).abs()
+                    } else {
+                        d.abs()
+                    }
+                })
+                .fold(0.0f64, f64::max)
+        };
+        let dn = max_diff(&tf.n, &tr.n, false);
+        let dn_est = max_diff(&tf.n_est, &tr.n_est, false);
+        let dth = max_diff(&tf.theta_est, &tr.theta_est, true);
+        println!(
+            "{name} {kind:?}: |Δn| {dn:.2e} r/min, |Δn̂| {dn_est:.2e} r/min, |Δθ̂| {dth:.2e} rad"
+        );
+        assert!(
+            dn <= 0.01 && dn_est <= 0.01,
+            "{name} {kind:?}: speed traces differ by {dn:e} / {dn_est:e} r/min"
+        );
+        assert!(
+            dth <= 1e-5,
+            "{name} {kind:?}: angle traces differ by {dth:e} rad"
+        );
+        let (mf, mr) = (
+            Metrics::compute(&fast, &tf),
+            Metrics::compute(&reference, &tr),
+        );
+        for (a, b) in mf.segments.iter().zip(&mr.segments) {
+            let pairs = [
+                (a.fluctuation, b.fluctuation),
+                (a.max_speed_err_transient, b.max_speed_err_transient),
+                (a.max_speed_err_steady, b.max_speed_err_steady),
+                (a.angle_err_max, b.angle_err_max),
+                (a.max_drop, b.max_drop),
+                (
+                    a.convergence.unwrap_or(-1.0) * 1e3,
+                    b.convergence.unwrap_or(-1.0) * 1e3,
+                ),
+                (a.locked_fraction, b.locked_fraction),
+            ];
+            for (x, y) in pairs {
+                assert!(
+                    (x - y).abs() <= 1e-6,
+                    "{name} {kind:?} segment at {} s: {x} (fast) vs {y} (libm)",
+                    a.t_start
+                );
+            }
+        }
+    }
+}

@@ -16,7 +16,7 @@
 use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
 use super::frames::{clarke, inv_park, park, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{DriveParams, ObserverKind, ParamError, SpeedErrorUnit, StartupMode};
+use super::params::{DriveParams, Kernels, ObserverKind, ParamError, SpeedErrorUnit, StartupMode};
 use super::pll::{PllCoeffs, PllMode, PllState};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
@@ -214,25 +214,30 @@ struct Coeffs {
     /// (1 when the tolerance is π/2 or more).
     sin_lock_tol: f64,
     startup: StartupCoeffs,
+    /// `Kernels::Libm`: sin_cos every sample, no series.
+    libm: bool,
 }
 
 impl Coeffs {
     fn new(p: &DriveParams) -> Self {
         let t_s = p.control.t_s;
+        let libm = p.control.kernels == Kernels::Libm;
         let mode = match p.observer.kind {
             ObserverKind::Ifsmo => PllMode::Normalised,
             ObserverKind::Fsmo => PllMode::Fixed,
             ObserverKind::SmoLpf => PllMode::Atan2,
         };
         Self {
-            observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s),
+            observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm),
             pll: PllCoeffs {
                 params: p.pll,
                 mode,
                 psi_f: p.motor.psi_f,
                 t_s,
                 smo_corner: p.observer.k / (p.observer.delta * p.motor.l_s),
+                libm,
             },
+            libm,
             p: p.motor.pole_pairs as f64,
             lock_samples: ((1e-3 / t_s).ceil() as u32).max(1),
             sin_lock_tol: p
@@ -345,7 +350,7 @@ impl Drive {
         // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector: carried
         // over from the PLL's last step by rotation, recomputed exactly every RESYNC samples
         // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
-        let cs_k = st.pll.cos_sin(st.k % RESYNC == 0);
+        let cs_k = st.pll.cos_sin(c.libm || st.k % RESYNC == 0);
         let e_hat_k = st.observer.e_hat;
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
@@ -445,13 +450,21 @@ impl Drive {
         };
         // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
         // EMF model and (closed loop, one sample of delay) the delay compensation.
-        let half = c.pll.half_sample(&st.pll);
-        let full = half.double();
+        let (half, full) = if c.libm {
+            let x = omega_k * t_s;
+            (CosSin::of(0.5 * x), CosSin::of(x))
+        } else {
+            let half = c.pll.half_sample(&st.pll);
+            (half, half.double())
+        };
         let cs_inv = if prm.control.delay_comp {
-            let rot = if omega_c == omega_k && prm.control.n_delay == 1.0 {
+            let x = omega_c * (0.5 + prm.control.n_delay) * t_s;
+            let rot = if c.libm {
+                CosSin::of(x)
+            } else if omega_c == omega_k && prm.control.n_delay == 1.0 {
                 full.plus(half)
             } else {
-                CosSin::small(omega_c * (0.5 + prm.control.n_delay) * t_s)
+                CosSin::small(x)
             };
             cs_c.plus(rot)
         } else {

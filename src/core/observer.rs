@@ -97,6 +97,8 @@ pub struct ObserverCoeffs {
     lpf_ratio: f64,
     lpf_min: f64,
     t_s: f64,
+    /// Reference kernels (`powf`, `tanh`) instead of the fast ones.
+    libm: bool,
 }
 
 impl ObserverCoeffs {
@@ -117,7 +119,13 @@ impl ObserverCoeffs {
             lpf_ratio: p.lpf_ratio,
             lpf_min: p.lpf_min,
             t_s,
+            libm: false,
         }
+    }
+
+    /// The same coefficients with the libm reference kernels (`Kernels::Libm`).
+    pub fn with_libm(self, libm: bool) -> Self {
+        Self { libm, ..self }
     }
 
     pub fn kind(&self) -> ObserverKind {
@@ -128,6 +136,14 @@ impl ObserverCoeffs {
     #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
         match self.kind {
+            ObserverKind::Ifsmo if self.libm => {
+                let s = i_err + self.chi * i_err.abs().powf(self.pow.gamma()) * sgn(i_err);
+                if s.abs() >= self.delta {
+                    sgn(s)
+                } else {
+                    (PI * s / self.delta).tanh()
+                }
+            }
             ObserverKind::Ifsmo => {
                 let s = ifsmo_surface(i_err, self.chi, &self.pow);
                 boundary_layer(s, self.delta, self.pi_over_delta)

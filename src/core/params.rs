@@ -315,6 +315,18 @@ impl SpeedCtrlParams {
     }
 }
 
+/// Which implementations of the transcendental kernels the drive uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Kernels {
+    /// The fast ones (issue 7): table-driven |ĩ|^γ, series tanh/asin near the manifold and
+    /// lock, cos/sin of θ̂ carried by rotation and resynchronised every 64 samples.
+    #[default]
+    Fast,
+    /// libm (`powf`, `tanh`, `asin`, `sin_cos` every sample): the reference the fast kernels
+    /// are verified against (tests/closed_loop.rs). Not an FMU parameter.
+    Libm,
+}
+
 /// Sampling and modulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlParams {
@@ -326,6 +338,8 @@ pub struct ControlParams {
     pub delay_comp: bool,
     /// Computation delay in samples between measurement and applied voltage (1 for this FMU).
     pub n_delay: f64,
+    /// Kernel implementations (verification switch, not an FMU parameter).
+    pub kernels: Kernels,
 }
 
 impl Default for ControlParams {
@@ -335,6 +349,7 @@ impl Default for ControlParams {
             voltage_limit: true,
             delay_comp: false,
             n_delay: 1.0,
+            kernels: Kernels::Fast,
         }
     }
 }

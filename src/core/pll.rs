@@ -141,6 +141,8 @@ pub struct PllCoeffs {
     /// SMO+LPF: corner k/(Δ·L_s) (rad/s) of the saturated current observer, which filters the
     /// EMF like a first-order low-pass before the LPF does; its lag is compensated too.
     pub smo_corner: f64,
+    /// Reference kernels (`asin`) instead of the series near lock (`Kernels::Libm`).
+    pub libm: bool,
 }
 
 impl PllCoeffs {
@@ -214,7 +216,12 @@ impl PllCoeffs {
                 let e_n = self.psi_f * st.sigma * st.omega.abs().max(p.omega_crit);
                 let eps = phase_detector(e_hat, cos_t, sin_t) / e_n;
                 st.eps = eps;
-                (shape(p.shaping, eps), scheduled_lambda(p, st.omega.abs()))
+                let dtheta = if self.libm && p.shaping == PllShaping::Asin {
+                    eps.clamp(-1.0, 1.0).asin()
+                } else {
+                    shape(p.shaping, eps)
+                };
+                (dtheta, scheduled_lambda(p, st.omega.abs()))
             }
             PllMode::Fixed => {
                 let eps =
@@ -316,6 +323,7 @@ mod tests {
                     psi_f: psi,
                     t_s,
                     smo_corner: f64::INFINITY,
+                    libm: false,
                 };
                 let mut st = PllState {
                     theta: 1.0,
@@ -358,6 +366,7 @@ mod tests {
                 psi_f: psi,
                 t_s,
                 smo_corner: f64::INFINITY,
+                libm: false,
             };
             let alpha = -w0.signum() * 1.2e5;
             let mut st = PllState {
