@@ -18,6 +18,8 @@ const INSTANCE_MAGIC: u64 = 0x4946_534d_4f5f_494e; // "IFSMO_IN"
 const SNAPSHOT_MAGIC: u64 = 0x4946_534d_4f5f_534e; // "IFSMO_SN"
 /// Header of the serialized FMU state.
 const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
+/// Version 2: the controller's state carries the rotated cos/sin of θ̂ and the plant's the
+/// e^{jθ} memo of its integrator (version 1 had neither; it is refused, not converted).
 const SER_VERSION: u32 = 2;
 
 /// Why a call failed.
