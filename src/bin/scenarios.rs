@@ -51,7 +51,8 @@ fn parse_assignment(s: &str) -> Result<(String, f64), String> {
 fn usage() -> ExitCode {
     eprintln!(
         "usage: scenarios <S1|S2|...|all>... [--observer IFSMO|FSMO|SMO_LPF|all] [--csv DIR]\n\
-         \x20                [--set NAME=VALUE]...\n\
+         \x20                [--set NAME=VALUE]... [--libm]\n\
+         --libm: the libm reference kernels instead of the fast ones (verification)\n\
          scenarios: {}",
         NAMES.join(" ")
     );
@@ -67,6 +68,7 @@ fn main() -> ExitCode {
     let mut kinds = vec![ObserverKind::Ifsmo];
     let mut csv_dir: Option<String> = None;
     let mut sets: Vec<(String, f64)> = Vec::new();
+    let mut libm = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -86,6 +88,7 @@ fn main() -> ExitCode {
                 }
                 None => return usage(),
             },
+            "--libm" => libm = true,
             "-h" | "--help" => return usage(),
             "all" => names.extend(NAMES.iter().map(|s| s.to_string())),
             s if NAMES.contains(&s) => names.push(s.into()),
@@ -141,6 +144,9 @@ fn main() -> ExitCode {
                     return ExitCode::from(2);
                 }
                 sc.drive = m.params;
+            }
+            if libm {
+                sc.drive.control.kernels = ifsmo_fmu::core::Kernels::Libm;
             }
             let tr = match sim::run(&sc) {
                 Ok(t) => t,
