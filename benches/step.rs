@@ -279,12 +279,19 @@ fn core_step(c: &mut Criterion) {
                 })
             });
             if kind == ObserverKind::Ifsmo {
-                traces.push(tr);
+                traces.push((ts_name, tr));
             }
         }
     }
     // The plant of the same closed loops, per controller sample.
-    let (paper, digital) = (&traces[0], &traces[1]);
+    let trace = |name: &str| {
+        &traces
+            .iter()
+            .find(|(n, _)| *n == name)
+            .unwrap_or_else(|| panic!("the IFSMO loop at {name} is not locked"))
+            .1
+    };
+    let (paper, digital) = (trace("1us"), trace("100us"));
     let rk4 = PlantParams {
         method: IntegrationMethod::Rk4,
         ..paper.plant
@@ -361,6 +368,8 @@ fn abi(c: &mut Criterion) {
     let mut snap: fmi2FMUstate = std::ptr::null_mut();
     assert_eq!(fmu.getFMUstate(&mut snap), fmi2Status::Ok);
     let mut i = 0;
+    // a timed call that fails would be timed silently: remembered and asserted after the rows
+    let mut failed = false;
     let mut g = c.benchmark_group("abi");
     g.bench_function("sample_h_eq_Ts", |b| {
         b.iter(|| {
@@ -370,7 +379,7 @@ fn abi(c: &mut Criterion) {
             }
             let k = tr.warm + i;
             fmu.setReal(&inputs, black_box(&tr.fmu_values(k)));
-            fmu.doStep(k as f64 * t_s, t_s, fmi2True);
+            failed |= fmu.doStep(k as f64 * t_s, t_s, fmi2True) != fmi2Status::Ok;
             fmu.getReal(&outputs, &mut out);
             i += 1;
             black_box(out[0]);
@@ -384,12 +393,13 @@ fn abi(c: &mut Criterion) {
         b.iter(|| {
             fmu.setFMUstate(snap);
             fmu.setReal(&inputs, black_box(&held));
-            fmu.doStep(t0, 1000.0 * t_s, fmi2True);
+            failed |= fmu.doStep(t0, 1000.0 * t_s, fmi2True) != fmi2Status::Ok;
             fmu.getReal(&outputs, &mut out);
             black_box(out[0]);
         })
     });
     g.finish();
+    assert!(!failed, "an fmi2DoStep of the ABI rows failed");
     fmu.freeFMUstate(&mut snap);
     drop(fmu);
     let _ = std::fs::remove_dir_all(&dir);
@@ -500,6 +510,7 @@ fn abi_raw(c: &mut Criterion) {
         assert_eq!(get_state(comp, &mut snap), 0);
         let mut out = [0.0f64; 7];
         let mut i = 0;
+        let mut failed = false;
         c.bench_function("abi_raw/sample_h_eq_Ts", |b| {
             b.iter(|| {
                 if i == RING {
@@ -509,12 +520,13 @@ fn abi_raw(c: &mut Criterion) {
                 let k = tr.warm + i;
                 let v = tr.fmu_values(k);
                 set_real(comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
-                do_step(comp, k as f64 * t_s, t_s, 1);
+                failed |= do_step(comp, k as f64 * t_s, t_s, 1) != 0;
                 get_real(comp, outputs.as_ptr(), 7, out.as_mut_ptr());
                 i += 1;
                 black_box(out[0]);
             })
         });
+        assert!(!failed, "an fmi2DoStep of the raw ABI row failed");
         free_state(comp, &mut snap);
         free(comp);
     }

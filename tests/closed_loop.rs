@@ -312,6 +312,11 @@ fn fast_kernels_match_the_libm_reference() {
         reference.drive.control.kernels = Kernels::Libm;
         assert_eq!(fast.drive.control.kernels, Kernels::Fast);
         let (tf, tr) = (sim::run(&fast).unwrap(), sim::run(&reference).unwrap());
+        assert_eq!(
+            tf.t.len(),
+            tr.t.len(),
+            "{name} {kind:?}: runs of different length"
+        );
         let max_diff = |a: &[f64], b: &[f64], wrap: bool| {
             a.iter()
                 .zip(b)
@@ -339,10 +344,16 @@ fn fast_kernels_match_the_libm_reference() {
             dth <= 1e-5,
             "{name} {kind:?}: angle traces differ by {dth:e} rad"
         );
+        // the switch must change something (else this test compares a run with itself)
+        assert!(
+            dn_est > 0.0 || dth > 0.0,
+            "{name} {kind:?}: Kernels::Libm changed nothing"
+        );
         let (mf, mr) = (
             Metrics::compute(&fast, &tf),
             Metrics::compute(&reference, &tr),
         );
+        assert_eq!(mf.segments.len(), mr.segments.len());
         for (a, b) in mf.segments.iter().zip(&mr.segments) {
             let pairs = [
                 (a.fluctuation, b.fluctuation),

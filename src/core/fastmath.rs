@@ -424,7 +424,8 @@ impl PowGamma {
     }
 }
 
-/// Hyperbolic tangent. Domain: all f64. |y| < 0.625: Cephes rational y + y·z·P(z)/Q(z), z = y²;
+/// Hyperbolic tangent. Domain: all f64. |y| < 0.02: the odd series to y⁹ (no division);
+/// |y| < 0.625: Cephes rational y + y·z·P(z)/Q(z), z = y²;
 /// 0.625 ≤ |y| < 22: ±(1 − t)/(1 + t), t = e^{−2|y|}; |y| ≥ 22: ±1 exactly; NaN → NaN.
 /// Odd exactly (evaluated on |y|, the sign copied at the end);
 /// tanh(±0) = ±0. Measured max relative error against std: 4.8e-16 (≤ 1.5 ulp vs exact).

@@ -274,7 +274,8 @@ pub fn wrap_2pi(x: f64) -> f64 {
     if (TAU..2.0 * TAU).contains(&x) {
         return x - TAU;
     }
-    let y = if (-TAU..0.0).contains(&x) {
+    // (−2π itself goes to rem_euclid, which keeps the sign of its zero)
+    let y = if x > -TAU && x < 0.0 {
         x + TAU
     } else {
         x.rem_euclid(TAU)
@@ -297,8 +298,7 @@ pub fn wrap_pi(x: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// The series of `CosSin::small` are as exact as `sin_cos` (a few 10⁻¹⁷ apart) on the whole
-    /// range where they are used, both signs, including the switch-over points.
+    /// Twice a small angle (the EMF model's rotation from the half-sample one) within rounding.
     #[test]
     fn double_angle_matches_sin_cos() {
         for k in -1000..=1000 {
@@ -312,30 +312,53 @@ mod tests {
         }
     }
 
+    /// The series of `CosSin::small` are as exact as `sin_cos` on the whole range where they are
+    /// used, both signs, including the switch-over points: relative error of sin (so that a wrong
+    /// high-order term shows even for tiny angles, geometric grid down to 1e-9) and absolute
+    /// error of cos, both within about one ulp.
     #[test]
     fn small_angle_series_match_sin_cos_to_rounding() {
-        let mut worst: f64 = 0.0;
-        for k in -30_000..=30_000 {
-            let x = k as f64 * (0.26 / 30_000.0);
+        let (mut worst_sin, mut worst_cos): (f64, f64) = (0.0, 0.0);
+        let mut check = |x: f64| {
             let (s, c) = x.sin_cos();
             let r = CosSin::small(x);
-            worst = worst.max((r.sin - s).abs()).max((r.cos - c).abs());
+            if s != 0.0 {
+                worst_sin = worst_sin.max(((r.sin - s) / s).abs());
+            } else {
+                assert_eq!(r.sin, 0.0);
+            }
+            worst_cos = worst_cos.max((r.cos - c).abs());
+        };
+        for k in -30_000..=30_000 {
+            check(k as f64 * (0.26 / 30_000.0));
+        }
+        let mut x = 1e-9;
+        while x < 0.26 {
+            check(x);
+            check(-x);
+            x *= 1.0001;
         }
         for &x in &[
             1e-3,
-            -1e-3,
             1.000001e-3,
+            0.05,
+            0.0500001,
             0.25,
-            -0.25,
             0.2500001,
             1e-300,
             0.0,
         ] {
-            let (s, c) = f64::sin_cos(x);
-            let r = CosSin::small(x);
-            worst = worst.max((r.sin - s).abs()).max((r.cos - c).abs());
+            check(x);
+            check(-x);
         }
-        assert!(worst <= 2.3e-16, "largest difference {worst:e}");
+        assert!(
+            worst_sin <= 3.4e-16,
+            "largest relative difference of sin {worst_sin:e}"
+        );
+        assert!(
+            worst_cos <= 2.3e-16,
+            "largest difference of cos {worst_cos:e}"
+        );
     }
 
     #[test]

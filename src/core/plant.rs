@@ -421,9 +421,12 @@ impl Plant {
     fn advance_unit(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
         let d = theta1 - theta0;
         self.cs_rotations += 1;
-        if self.cs_rotations >= RESYNC || d.abs() > 0.25 {
+        if self.cs_rotations >= RESYNC || d.abs() > 0.25 || d.is_nan() {
             self.cs_rotations = 0;
-            return self.unit(theta1);
+            let (sin, cos) = theta1.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.cs_theta = theta1;
+            return self.cs;
         }
         let r = CosSin::small(d);
         self.cs = c0.mul(Cx::new(r.cos, r.sin));

@@ -82,9 +82,10 @@ pub trait Model: Clone + Default + Send + 'static {
     /// Restore what `save_state` wrote; parameters have been restored already.
     fn load_state(&mut self, r: &mut state_io::Reader) -> Result<(), String>;
 
-    /// Are there events for [`Model::drain_events`]? (Checked after every step.)
+    /// Are there events for [`Model::drain_events`]? Checked after every step; a model that
+    /// raises events answers cheaply (the default, true, always drains).
     fn has_events(&self) -> bool {
-        false
+        true
     }
 
     /// Hand over the events raised since the last call (the glue logs them after each step).

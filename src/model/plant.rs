@@ -357,11 +357,14 @@ impl Model for PlantModel {
 
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), StepError> {
         self.check_inputs().map_err(StepError::Error)?;
-        let before = *self.plant.state();
+        let (before, memo) = (*self.plant.state(), self.plant.memo());
         self.plant.step(self.u_abc, self.load_torque, h);
         let s = self.plant.state();
         if !(s.i_ab.is_finite() && s.theta_e.is_finite() && s.omega_m.is_finite()) {
+            // back to the state before the step, the integrator's e^{jθ} memo included (it may
+            // hold NaN now, and an FMU state with NaN would not deserialize)
             self.plant.set_state(before);
+            self.plant.set_memo(memo);
             return Err(StepError::Terminate(
                 "the plant state became non-finite (integration step too long for the inputs?)"
                     .into(),
@@ -399,5 +402,51 @@ impl Model for PlantModel {
         self.plant.set_state(s);
         self.plant.set_memo(memo);
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::state_io::Reader;
+
+    /// A step that goes non-finite is refused and the plant is put back as it was, the
+    /// integrator's e^{jθ} memo included: the FMU state saved afterwards deserializes (it did
+    /// not when a NaN memo was left behind: found in review).
+    #[test]
+    fn failed_step_leaves_a_state_that_round_trips() {
+        let mut m = PlantModel {
+            params: PlantParams {
+                j: 1e-12,
+                l_s: 1e-9,
+                b: 1e3,
+                r_s: 1.0,
+                h_int: 1e-5,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        m.start(0.0).unwrap();
+        m.u_abc = [1e5, -1e5, 0.0];
+        m.load_torque = 1e5;
+        let mut refused = false;
+        for k in 0..100 {
+            if m.do_step(k as f64 * 1e-4, 1e-4).is_err() {
+                refused = true;
+                break;
+            }
+        }
+        assert!(refused, "the extreme plant should go non-finite");
+        let memo = m.plant.memo();
+        assert!(memo.theta.is_finite() && memo.cos.is_finite() && memo.sin.is_finite());
+        let mut w = Vec::new();
+        m.save_state(&mut w);
+        let mut back = PlantModel {
+            params: m.params,
+            ..Default::default()
+        };
+        back.load_state(&mut Reader::new(&w)).unwrap();
+        assert_eq!(back.plant.state(), m.plant.state());
+        assert_eq!(back.plant.memo(), memo);
     }
 }

@@ -34,7 +34,7 @@ pub fn low_voltage() -> DriveParams {
 
 /// The plant for `digital-10k`: the default motor with a 10 µs exponential sub-step (10 per
 /// 100 µs sample). In the closed loop (S7a, S10 against rk4 at 0.1 µs) it stays within 0.01 r/min
-/// and 10⁻⁵ rad of the reference (measured 5.3·10⁻³ r/min, 7·10⁻⁶ rad); one 100 µs sub-step per
+/// and 10⁻⁴ rad of the reference (measured 5.3·10⁻³ r/min, 7·10⁻⁶ rad); one 100 µs sub-step per
 /// sample is 100× cheaper but 0.9 r/min and 10⁻³ rad off in the S10 reversals.
 pub fn digital_10k_plant() -> PlantParams {
     PlantParams {
