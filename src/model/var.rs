@@ -135,23 +135,7 @@ pub struct Var<M> {
 
 impl<M> Var<M> {
     /// Is `v` an acceptable value by type and declared range? Returns the violated limit.
-    #[inline]
     pub fn check_value(&self, v: f64) -> Result<(), String> {
-        // The per-sample path: a finite value inside the range of a non-enumeration variable
-        // (NaN fails every comparison and takes the slow path, which names the problem).
-        if !matches!(self.ty, VarType::Enumeration(_))
-            && v.abs() <= f64::MAX
-            && v >= self.min.unwrap_or(f64::NEG_INFINITY)
-            && v <= self.max.unwrap_or(f64::INFINITY)
-        {
-            return Ok(());
-        }
-        self.check_value_slow(v)
-    }
-
-    #[cold]
-    #[inline(never)]
-    fn check_value_slow(&self, v: f64) -> Result<(), String> {
         if !v.is_finite() {
             return Err(format!("{} = {v}: not a finite number", self.name));
         }
