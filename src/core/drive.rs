@@ -15,6 +15,7 @@
 
 use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
+use super::ident::{ClosedCmd, IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{DriveParams, Kernels, ObserverKind, ParamError, SpeedErrorUnit, StartupMode};
 use super::pll::{PllCoeffs, PllMode, PllState};
@@ -141,8 +142,11 @@ pub struct DriveOutputs {
     /// The estimate passed the lock check.
     pub observer_locked: bool,
     pub startup_phase: StartupPhase,
-    /// A supervision fault detected in this sample (loss of lock, stall, failed start).
+    /// A supervision fault detected in this sample (loss of lock, stall, failed start,
+    /// identification).
     pub event: Option<FaultEvent>,
+    /// What the identification measured or found in this sample (`startup.mode = identify`).
+    pub id_event: Option<IdEvent>,
 }
 
 impl Default for DriveOutputs {
@@ -160,6 +164,7 @@ impl Default for DriveOutputs {
             observer_locked: false,
             startup_phase: StartupPhase::Stopped,
             event: None,
+            id_event: None,
         }
     }
 }
@@ -183,6 +188,8 @@ pub struct DriveState {
     pub speed_cmd: f64,
     /// Start-up sequencer (if_ramp) and supervision.
     pub startup: StartupState,
+    /// Self-commissioning (identify).
+    pub ident: IdentState,
     /// Outputs of the last sample.
     pub out: DriveOutputs,
 }
@@ -202,6 +209,7 @@ impl DriveState {
         *self = Self {
             k: self.k,
             startup: self.startup,
+            ident: self.ident,
             ..Self::default()
         };
     }
@@ -219,6 +227,7 @@ struct Coeffs {
     /// (1 when the tolerance is π/2 or more).
     sin_lock_tol: f64,
     startup: StartupCoeffs,
+    ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
     libm: bool,
 }
@@ -251,6 +260,13 @@ impl Coeffs {
                 .min(core::f64::consts::FRAC_PI_2)
                 .sin(),
             startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
+            ident: IdentCoeffs::new(
+                t_s,
+                p.motor.pole_pairs as f64,
+                p.motor.i_rated,
+                p.motor.n_rated,
+                p.motor.j,
+            ),
         }
     }
 }
@@ -263,6 +279,8 @@ pub struct Drive {
     active: DriveParams,
     coeffs: Coeffs,
     state: DriveState,
+    /// How far identified values are applied to `active` (`IdResult::level`).
+    applied: u32,
 }
 
 /// Validate `params` and derive the configuration in use, with the auto-tuning design figures
@@ -297,6 +315,7 @@ impl Drive {
             coeffs: Coeffs::new(&active),
             active,
             state: DriveState::default(),
+            applied: 0,
         };
         Ok((drive, design))
     }
@@ -309,19 +328,53 @@ impl Drive {
 
     /// Replace the configuration (validated first); the state is kept as it is.
     pub fn set_params(&mut self, params: DriveParams) -> Result<(), ParamError> {
-        let (active, _) = configure(&params)?;
+        let (mut active, _) = configure(&params)?;
+        let r = self.state.ident.result;
+        if r.level > 0 && params.startup.mode == StartupMode::Identify {
+            active = configure(&identified(&active, &r))?.0;
+        }
         self.coeffs = Coeffs::new(&active);
         self.active = active;
+        self.applied = r.level;
         Ok(())
+    }
+
+    /// Apply the identified values at their level (after a stage finished, or a restored
+    /// state). A derived value out of range ends identification with its message.
+    fn apply_identified(&mut self) {
+        let st = &mut self.state;
+        let r = st.ident.result;
+        let level = r.level;
+        match configure(&identified(&self.active, &r)) {
+            Ok((active, _)) => {
+                self.coeffs = Coeffs::new(&active);
+                self.active = active;
+            }
+            Err(e) => {
+                st.ident.stage = IdStage::Failed;
+                st.out.id_event = Some(IdEvent::Failed(super::ident::IdFail::Implausible {
+                    name: e.name,
+                    value: e.value,
+                    limit: f64::NAN,
+                }));
+            }
+        }
+        self.applied = level;
     }
 
     pub fn state(&self) -> &DriveState {
         &self.state
     }
 
-    /// Restore a saved state (e.g. an FMU state).
+    /// Restore a saved state (e.g. an FMU state); identified values it holds are applied.
     pub fn set_state(&mut self, state: DriveState) {
         self.state = state;
+        if self.active.startup.mode == StartupMode::Identify
+            && self.state.ident.result.level != self.applied
+            && self.state.ident.result.level > 0
+        {
+            self.apply_identified();
+        }
     }
 
     /// Back to the initial state, sample counter included.
@@ -349,6 +402,12 @@ impl Drive {
     /// Process one sample with inputs checked beforehand (no per-sample validation).
     pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
         let inp = inp.get();
+        if self.state.ident.result.level != self.applied
+            && self.active.startup.mode == StartupMode::Identify
+        {
+            self.apply_identified();
+            self.after_identified_applied();
+        }
         let st = &mut self.state;
         let c = &self.coeffs;
         let prm = &self.active;
@@ -360,8 +419,51 @@ impl Drive {
             return &st.out;
         }
 
+        // 0. identification (startup.mode = identify): at standstill and in its own I/f spin
+        //    it commands the voltage; later it holds the speed or sets i_q in closed loop
+        let identify = prm.startup.mode == StartupMode::Identify;
+        let mut speed_ref_in = inp.speed_ref;
+        let mut iq_override = None;
+        if identify {
+            let id = &mut st.ident;
+            let running = !matches!(id.stage, IdStage::Done | IdStage::Failed);
+            if inp.speed_ref == 0.0 && running {
+                // no speed reference: identification waits (and starts over) at zero voltage
+                st.hold_in_reset();
+                st.k += 1;
+                return &st.out;
+            }
+            if id.stage == IdStage::Off {
+                c.ident.begin(id, inp.speed_ref.signum());
+            }
+            if id.stage == IdStage::Failed {
+                st.reset_estimator();
+                st.k += 1;
+                st.out = DriveOutputs {
+                    startup_phase: StartupPhase::Fault,
+                    ..DriveOutputs::default()
+                };
+                return &st.out;
+            }
+            if id.stage.owns_voltage() {
+                return Self::identify_standstill(prm, c, st, inp);
+            }
+            match c.ident.command(id) {
+                Some(ClosedCmd::Hold(w)) => speed_ref_in = w,
+                Some(ClosedCmd::Iq(i)) => {
+                    speed_ref_in = st.speed_cmd;
+                    iq_override = Some(i);
+                }
+                None => {}
+            }
+        }
+        let inp = &DriveInputs {
+            speed_ref: speed_ref_in,
+            ..*inp
+        };
+
         // 0. start-up sequencer: what the current control does in this sample
-        let if_ramp = prm.startup.mode == StartupMode::IfRamp;
+        let if_ramp = prm.startup.mode == StartupMode::IfRamp || identify;
         let cmd = if if_ramp {
             c.startup.pre(&mut st.startup, inp.speed_ref)
         } else {
@@ -481,12 +583,20 @@ impl Drive {
                 } else {
                     0.0
                 };
-                let i_q_ref =
-                    (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
+                let i_q_ref = match iq_override {
+                    // the identification's acceleration test: the speed PI follows (bumpless
+                    // afterwards) but does not act
+                    Some(i) => {
+                        st.speed_pi.integral = 0.0;
+                        st.speed_cmd = omega_k / c.p;
+                        i.clamp(-i_max, i_max)
+                    }
+                    None => (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
                         + i_accel)
-                        .clamp(-i_max, i_max);
+                        .clamp(-i_max, i_max),
+                };
                 let x1 = speed_error(prm, speed_ref, omega_k, c.p);
-                saturated = i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
+                saturated = iq_override.is_none() && i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
                 speed_err = x1.abs();
                 let i_ref = Dq::new(i_d_ref, i_q_ref);
                 let u = current_pi(
@@ -530,27 +640,7 @@ impl Drive {
             cs_c
         };
         let u_cmd = inv_park(u_dq, cs_inv);
-        let (u_abc, mut duty) = svpwm(u_cmd, inp.u_dc);
-        // Blanking time: while both switches of a leg are off, the current's sign sets the leg
-        // voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s (carrier period = T_s). The
-        // sign is that of the current reference in the interval the command is applied in
-        // (noise-free, and already one sample ahead), softened over ±dead_time_band.
-        let mut u_obs = u_cmd;
-        if prm.control.dead_time > 0.0 {
-            let d = prm.control.dead_time / t_s;
-            let i_next = inv_clarke(inv_park(i_ref, cs_inv));
-            let band = prm.control.dead_time_band;
-            let sign = i_next.map(|i| (i / band).clamp(-1.0, 1.0));
-            if prm.control.dead_time_comp {
-                for (x, s) in duty.iter_mut().zip(sign) {
-                    *x = (*x + s * d).clamp(0.0, 1.0);
-                }
-            } else {
-                // uncompensated: the observer is fed the voltage the inverter will really give
-                let err = clarke(sign.map(|s| -s * d * inp.u_dc));
-                u_obs = u_cmd + err;
-            }
-        }
+        let (u_abc, duty, u_obs) = modulate(prm, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
 
         // 3. observer and PLL from t_k to t_k+1
         c.observer
@@ -613,6 +703,7 @@ impl Drive {
             st.lock_count = 0;
         }
         let mut locked = st.lock_count >= c.lock_samples;
+        let mut id_event = None;
         let (phase, event) = if if_ramp {
             let su = &st.startup;
             // θ_f has advanced to t_k+1 like θ̂
@@ -642,6 +733,13 @@ impl Drive {
                 st.reset_estimator();
                 locked = false;
             }
+            if identify && event.is_none() {
+                let closed = st.startup.phase == StartupPhase::ClosedLoop;
+                let (_, ev) =
+                    c.ident
+                        .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, i_dq.q);
+                id_event = ev;
+            }
             (phase, event)
         } else {
             (StartupPhase::ClosedLoop, None)
@@ -660,11 +758,130 @@ impl Drive {
             i_dq_ref: i_ref,
             observer_locked: locked,
             startup_phase: phase,
-            event,
+            event: match id_event {
+                Some(IdEvent::Failed(_)) => Some(identification_fault(st)),
+                _ => event,
+            },
+            id_event,
         };
         st.u_applied = u_obs;
         &st.out
     }
+
+    /// A standstill or I/f sample of the identification: its own voltage command, the
+    /// estimator held in reset. On its last sample the identified R_s, L_s and the I/f flux are
+    /// applied (next sample) and the start-up sequencer continues the spin.
+    fn identify_standstill<'a>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &'a mut DriveState,
+        inp: &DriveInputs,
+    ) -> &'a DriveOutputs {
+        let i_ab = clarke(inp.i_abc);
+        let (cmd, ev) = c.ident.step(&mut st.ident, i_ab, inp.u_dc);
+        let (u_abc, duty, _) = modulate(prm, cmd.u, || cmd.i_ref, inp.u_dc);
+        st.reset_estimator();
+        st.k += 1;
+        let failed = st.ident.stage == IdStage::Failed;
+        st.out = DriveOutputs {
+            u_abc,
+            u_ab: cmd.u,
+            duty,
+            startup_phase: if failed {
+                StartupPhase::Fault
+            } else {
+                StartupPhase::Identify
+            },
+            event: failed.then(|| identification_fault(st)),
+            id_event: ev,
+            ..DriveOutputs::default()
+        };
+        st.u_applied = cmd.u;
+        &st.out
+    }
+
+    /// After identified values were applied: at level 1 the start-up sequencer takes the
+    /// identification's I/f spin over; at level 2 (done) the speed loop continues from the
+    /// present speed without a bump.
+    fn after_identified_applied(&mut self) {
+        let st = &mut self.state;
+        if st.ident.stage == IdStage::Failed {
+            return;
+        }
+        if self.applied == 1 && st.ident.stage == IdStage::Handover {
+            let id = &st.ident;
+            self.coeffs
+                .startup
+                .resume_open_loop(&mut st.startup, id.dir, id.theta_f, id.omega_f);
+        } else if self.applied == 2 {
+            st.speed_cmd = st.pll.omega / self.coeffs.p;
+            st.out.id_event = Some(IdEvent::Done {
+                time: st.ident.n_total as f64 * self.active.control.t_s,
+            });
+        }
+    }
+
+    /// The identified values (0 until known), for the `id.*` outputs.
+    pub fn identified(&self) -> &IdResult {
+        &self.state.ident.result
+    }
+}
+
+/// `p` with the motor data identified so far: R_s, L_s and ψ_f from level 1 on, J at level 2
+/// (when it was measured), auto tuning on.
+fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
+    let mut q = *p;
+    q.tuning.mode = super::params::TuningMode::Auto;
+    if r.level >= 1 {
+        q.motor.r_s = r.r_s;
+        q.motor.l_s = r.l_s();
+        q.motor.psi_f = r.psi_f;
+    }
+    if r.level >= 2 && r.j > 0.0 {
+        q.motor.j = r.j;
+    }
+    q
+}
+
+fn identification_fault(st: &DriveState) -> FaultEvent {
+    FaultEvent {
+        kind: super::startup::FaultKind::Identification,
+        action: super::startup::FaultAction::Stop,
+        restarts: st.startup.restarts,
+        speed_est: 0.0,
+        speed_ref: 0.0,
+    }
+}
+
+/// SVPWM of the command and the blanking time. While both switches of a leg are off, the
+/// current's sign sets the leg voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s
+/// (carrier period = T_s). The sign is that of the current reference in the interval the
+/// command is applied in (`i_next`: noise-free, and already one sample ahead), softened over
+/// ±dead_time_band. Returns the phase voltages, the duties and the voltage the observer is fed.
+#[inline]
+fn modulate(
+    prm: &DriveParams,
+    u_cmd: AlphaBeta,
+    i_next: impl FnOnce() -> AlphaBeta,
+    u_dc: f64,
+) -> ([f64; 3], [f64; 3], AlphaBeta) {
+    let (u_abc, mut duty) = svpwm(u_cmd, u_dc);
+    let mut u_obs = u_cmd;
+    if prm.control.dead_time > 0.0 {
+        let d = prm.control.dead_time / prm.control.t_s;
+        let band = prm.control.dead_time_band;
+        let sign = inv_clarke(i_next()).map(|i| (i / band).clamp(-1.0, 1.0));
+        if prm.control.dead_time_comp {
+            for (x, s) in duty.iter_mut().zip(sign) {
+                *x = (*x + s * d).clamp(0.0, 1.0);
+            }
+        } else {
+            // uncompensated: the observer is fed the voltage the inverter will really give
+            let err = clarke(sign.map(|s| -s * d * u_dc));
+            u_obs = u_cmd + err;
+        }
+    }
+    (u_abc, duty, u_obs)
 }
 
 /// Open-loop (align and I/f) voltage in the forced frame: u = R̂_s·i* + r_v·(i* − i) + the

@@ -4,6 +4,7 @@ pub mod control;
 pub mod drive;
 pub mod fastmath;
 pub mod frames;
+pub mod ident;
 pub mod inverter;
 pub mod observer;
 pub mod params;

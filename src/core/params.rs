@@ -470,6 +470,9 @@ pub enum StartupMode {
     Direct = 1,
     /// Align, open-loop I/f ramp, convergence check, blended handover.
     IfRamp = 2,
+    /// Self-commissioning: measure R_s, L_s, ψ_f (and J when `motor.J` = 0), auto-tune from
+    /// them, then continue as `IfRamp` (`core::ident`).
+    Identify = 3,
 }
 
 /// What the drive does when it loses lock in closed loop, stalls, or a start fails (SPEC §2).

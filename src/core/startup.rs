@@ -59,6 +59,8 @@ pub enum StartupPhase {
     ClosedLoop = 4,
     /// Stopped after a fault (zero voltage) until `enable` goes false.
     Fault = 5,
+    /// Self-commissioning at standstill and in its own I/f spin (`startup.mode = identify`).
+    Identify = 6,
 }
 
 impl StartupPhase {
@@ -70,6 +72,7 @@ impl StartupPhase {
             3 => Self::Handover,
             4 => Self::ClosedLoop,
             5 => Self::Fault,
+            6 => Self::Identify,
             _ => return None,
         })
     }
@@ -84,6 +87,8 @@ pub enum FaultKind {
     Stall = 2,
     /// The convergence check did not pass within `check_timeout`.
     FailedStart = 3,
+    /// Self-commissioning could not measure the motor (the log says why).
+    Identification = 4,
 }
 
 /// What the drive did about it.
@@ -119,6 +124,7 @@ impl FaultEvent {
             1 => FaultKind::LossOfLock,
             2 => FaultKind::Stall,
             3 => FaultKind::FailedStart,
+            4 => FaultKind::Identification,
             _ => return Err(format!("serialized state: fault event {x} is unknown")),
         };
         let action = match x % 16 {
@@ -143,6 +149,7 @@ impl core::fmt::Display for FaultEvent {
             FaultKind::LossOfLock => "loss of lock: the speed/angle estimate is no longer trustworthy (EMF inconsistent with the speed or PLL error large)",
             FaultKind::Stall => "stall: speed controller saturated at speed_ctrl.i_max and the speed error is not decreasing (load above the torque limit?)",
             FaultKind::FailedStart => "failed start: the observer did not pass the convergence check within startup.check_timeout",
+            FaultKind::Identification => "identification failed (the preceding message says which measurement and why)",
         };
         write!(
             f,
@@ -296,7 +303,8 @@ impl StartupCoeffs {
         let s = &self.params;
         loop {
             match st.phase {
-                StartupPhase::Fault => return Command::Off,
+                // the identification's phases are not the sequencer's (treated as stopped)
+                StartupPhase::Fault | StartupPhase::Identify => return Command::Off,
                 StartupPhase::Stopped => {
                     if speed_ref == 0.0 {
                         return Command::Off;
@@ -385,6 +393,20 @@ impl StartupCoeffs {
                 StartupPhase::ClosedLoop => return Command::Closed,
             }
         }
+    }
+
+    /// Continue an I/f spin begun elsewhere (the identification's) after the ramp: forced angle
+    /// `theta` and speed `omega` (rad, rad/s electrical), direction `dir`; the convergence check
+    /// runs from the next sample and the forced speed moves to the target at the ramp's peak
+    /// acceleration.
+    pub fn resume_open_loop(&self, st: &mut StartupState, dir: f64, theta: f64, omega: f64) {
+        Self::enter(st, StartupPhase::OpenLoop);
+        st.dir = dir;
+        st.theta_f = theta;
+        st.omega_f = omega;
+        st.omega_ramp = omega;
+        st.i_ol = self.params.ramp_current;
+        st.n = self.n_ramp + 1;
     }
 
     /// In I/f, whether the PLL should be re-seeded from the forced angle and speed: its estimate

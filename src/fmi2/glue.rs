@@ -24,7 +24,7 @@ const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// Version 4: the plant's state adds the switched inverter's carrier (whole periods, time into
 /// the period, latched duty cycles, carried blanking, gate levels), the sensor-noise generator
 /// and the last current sample. Older versions are refused, not converted.
-const SER_VERSION: u32 = 4;
+const SER_VERSION: u32 = 5;
 
 /// Why a call failed.
 pub enum Fail {

@@ -60,6 +60,11 @@ pub static STARTUP_MODE: EnumType = EnumType {
             2,
             "align, I/f ramp, convergence check, blended handover (unknown initial angle)",
         ),
+        (
+            "identify",
+            3,
+            "measure R_s, L_s, psi_f (and J when motor.J = 0) with the motor connected, auto-tune from them, then start as if_ramp; needs only motor.pole_pairs, motor.i_rated, motor.n_rated",
+        ),
     ],
 };
 
@@ -107,7 +112,69 @@ pub static STARTUP_PHASE: EnumType = EnumType {
         (
             "fault",
             5,
-            "stopped after loss of lock, stall or failed start: zero voltage until enable = false",
+            "stopped after loss of lock, stall, failed start or failed identification: zero voltage until enable = false",
+        ),
+        (
+            "identify",
+            6,
+            "self-commissioning at standstill and in its own I/f spin (startup.mode = identify)",
+        ),
+    ],
+};
+
+pub static ID_STAGE: EnumType = EnumType {
+    name: "IdStage",
+    description: "stage of the self-commissioning (startup.mode = identify)",
+    items: &[
+        (
+            "off",
+            0,
+            "not identifying, or waiting for a non-zero speed_ref",
+        ),
+        (
+            "pulse",
+            1,
+            "one-sample voltage pulses: does current flow, apparent inductance",
+        ),
+        ("level1", 2, "DC current 0.2*i_rated at standstill"),
+        (
+            "level2",
+            3,
+            "DC current 0.4*i_rated at standstill: R_s from the two levels",
+        ),
+        ("inject_d", 4, "square-wave voltage on the d axis: L_d"),
+        ("inject_q", 5, "square-wave voltage on the q axis: L_q"),
+        ("align", 6, "rotor aligned by a damped current vector"),
+        (
+            "spin",
+            7,
+            "I/f spin to 0.2*n_rated: first flux estimate from the EMF",
+        ),
+        (
+            "handover",
+            8,
+            "start-up sequencer's convergence check and handover, tuned from the values so far",
+        ),
+        (
+            "psi",
+            9,
+            "sensorless closed loop at 0.2*n_rated: flux from the observer's EMF",
+        ),
+        ("inertia_up", 10, "acceleration with a constant q current"),
+        (
+            "inertia_down",
+            11,
+            "deceleration with the opposite q current: J",
+        ),
+        (
+            "done",
+            12,
+            "identified values applied, auto tuning re-run, running to speed_ref",
+        ),
+        (
+            "failed",
+            13,
+            "a measurement was not possible (the log says why): zero voltage until enable = false",
         ),
     ],
 };
@@ -211,10 +278,10 @@ fn tuning_mode(v: f64) -> TuningMode {
     }
 }
 fn startup_mode(v: f64) -> StartupMode {
-    if v as i32 == 2 {
-        StartupMode::IfRamp
-    } else {
-        StartupMode::Direct
+    match v as i32 {
+        2 => StartupMode::IfRamp,
+        3 => StartupMode::Identify,
+        _ => StartupMode::Direct,
     }
 }
 
@@ -321,6 +388,29 @@ macro_rules! tuned {
     };
 }
 
+/// An identified value (`id.*`).
+macro_rules! identified {
+    ($vr:expr, $name:expr, $ty:expr, $unit:expr, $desc:expr, |$r:ident| $get:expr) => {
+        crate::var!(
+            Controller,
+            Output,
+            $vr,
+            $name,
+            $ty,
+            Discrete,
+            $unit,
+            None,
+            None,
+            None,
+            $desc,
+            |m| {
+                let $r = m.drive.identified();
+                $get
+            }
+        )
+    };
+}
+
 use VarType::{Boolean as BOOL, Integer as INT, Real as REAL};
 
 /// The variables of IfsmoController, in value-reference order.
@@ -415,6 +505,16 @@ pub static VARS: &[Var<Controller>] = &[
     tuned!(71, "tuned.startup.fault_time", Some("s"), "startup.fault_time in use", |p| p.startup.fault_time),
     tuned!(72, "tuned.speed_ctrl.accel_ff", Some("A.s2/rad"), "speed_ctrl.accel_ff in use", |p| p.speed.accel_ff),
     tuned!(73, "tuned.control.dead_time_band", Some("A"), "control.dead_time_band in use", |p| p.control.dead_time_band),
+    // ---- self-commissioning results (startup.mode = identify; 0 until measured) ----
+    identified!(80, "id.R_s", REAL, Some("Ohm"), "identified stator resistance per phase (0 until measured)", |r| r.r_s),
+    identified!(81, "id.L_s", REAL, Some("H"), "identified stator inductance per phase, mean of the d and q axes (0 until measured)", |r| r.l_s()),
+    identified!(82, "id.psi_f", REAL, Some("Wb"), "identified magnet flux linkage (0 until measured; the I/f estimate first, the closed-loop one when done)", |r| r.psi_f),
+    identified!(83, "id.J", REAL, Some("kg.m2"), "identified inertia, or motor.J when given (0 until known)", |r| r.j),
+    identified!(84, "id.done", BOOL, None, "identification finished and the identified values are applied", |r| b(r.level >= 2)),
+    identified!(85, "id.L_d", REAL, Some("H"), "identified d-axis inductance (0 until measured)", |r| r.l_d),
+    identified!(86, "id.L_q", REAL, Some("H"), "identified q-axis inductance (0 until measured)", |r| r.l_q),
+    crate::var!(Controller, Output, 87, "id_stage", VarType::Enumeration(&ID_STAGE), Discrete, None, None, None, None,
+        "stage of the self-commissioning", |m| m.drive.state().ident.stage as i32 as f64),
     // ---- parameters: motor data the controller assumes ----
     param!(100, "motor.R_s", REAL, Tunable, Some("Ohm"), None, Some(0.0), Some(1e3),
         "stator resistance assumed by the controller", |p| p.motor.r_s, |p, v| p.motor.r_s = v),
@@ -542,7 +642,7 @@ pub static VARS: &[Var<Controller>] = &[
         |p| p.control.dead_time_band, |p, v| p.control.dead_time_band = v),
     // ---- start-up and supervision ----
     param!(160, "startup.mode", VarType::Enumeration(&STARTUP_MODE), Fixed, None, None, None, None,
-        "start-up sequence: direct (the paper's) or if_ramp",
+        "start-up sequence: direct (the paper's), if_ramp (unknown rotor angle) or identify (measure the motor first)",
         |p| p.startup.mode as i32 as f64, |p, v| p.startup.mode = startup_mode(v)),
     param!(161, "startup.lock_omega_min", REAL, Tunable, Some("rad/s"), None, Some(0.0), Some(1e5),
         "lock check: minimum |omega_est| (electrical)", |p| p.startup.lock_omega_min, |p, v| p.startup.lock_omega_min = v),

@@ -102,6 +102,7 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
     ] {
         f(x);
     }
+    s.ident.visit_f64(f);
     let out = &mut s.out;
     for x in out.u_abc.iter_mut().chain(out.duty.iter_mut()) {
         f(x);
@@ -142,6 +143,8 @@ pub fn put_drive_state(w: &mut Vec<u8>, s: &DriveState) {
     ] {
         w.extend_from_slice(&x.to_le_bytes());
     }
+    s.ident
+        .visit_int(&mut |x| w.extend_from_slice(&x.to_le_bytes()));
     f64_fields(&mut s, &mut |x| w.extend_from_slice(&x.to_le_bytes()));
 }
 
@@ -175,6 +178,21 @@ pub fn get_drive_state(r: &mut Reader) -> Result<DriveState, String> {
     s.startup.restarts = r.u32()?;
     s.mirror_count = r.u32()?;
     let mut err = None;
+    let mut stage = 0;
+    s.ident.visit_int(&mut |x| match r.u64() {
+        Ok(v) => {
+            if stage == 0 && crate::core::ident::IdStage::from_code(v as u32).is_none() {
+                err.get_or_insert(format!(
+                    "serialized state: identification stage {v} is unknown"
+                ));
+            }
+            stage += 1;
+            *x = v
+        }
+        Err(e) => {
+            err.get_or_insert(e);
+        }
+    });
     f64_fields(&mut s, &mut |x| match r.f64() {
         Ok(v) => *x = v,
         Err(e) => {
