@@ -628,17 +628,26 @@ impl IdentCoeffs {
                     );
                 }
                 if c == 2 {
-                    let di = comp(i) - comp(st.i_prev);
-                    st.pulse_sum += di;
+                    st.pulse_sum += comp(i) - comp(st.i_prev);
+                    st.acc[2] = comp(st.i_prev);
+                }
+                if c == 3 {
+                    // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−T_s·R/L):
+                    // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/T_s
+                    // (a first value for the resistance test's voltage mode)
+                    st.acc[axis] += comp(i) - st.acc[2];
                     let k = st.sub % 64;
                     st.sub += 1;
                     // four pulses per amplitude
                     if k % 4 == 3 {
                         let mean = st.pulse_sum / 4.0;
+                        let resid = st.acc[axis] / 4.0;
                         st.pulse_sum = 0.0;
+                        st.acc[axis] = 0.0;
                         let target = 0.1 * self.i_rated;
                         if mean >= 0.5 * target {
                             st.l_app[axis] = st.amp * self.t_s / mean;
+                            st.acc[axis] = -resid / mean * st.l_app[axis] / self.t_s;
                             if axis == 0 {
                                 st.sub = 64;
                                 st.n = 0;
@@ -652,7 +661,14 @@ impl IdentCoeffs {
                                     None,
                                 );
                             }
+                            let r0 = 0.5 * (st.acc[0] + st.acc[1]);
                             st.enter(IdStage::Level1);
+                            st.acc = [0.0; 3];
+                            if r0 > 0.0 {
+                                // the pulses' resistance starts the voltage mode directly
+                                st.result.r_s = r0;
+                                st.sub = 1;
+                            }
                             ev = Some(IdEvent::Measured {
                                 name: "L_app (pulse)",
                                 value: 0.5 * (st.l_app[0] + st.l_app[1]),
@@ -692,9 +708,10 @@ impl IdentCoeffs {
                 };
                 i_ref = AlphaBeta::new(level * self.i_rated, 0.0);
                 let u = if st.stage == IdStage::Level1 && st.sub == 0 {
-                    // a rough R_s first: PI current control for two windows (the rotor starts to
-                    // turn towards the current vector, undamped)
-                    let u = self.standstill_pi(st, i_ref, i, u_max);
+                    // a rough R_s first: PI current control of a quarter of the level for two
+                    // windows (the rotor turns towards the vector, undamped by this control, so
+                    // the torque is kept small)
+                    let u = self.standstill_pi(st, i_ref * 0.25, i, u_max);
                     st.settle.num += st.u_prev.alpha;
                     st.settle.den += i.alpha;
                     if n + 1 == self.n_win {
