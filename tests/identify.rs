@@ -103,7 +103,7 @@ fn identifies_three_different_motors_then_runs_them() {
             h_int: t_s / 10.0,
             // (from 2 rad the paper motor trips the over-current guard in the resistance test:
             // a known limitation, docs/commissioning.md)
-            theta0: 1.0,
+            theta0: 2.0,
             ..truth
         };
         let o = run(p, plant, m.u_dc, w_ref, 3.5);

@@ -6,13 +6,15 @@
 //! cargo run --release --bin zoo -- [--motors DIR] [--only NAME]... [--ts S]... [--out DIR]
 //!     [--set NAME=VALUE]...   (a controller parameter after the nameplate, for studies)
 //!     [--plan]                (print each run and its in-process end state as JSON lines)
+//!     [--identify]            (startup.mode = identify with only p, i_rated, n_rated given;
+//!                              the identified values are judged too; docs/commissioning.md)
 //! ```
 //! Default: every motor at T_s = 100 µs, and at 20 µs where the rated electrical frequency
 //! exceeds 500 Hz; writes `DIR/results.csv`, `DIR/motors.md` and a trace CSV per motor
 //! (`DIR/<motor>-<T_s>.csv`, the profile run) for the plots. Exit status 1 if any run fails.
 
 use ifsmo_fmu::model::{controller::Controller, parse_assignment};
-use ifsmo_fmu::sim::zoo::{run_one, runs, Motor, RunResult};
+use ifsmo_fmu::sim::zoo::{run_one, runs, runs_identify, Motor, RunResult};
 use ifsmo_fmu::sim::Event;
 use std::io::Write;
 use std::path::PathBuf;
@@ -25,6 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut ts_list: Vec<f64> = Vec::new();
     let mut extra: Vec<(String, f64)> = Vec::new();
     let mut plan = false;
+    let mut identify = false;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -33,6 +36,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--only" => only.push(args.next().ok_or("--only NAME")?),
             "--ts" => ts_list.push(args.next().ok_or("--ts S")?.parse()?),
             "--plan" => plan = true,
+            "--identify" => identify = true,
             "--set" => extra.push(parse_assignment::<Controller>(
                 &args.next().ok_or("--set NAME=VALUE")?,
             )?),
@@ -68,7 +72,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ts_list.clone()
         };
         for t_s in list {
-            for r in runs(m, t_s, &extra)? {
+            let list = if identify {
+                runs_identify(m, t_s, &extra)?
+            } else {
+                runs(m, t_s, &extra)?
+            };
+            for r in list {
                 jobs.push(r);
             }
         }
@@ -119,8 +128,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let job = queue.lock().unwrap().pop();
                 let Some((i, r)) = job else { break };
                 let res = run_one(&r).map(|(tr, res)| {
-                    if r.kind == "profile" || !res.pass {
-                        let tag = if r.kind == "profile" {
+                    if r.kind.ends_with("profile") || !res.pass {
+                        let tag = if r.kind.ends_with("profile") {
                             String::new()
                         } else {
                             format!("-{}", r.kind.replace(' ', "_"))
@@ -186,7 +195,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .iter()
             .filter(|r| &r.motor == motor && (r.t_s * 1e9) as u64 == *ts_ns)
             .collect();
-        let starts: Vec<&&RunResult> = group.iter().filter(|r| r.kind != "profile").collect();
+        let starts: Vec<&&RunResult> = group
+            .iter()
+            .filter(|r| !r.kind.ends_with("profile"))
+            .collect();
         let ts = format!("{} µs", *ts_ns as f64 / 1e3);
         if !starts.is_empty() {
             let sp = starts
@@ -217,7 +229,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 starts.len()
             ));
         }
-        for r in group.iter().filter(|r| r.kind == "profile") {
+        for r in group.iter().filter(|r| r.kind.ends_with("profile")) {
             for s in &r.segments {
                 md.push_str(&format!(
                     "| {motor} | {ts} | profile | {} | {:.0} | {:.3} % | {:.4} | {} | {:.2} | {:.1} | {} | {} |\n",

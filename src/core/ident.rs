@@ -706,7 +706,14 @@ impl IdentCoeffs {
                 } else {
                     0.4
                 };
-                i_ref = AlphaBeta::new(level * self.i_rated, 0.0);
+                // the first level rises over 20 windows: a rotor far from the test axis falls
+                // into it with the little energy of a small current (damped), not the full one
+                let rise = if st.stage == IdStage::Level1 {
+                    (n as f64 / (20 * self.n_win) as f64).min(1.0)
+                } else {
+                    1.0
+                };
+                i_ref = AlphaBeta::new(level * self.i_rated * rise, 0.0);
                 let u = if st.stage == IdStage::Level1 && st.sub == 0 {
                     // a rough R_s first: PI current control of a quarter of the level for two
                     // windows (the rotor turns towards the vector, undamped by this control, so

@@ -56,6 +56,10 @@ pub struct Trace {
     pub i_peak: f64,
     /// Whether any NaN/Inf appeared.
     pub non_finite: bool,
+    /// Identified values at the end (`startup.mode = identify`; zero otherwise), and when
+    /// identification finished (s).
+    pub identified: crate::core::ident::IdResult,
+    pub identified_at: Option<f64>,
 }
 
 impl Trace {
@@ -78,6 +82,8 @@ impl Trace {
             events: Vec::new(),
             i_peak: 0.0,
             non_finite: false,
+            identified: Default::default(),
+            identified_at: None,
         }
     }
 
@@ -157,10 +163,14 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
             tr.events.push(((k + 1) as f64 * t_s, e));
         }
         tr.i_peak = tr.i_peak.max(ps.i_ab.norm());
+        if tr.identified_at.is_none() && drive.identified().level >= 2 {
+            tr.identified_at = Some((k + 1) as f64 * t_s);
+        }
         if !(ps.omega_m.is_finite() && out.theta_est.is_finite() && out.u_ab.is_finite()) {
             tr.non_finite = true;
             break;
         }
     }
+    tr.identified = *drive.identified();
     Ok(tr)
 }

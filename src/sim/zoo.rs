@@ -165,6 +165,70 @@ pub struct ZooRun {
     /// Segment boundaries (s): every steady window is the last quarter of a segment.
     pub segments: Vec<(f64, f64, String)>,
     pub i_rated: f64,
+    /// Self-commissioning run: the identified values are judged too.
+    pub identify: bool,
+}
+
+/// Time allowed for self-commissioning before a zoo run's segments begin (s).
+pub const IDENTIFY_TIME: f64 = 3.0;
+
+/// The runs of [`runs`] with `startup.mode = identify` and the nameplate limited to the pole
+/// pairs, i_rated and n_rated (R_s, L_s, ψ_f at the defaults, another motor's; J = 0): every
+/// segment starts [`IDENTIFY_TIME`] later.
+pub fn runs_identify(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec<ZooRun>, String> {
+    let mut out = runs(m, t_s, extra)?;
+    let def = crate::core::MotorParams::default();
+    for r in &mut out {
+        let d = &mut r.scenario.drive;
+        d.motor.r_s = def.r_s;
+        d.motor.l_s = def.l_s;
+        d.motor.psi_f = def.psi_f;
+        d.motor.j = 0.0;
+        d.startup.mode = StartupMode::Identify;
+        r.identify = true;
+        r.scenario.duration += IDENTIFY_TIME;
+        for (t, _) in r.scenario.events.iter_mut().skip(1) {
+            *t += IDENTIFY_TIME;
+        }
+        for (i, (t0, t1, _)) in r.segments.iter_mut().enumerate() {
+            if i > 0 {
+                *t0 += IDENTIFY_TIME;
+            }
+            *t1 += IDENTIFY_TIME;
+        }
+        r.kind = format!("identify, {}", r.kind);
+    }
+    Ok(out)
+}
+
+/// Bounds of a self-commissioning run: R_s and L_s within 5 %, ψ_f within 3 %, J within 25 %,
+/// done within [`IDENTIFY_TIME`].
+fn identification_failures(r: &ZooRun, tr: &Trace) -> Vec<String> {
+    let (id, truth) = (&tr.identified, &r.scenario.plant);
+    let mut f = Vec::new();
+    match tr.identified_at {
+        Some(t) if t <= IDENTIFY_TIME => {}
+        Some(t) => f.push(format!(
+            "identification took {t:.2} s (> {IDENTIFY_TIME} s)"
+        )),
+        None => f.push("identification not done".into()),
+    }
+    for (name, v, t, tol) in [
+        ("R_s", id.r_s, truth.r_s, 0.05),
+        ("L_s", id.l_s(), truth.l_s, 0.05),
+        ("psi_f", id.psi_f, truth.psi_f, 0.03),
+        ("J", id.j, truth.j, 0.25),
+    ] {
+        let e = (v - t) / t;
+        if e.is_nan() || e.abs() > tol {
+            f.push(format!(
+                "identified {name} {v:.4e} vs {t:.4e} ({:+.1} %, limit {:.0} %)",
+                100.0 * e,
+                100.0 * tol
+            ));
+        }
+    }
+    f
 }
 
 /// The timings of a motor's runs, from the configuration in use.
@@ -214,6 +278,7 @@ pub fn runs(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec<ZooRun>,
             ),
             segments: vec![(0.0, dur, format!("start to {:.0} r/min", 0.5 * n_r))],
             i_rated: m.i_rated(),
+            identify: false,
         });
     }
     let t1 = t_start + t_seg;
@@ -239,6 +304,7 @@ pub fn runs(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec<ZooRun>,
         scenario: mk(format!("{}-profile", m.name), b[4], events, 1.0),
         segments,
         i_rated: m.i_rated(),
+        identify: false,
     });
     Ok(out)
 }
@@ -341,6 +407,9 @@ pub fn evaluate(r: &ZooRun, tr: &Trace, c: &Criteria) -> RunResult {
     }
     if tr.non_finite {
         failures.push("non-finite values".into());
+    }
+    if r.identify {
+        failures.extend(identification_failures(r, tr));
     }
     RunResult {
         motor: r.motor.clone(),
