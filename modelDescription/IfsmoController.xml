@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{4c8d5aa9-1f38-24af-f71d-9a5241b21fc0}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{fa551976-80cf-3f52-4667-fd5f670c990f}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -92,7 +92,7 @@
         <Item name="linear" value="3" description="eps"/>
       </Enumeration>
     </SimpleType>
-    <SimpleType name="SpeedErrorUnit" description="unit of the speed PI&apos;s error (paper-notes 13)">
+    <SimpleType name="SpeedErrorUnit" description="which speed the speed PI&apos;s error is measured in">
       <Enumeration>
         <Item name="mechanical" value="1" description="rad/s mechanical"/>
         <Item name="electrical" value="2" description="rad/s electrical (eq. 32 as printed)"/>
@@ -415,15 +415,15 @@
       <Real unit="V" min="1e-6" max="100000.0" start="125.0"/>
     </ScalarVariable>
     <!-- index 74 -->
-    <ScalarVariable name="observer.chi" valueReference="113" description="IFSMO sliding-surface weight chi, eq. (7) (unit A^(1-gamma))" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="observer.chi" valueReference="113" description="IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): weight chi (unit A^(1-gamma)); 0 gives s = i_err" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1000.0" start="2.0"/>
     </ScalarVariable>
     <!-- index 75 -->
-    <ScalarVariable name="observer.gamma" valueReference="114" description="IFSMO sliding-surface exponent gamma, eq. (7), 0 &lt; gamma &lt;= 1" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="observer.gamma" valueReference="114" description="IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): exponent gamma, 0 &lt; gamma &lt;= 1" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.001" max="1.0" start="0.6"/>
     </ScalarVariable>
     <!-- index 76 -->
-    <ScalarVariable name="observer.Delta" valueReference="115" description="boundary-layer thickness Delta, eq. (6) (not in the paper; see docs/tuning.md)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="observer.Delta" valueReference="115" description="boundary-layer thickness Delta: below this current error the injection is smooth (tanh) instead of switching; the sampled observer needs Delta &gt; pi*k*T_s/(2*L_s); not given in the paper" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="1000000.0" start="50.0"/>
     </ScalarVariable>
     <!-- index 77 -->
@@ -491,7 +491,7 @@
       <Real unit="A" min="1e-6" max="100000.0" start="100.0"/>
     </ScalarVariable>
     <!-- index 93 -->
-    <ScalarVariable name="speed_ctrl.error_unit" valueReference="143" description="speed error in mechanical or electrical rad/s (paper-notes 13)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="speed_ctrl.error_unit" valueReference="143" description="unit of the speed error the speed PI acts on: mechanical rad/s, or electrical rad/s as printed in the paper (speed_ctrl.kp and ki then act pole_pairs times stronger)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="SpeedErrorUnit" start="1"/>
     </ScalarVariable>
     <!-- index 94 -->

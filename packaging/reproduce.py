@@ -2,7 +2,7 @@
 SpmsmPlant.fmu through FMPy, and write target/report/ (report.md, report.html, PNG plots,
 CSV traces).
 
-The scenarios (SPEC §7) and the in-process reference metrics come from the Rust binary
+The scenarios (docs/design.md §7) and the in-process reference metrics come from the Rust binary
 `reference` (one JSON object per run), so both masters run the same definitions. The metrics of
 the FMPy runs are computed here from the FMPy traces, independently of the Rust code.
 
@@ -174,7 +174,7 @@ def wrap_pi(x):
 
 
 def metrics(run, tr, scale=1.0):
-    """SPEC §7 metrics per segment (the same definitions as src/sim/metrics.rs)."""
+    """Metrics of docs/design.md §7 per segment (the same definitions as src/sim/metrics.rs)."""
     t = tr["t"]
     dur = run["duration"] * scale
     times = sorted({e[0] for e in run["events"]} | {dur})
@@ -399,7 +399,7 @@ def write_report(out, runs, results, quick, elapsed):
              f"(the Rust runner, `reference` binary). Total time {elapsed:.1f} s."
              + (" **Quick mode: shortened scenarios, figures are not comparable to the paper.**" if quick else ""))
     L.append("")
-    L.append("Metrics (SPEC §7): convergence = first time after the step from which |n − n*| ≤ 2 % of n* "
+    L.append("Metrics (docs/design.md §7): convergence = first time after the step from which |n − n*| ≤ 2 % of n* "
              "holds to the end of the segment; fluctuation = max − min of the true speed n over the last "
              "20 ms; max speed error = max |n̂ − n| (transient: before the steady window; steady: in it); "
              "angle error = max |wrap(θ̂ − θ)| over the steady window. n is the plant's true speed.")
@@ -444,7 +444,7 @@ def write_report(out, runs, results, quick, elapsed):
     L.append("")
     L.append("The paper's \"maximum speed error\" is read as the transient one (its 2 r/min at 1000 r/min "
              "is during the start). Its Section IV.B text gives 0.3 r/min fluctuation at 1000 r/min, "
-             "Table 3 0.15 (paper-notes 19).")
+             "Table 3 0.15 (docs/paper.md §15).")
     L.append("")
     # agreement between FMPy and in-process
     diffs = []
@@ -555,21 +555,21 @@ def write_report(out, runs, results, quick, elapsed):
 
 DEVIATIONS = [
     "u_dc = 300 V instead of the paper's 30 V: the 105 V back-EMF at 1000 r/min cannot be reached with 30 V "
-    "(paper-notes 12); a coherent 30 V case is the `low-voltage` profile.",
-    "Sign conventions of SPEC §1 everywhere; the paper's eq. 1 has the opposite EMF sign, which gives positive "
-    "feedback in its PLL (paper-notes 1, 3).",
+    "(docs/paper.md §13); a coherent 30 V case is the `low-voltage` profile.",
+    "Sign conventions of docs/design.md §1 everywhere; the paper's eq. 1 has the opposite EMF sign, which gives positive "
+    "feedback in its PLL (docs/paper.md §2, §3).",
     "The boundary layer Δ and the PLL bandwidth λ0 are not given by the paper; chosen by the tuning study in "
-    "docs/tuning.md (paper-notes 5, 10, 11).",
+    "docs/tuning.md (docs/paper.md §4, §8).",
     "The PLL's angle comes from an integrator (the paper's \"differential link\"), λ is scheduled on |ω̂| with a "
-    "floor, and the phase-error shaping ε + ε³/3 is an option beside asin and linear (paper-notes 6–9).",
+    "floor, and the phase-error shaping ε + ε³/3 is an option beside asin and linear (docs/paper.md §7, §8).",
     "The speed PI works on the mechanical speed error with conditional integration (anti-windup), and the current "
     "PI has back-EMF feed-forward from the estimate; the paper-literal readings are selectable and reported in "
-    "docs/tuning.md (paper-notes 13, 25).",
+    "docs/tuning.md (docs/paper.md §11, §12).",
     "The transient speed error is the PLL's lag under the start's acceleration (≈ 2α/λ); the paper's 2 r/min "
-    "would need λ ≈ 2·10⁵ rad/s, so it is reported as measured, not tuned for (paper-notes 20).",
+    "would need λ ≈ 2·10⁵ rad/s, so it is reported as measured, not tuned for (docs/paper.md §15).",
     "The FSMO baseline has a saturation boundary layer of the same Δ and a fixed-gain PLL designed at 1000 r/min "
     "(the paper's baseline is not fully specified); its deficit at low speed comes from the PLL, not the observer.",
-    "Start-up is the paper's \"direct\" mode with the rotor at θ = 0 (paper-notes 21).",
+    "Start-up is the paper's \"direct\" mode with the rotor at θ = 0 (docs/paper.md §14).",
 ]
 
 

@@ -7,7 +7,7 @@ IfsmoController.fmu with SpmsmPlant.fmu, executed on Dask.
 
 Sweep file (TOML):
 
-    scenario  = "S1"                        # a scenario of SPEC §7 (its events and duration)
+    scenario  = "S1"                        # a scenario of docs/design.md §7 (its events and duration)
     duration  = 0.05                        # optional: override the scenario's length (s)
     observers = ["IFSMO", "FSMO", "SMO_LPF"]
     profile   = "paper"                     # packaging/profiles/<profile>.json (+ .plant.json)

@@ -3,7 +3,7 @@
 //! normalised gain-scheduled PLL, PI current and speed control, and a reference plant.
 //!
 //! * [`core`]: the numeric core (safe Rust, no FFI, no I/O, no allocation per sample).
-//! * [`sim`]: in-process closed loop, scenarios and metrics of SPEC §7.
+//! * [`sim`]: in-process closed loop, scenarios and metrics of docs/design.md §7.
 //! * [`model`]: the two FMU models and their tables of variables (safe code).
 //! * [`fmi2`]: the FMI 2.0 C boundary, the only module with `unsafe`.
 #![deny(unsafe_code)]

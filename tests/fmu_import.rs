@@ -1,5 +1,6 @@
 //! The packaged FMUs loaded through a real importer (the fmi-rs crate): controller + plant in
-//! closed loop, compared sample by sample with the in-process runner, and the SPEC §7 metrics
+//! closed loop, compared sample by sample with the in-process runner, and the metrics of
+//! docs/design.md §7
 //! asserted on the plant's true angle and speed.
 //!
 //! Needs `packaging/build-fmu` to have run (`.ci/run` does); fails with that hint otherwise.

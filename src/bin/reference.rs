@@ -1,4 +1,4 @@
-//! The scenarios of SPEC §7 as JSON, one object per line, for other masters (the FMPy
+//! The scenarios of docs/design.md §7 as JSON, one object per line, for other masters (the FMPy
 //! reproduction in `packaging/reproduce.py`): the definition (duration, u_dc, events, the
 //! controller and plant parameters that differ from the FMUs' defaults, by FMU variable name)
 //! and the in-process metrics of the same run, so that FMPy and in-process results can be put

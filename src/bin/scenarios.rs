@@ -1,4 +1,4 @@
-//! Run scenarios of SPEC §7 in process and print their metrics.
+//! Run scenarios of docs/design.md §7 in process and print their metrics.
 //!
 //! ```text
 //! cargo run --release --bin scenarios -- S1 S3 --observer IFSMO --csv target/traces

@@ -1,7 +1,7 @@
 //! Write `<modelIdentifier>.xml` for both models from their variable tables (default directory:
 //! `modelDescription/`, which a unit test keeps fresh), and with `--html DIR` also the
 //! `documentation/index.html` pages as `DIR/<modelIdentifier>.html`. Without a directory it also
-//! regenerates `packaging/profiles/` (JSON and SSV parameter sets, SPEC §6). With `--html` it
+//! regenerates `packaging/profiles/` (JSON and SSV files, docs/design.md §6). With `--html` it
 //! also writes `DIR/SystemStructure.ssd` for `ClosedLoop.ssp`.
 
 use ifsmo_fmu::model::{

@@ -4,7 +4,7 @@
 //!
 //! 1. the measured phase currents i(t_k) are transformed to α-β and, with θ̂(t_k), to d-q;
 //! 2. the speed PI and the current PIs compute the voltage command for the interval
-//!    [t_k+1, t_k+2] (a one-sample computation delay, as in a real drive, SPEC §5);
+//!    [t_k+1, t_k+2] (a one-sample computation delay, as in a real drive, docs/design.md §5);
 //!    the inverse Park angle is θ̂(t_k) + ω̂·(0.5 + n_delay)·T_s when delay compensation is on;
 //! 3. the observer and the PLL advance from t_k to t_k+1 with the voltage applied over
 //!    [t_k, t_k+1], which is the command of the previous sample;
@@ -117,7 +117,7 @@ impl DriveInputs {
     }
 }
 
-/// Everything the drive reports after a sample (SPEC §3 outputs).
+/// Everything the drive reports after a sample (the outputs of docs/design.md §3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DriveOutputs {
     /// Phase voltage commands, star-point referenced (V).

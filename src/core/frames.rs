@@ -1,4 +1,4 @@
-//! Reference frames and angle arithmetic (SPEC §1).
+//! Reference frames and angle arithmetic (docs/design.md §1).
 //!
 //! * Clarke is amplitude-invariant with α on phase a:
 //!   x_α = (2/3)(x_a − x_b/2 − x_c/2), x_β = (x_b − x_c)/√3.
@@ -45,7 +45,7 @@ impl AlphaBeta {
         self.alpha.hypot(self.beta)
     }
 
-    /// J₂·x, the rotation by +90° (the paper's "I" matrix, SPEC §1).
+    /// J₂·x, the rotation by +90° (the paper's "I" matrix, docs/design.md §1).
     #[inline]
     pub fn j2(self) -> Self {
         Self::new(-self.beta, self.alpha)
@@ -392,7 +392,7 @@ mod tests {
         let w = AlphaBeta::new(0.3, -2.0);
         let r = inv_park(park(w, cs), cs);
         assert!((r - w).norm() < 1e-12);
-        // The back-EMF of SPEC §1 lies on +q for positive speed.
+        // The back-EMF of docs/design.md §1 lies on +q for positive speed.
         let e = AlphaBeta::new(-th.sin(), th.cos()) * 10.0;
         let e_dq = park(e, cs);
         assert!(e_dq.d.abs() < 1e-12 && (e_dq.q - 10.0).abs() < 1e-12);

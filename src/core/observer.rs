@@ -1,9 +1,9 @@
-//! Back-EMF observers (SPEC §2), discretised at the sample period T_s.
+//! Back-EMF observers (docs/paper.md §3–§5), discretised at the sample period T_s.
 //!
 //! Full-order observer (IFSMO and FSMO), element-wise on α and β, ĩ = î − i:
 //!
 //! ```text
-//! dî/dt = (−R_s î + u − ê)/L_s − (k/L_s)·Γ(s)        eq. (5), corrected (paper-notes 2, 3)
+//! dî/dt = (−R_s î + u − ê)/L_s − (k/L_s)·Γ(s)        eq. (5), corrected (docs/paper.md §3)
 //! dê/dt = ω̂_e J₂ ê + (m/L_s)·Γ(s)
 //! ```
 //!
@@ -11,10 +11,10 @@
 //! * FSMO:  s = ĩ; Γ = sat(ĩ/Δ) or sgn(ĩ).
 //!
 //! Because s is monotone in ĩ, sgn(s) = sgn(ĩ): outside the boundary layer the IFSMO equals the
-//! FSMO; inside, the surface steepens the layer, with infinite slope at ĩ = 0 (paper-notes 14).
+//! FSMO; inside, the surface steepens the layer, with infinite slope at ĩ = 0 (docs/paper.md §4).
 //! On the sliding manifold the equivalent control is Γ_eq = −ẽ/k, so
 //! dê/dt = ω̂ J₂ ê − M (ê − e), M = m/(k·L_s): a first-order tracking filter of bandwidth M
-//! centred at ω̂, with no phase lag when ω̂ = ω (not a "second-order LPF", paper-notes 15).
+//! centred at ω̂, with no phase lag when ω̂ = ω (not a "second-order LPF", docs/paper.md §5).
 //!
 //! Discretisation: forward Euler for the current model and the switching injection; the ω̂J₂ê
 //! rotation is applied exactly (rotation by ω̂·T_s), so the EMF amplitude is not inflated by Euler

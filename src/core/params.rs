@@ -1,7 +1,7 @@
 //! Configuration of the drive: plain data, validated as a whole, separate from all state.
 //!
-//! Every field is documented with its unit. Defaults are the `paper` profile (SPEC §6), with the
-//! values the paper does not give chosen by the tuning study in `docs/tuning.md`.
+//! Every field is documented with its unit. Defaults are the `paper` profile (docs/design.md §6),
+//! with the values the paper does not give chosen by the tuning study in `docs/tuning.md`.
 
 use core::fmt;
 
@@ -204,7 +204,8 @@ pub enum FsmoSwitch {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObserverParams {
     pub kind: ObserverKind,
-    /// Current-observer switching gain k (V). Must exceed the back-EMF amplitude (paper-notes 16).
+    /// Current-observer switching gain k (V). Must exceed the back-EMF amplitude
+    /// (docs/paper.md §6).
     pub k: f64,
     /// EMF-observer gain m (V); with k it sets the tracking bandwidth M = m/(k·L_s) (1/s).
     pub m: f64,
@@ -253,7 +254,7 @@ impl ObserverParams {
     }
 }
 
-/// Phase-error shaping of the PLL (paper-notes 6).
+/// Phase-error shaping of the PLL (docs/paper.md §7).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PllShaping {
     /// ε + ε³/3, eq. (27) as printed (the paper's "signal suppressor").
@@ -324,7 +325,8 @@ pub struct CurrentCtrlParams {
     pub kp: f64,
     /// Integral gain k_ic (V/(A·s)).
     pub ki: f64,
-    /// Add the estimated back-EMF and the ω̂·L_s cross-coupling as feed-forward (paper-notes 25).
+    /// Add the estimated back-EMF and the ω̂·L_s cross-coupling as feed-forward
+    /// (docs/paper.md §11).
     pub emf_feedforward: bool,
 }
 
@@ -346,7 +348,7 @@ impl CurrentCtrlParams {
     }
 }
 
-/// Which speed the speed PI's error is measured in (paper-notes 13).
+/// Which speed the speed PI's error is measured in (docs/paper.md §12).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SpeedErrorUnit {
     /// x₁ = ω_m* − ω̂_m (rad/s mechanical).
@@ -463,7 +465,7 @@ impl ControlParams {
     }
 }
 
-/// How the drive starts (SPEC §2).
+/// How the drive starts (docs/paper.md §14).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StartupMode {
     /// The paper's: closed loop from standstill with θ̂(0) = 0.
@@ -472,7 +474,8 @@ pub enum StartupMode {
     IfRamp = 2,
 }
 
-/// What the drive does when it loses lock in closed loop, stalls, or a start fails (SPEC §2).
+/// What the drive does when it loses lock in closed loop, stalls, or a start fails
+/// (docs/conventions.md, supervision).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LossOfLockAction {
     /// No supervision: the drive keeps running closed loop (the paper's behaviour).
@@ -622,7 +625,7 @@ impl DriveParams {
         Ok(())
     }
 
-    /// The `digital-10k` profile (SPEC §6): T_s = 100 µs, boundary layer above the sampled stability
+    /// The `digital-10k` profile (docs/design.md §6): T_s = 100 µs, Δ above the sampled stability
     /// limit π·k·T_s/(2·L_s), PLL re-tuned with the mid-interval phase detector, delay
     /// compensation on, start-up `if_ramp` with `restart` on loss of lock (docs/tuning.md).
     pub fn digital_10k() -> Self {

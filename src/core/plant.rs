@@ -1,4 +1,5 @@
-//! Reference surface-mounted PMSM with mechanics (SPEC §4), in the conventions of SPEC §1.
+//! Reference surface-mounted PMSM with mechanics (docs/design.md §4), in the conventions of
+//! docs/design.md §1.
 //!
 //! ```text
 //! L_s di_αβ/dt = −R_s i_αβ + u_αβ − e,   e = ψ_f ω_e [−sin θ_e, cos θ_e]ᵀ

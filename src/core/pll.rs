@@ -1,12 +1,12 @@
-//! Angle and speed from the back-EMF estimate (SPEC §2, eqs. 25–31 corrected).
+//! Angle and speed from the back-EMF estimate (docs/paper.md §7–§9: eqs. 25–31 corrected).
 //!
-//! Phase detector (eq. 25, with the sign of SPEC §1, paper-notes 1):
+//! Phase detector (eq. 25, with the sign convention of docs/paper.md §2):
 //! Δe = −ê_α cos θ̂ − ê_β sin θ̂ = Ê sin(θ_e − θ̂_e), Ê = ψ_f ω_e.
 //!
 //! Normalised PLL (IFSMO): ε = Δe / Ê_n, Ê_n = ψ_f·σ·max(|ω̂|, ω_Δ); Δθ = shaping(ε);
-//! dω̂/dt = λ²·Δθ, dθ̂/dt = ω̂ + 2λ·Δθ (the "differential link" is an integrator, paper-notes 7),
-//! so the linearised loop has the poles s² + 2λs + λ² (paper-notes 8) at every speed above ω_Δ.
-//! λ = λ0 for |ω̂| ≥ ω_Δ, max(λ0·|ω̂|/ω_Δ, λ_min) below (eqs. 29–31, paper-notes 9).
+//! dω̂/dt = λ²·Δθ, dθ̂/dt = ω̂ + 2λ·Δθ (the "differential link" is an integrator, docs/paper.md §7),
+//! so the linearised loop has the poles s² + 2λs + λ² (docs/paper.md §7) at every speed above ω_Δ.
+//! λ = λ0 for |ω̂| ≥ ω_Δ, max(λ0·|ω̂|/ω_Δ, λ_min) below (eqs. 29–31, docs/paper.md §8).
 //!
 //! σ is the direction of rotation the phase detector assumes. It is taken from the EMF estimate
 //! itself, σ = sgn(ê_q) with ê_q = −ê_α sin θ̂ + ê_β cos θ̂ (with hysteresis), not from sgn(ω̂):
@@ -15,7 +15,8 @@
 //! loop then has positive feedback and runs away (θ̂ ends up 180° off, ω̂ at the limit). ê_q has
 //! the sign of the EMF the PLL is fed, so the loop gain stays positive through zero speed. At
 //! standstill (|ê| < ψ_f·ω_Δ and |ω̂| < ω_Δ) σ follows the commanded direction (sign of the speed
-//! reference) and keeps its last value when that is zero. In steady state σ = sgn(ω̂), as in SPEC §2.
+//! reference) and keeps its last value when that is zero. In steady state
+//! σ = sgn(ω̂) (docs/paper.md §9).
 //!
 //! Mid-interval phase detector (`pll.midpoint`): the forward-Euler observer's ê_k is, in
 //! steady state, the EMF averaged over [t_k, t_k+1], i.e. the EMF at t_k + T_s/2. Compared with
@@ -95,7 +96,7 @@ pub fn phase_detector(e_hat: AlphaBeta, cos_t: f64, sin_t: f64) -> f64 {
     -e_hat.alpha * cos_t - e_hat.beta * sin_t
 }
 
-/// Error shaping Δθ = f(ε) (paper-notes 6). ε is clamped to [−1, 1] first.
+/// Error shaping Δθ = f(ε) (docs/paper.md §7). ε is clamped to [−1, 1] first.
 #[inline]
 pub fn shape(shaping: PllShaping, eps: f64) -> f64 {
     let e = eps.clamp(-1.0, 1.0);
@@ -146,8 +147,8 @@ pub struct PllCoeffs {
 }
 
 impl PllCoeffs {
-    /// Update σ, the direction of rotation the phase detector assumes (SPEC §2, "another robust
-    /// choice"): the sign of ê_q = −ê_α sin θ̂ + ê_β cos θ̂, the EMF estimate projected on the
+    /// Update σ, the direction of rotation the phase detector assumes (docs/paper.md §9, robust
+    /// at zero speed): the sign of ê_q = −ê_α sin θ̂ + ê_β cos θ̂, the EMF estimate projected on the
     /// estimated q axis. While the angle error is below 90° this is the sign of the EMF the PLL
     /// is actually fed, so the loop gain can never become negative — unlike sgn(ω̂), which lags the
     /// true speed by 2α/λ under acceleration α and still has the old sign when the rotor crosses

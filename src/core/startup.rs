@@ -1,4 +1,4 @@
-//! Start-up sequencer (`startup.mode = if_ramp`, SPEC §2) and closed-loop supervision.
+//! Start-up sequencer (`startup.mode = if_ramp`, docs/paper.md §14) and closed-loop supervision.
 //!
 //! Phases (the `startup_phase` output):
 //!

@@ -1,4 +1,5 @@
-//! IfsmoController: the variable table (SPEC §3) and the model behind it (timing of SPEC §5).
+//! IfsmoController: the variable table (docs/design.md §3) and the model behind it (timing of
+//! docs/design.md §5).
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
@@ -88,7 +89,7 @@ pub static FSMO_SWITCH: EnumType = EnumType {
 
 pub static SPEED_ERROR_UNIT: EnumType = EnumType {
     name: "SpeedErrorUnit",
-    description: "unit of the speed PI's error (paper-notes 13)",
+    description: "which speed the speed PI's error is measured in",
     items: &[
         ("mechanical", 1, "rad/s mechanical"),
         ("electrical", 2, "rad/s electrical (eq. 32 as printed)"),
@@ -457,11 +458,11 @@ pub static VARS: &[Var<Controller>] = &[
         "EMF-observer gain m (Table 2); tracking bandwidth M = m/(k*L_s)",
         |p| p.observer.m, |p, v| p.observer.m = v),
     param!(113, "observer.chi", REAL, Tunable, Some("1"), None, Some(0.0), Some(1e3),
-        "IFSMO sliding-surface weight chi, eq. (7) (unit A^(1-gamma))", |p| p.observer.chi, |p, v| p.observer.chi = v),
+        "IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): weight chi (unit A^(1-gamma)); 0 gives s = i_err", |p| p.observer.chi, |p, v| p.observer.chi = v),
     param!(114, "observer.gamma", REAL, Tunable, Some("1"), None, Some(1e-3), Some(1.0),
-        "IFSMO sliding-surface exponent gamma, eq. (7), 0 < gamma <= 1", |p| p.observer.gamma, |p, v| p.observer.gamma = v),
+        "IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): exponent gamma, 0 < gamma <= 1", |p| p.observer.gamma, |p, v| p.observer.gamma = v),
     param!(115, "observer.Delta", REAL, Tunable, Some("A"), None, Some(1e-6), Some(1e6),
-        "boundary-layer thickness Delta, eq. (6) (not in the paper; see docs/tuning.md)",
+        "boundary-layer thickness Delta: below this current error the injection is smooth (tanh) instead of switching; the sampled observer needs Delta > pi*k*T_s/(2*L_s); not given in the paper",
         |p| p.observer.delta, |p, v| p.observer.delta = v),
     param!(116, "observer.fsmo_switch", VarType::Enumeration(&FSMO_SWITCH), Tunable, None, None, None, None,
         "FSMO switching function: saturation sat(i_err/Delta) or sign",
@@ -508,7 +509,7 @@ pub static VARS: &[Var<Controller>] = &[
     param!(142, "speed_ctrl.i_max", REAL, Tunable, Some("A"), None, Some(1e-6), Some(1e5),
         "limit of the q-current reference", |p| p.speed.i_max, |p, v| p.speed.i_max = v),
     param!(143, "speed_ctrl.error_unit", VarType::Enumeration(&SPEED_ERROR_UNIT), Tunable, None, None, None, None,
-        "speed error in mechanical or electrical rad/s (paper-notes 13)",
+        "unit of the speed error the speed PI acts on: mechanical rad/s, or electrical rad/s as printed in the paper (speed_ctrl.kp and ki then act pole_pairs times stronger)",
         |p| p.speed.error_unit as i32 as f64, |p, v| p.speed.error_unit = error_unit(v)),
     param!(144, "speed_ctrl.int_band", REAL, Tunable, Some("rad/s"), None, Some(1e-9), Some(1e6),
         "speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)",
@@ -714,7 +715,7 @@ impl Model for Controller {
         self.t_s()
     }
 
-    /// Process every sample instant t_k = t_start + k·T_s in [t, t+h) (SPEC §5).
+    /// Process every sample instant t_k = t_start + k·T_s in [t, t+h) (docs/design.md §5).
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let t_s = self.t_s();
         let x = (t + h - self.t_start) / t_s;

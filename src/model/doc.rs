@@ -17,8 +17,8 @@ pub fn intro(model_identifier: &str) -> &'static str {
             r#"
 <p>A sensorless field-oriented controller for a surface-mounted PMSM, after Xu, Qu, Zhao, Zhang, Du,
 "An Improved Full-Order Sliding-Mode Observer for Rotor Position and Speed Estimation of SPMSM",
-IEEE Access 9 (2021), with the corrections listed in the project's <code>SPEC.md</code> and
-<code>docs/</code>. Observer (IFSMO, FSMO or SMO+LPF, <code>observer.kind</code>), normalised
+IEEE Access 9 (2021), with the corrections described in the last section of this page,
+<a href='#paper'>The paper, as this project implements it</a>. Observer (IFSMO, FSMO or SMO+LPF, <code>observer.kind</code>), normalised
 gain-scheduled PLL, PI current control in the estimated d-q frame with i_d* = 0, PI speed control,
 voltage limit u_dc/&radic;3 and centred SVPWM duty cycles.</p>
 <h2>Conventions</h2>
@@ -58,8 +58,11 @@ e = &psi;_f &omega;_e [&minus;sin &theta;_e, cos &theta;_e], d&theta;_e/dt = p &
 J d&omega;_m/dt = 1.5 p &psi;_f i_q &minus; T_L &minus; B &omega;_m.</p>
 <h2>Timing</h2>
 <p>Inputs are held over a communication step (zero-order hold). Each step is split into the fewest equal
-sub-steps no longer than <code>integration_step</code> and integrated with the classical 4th-order
-Runge&ndash;Kutta method. Outputs are states (no feed-through) and describe t+h after
+sub-steps no longer than <code>integration_step</code> and integrated by <code>integration_method</code>:
+exponential (the default: exact electrical solution at the predicted mean speed of the sub-step) or
+rk4 (classical fourth-order Runge&ndash;Kutta). With <code>inverter.model = switched</code> the duty
+cycles drive a centre-aligned carrier of period 1/<code>inverter.f_pwm</code>; step with h equal to
+that period. Outputs are states (no feed-through) and describe t+h after
 <code>fmi2DoStep(t, h)</code>. A step whose result is not finite is refused with fmi2Discard and
 Terminated = true.</p>
 "#
@@ -124,6 +127,220 @@ pub fn index_html<M: Model>() -> String {
     for (n, d) in info.log_categories {
         h.push_str(&format!("<li><code>{n}</code>: {}</li>\n", esc(d)));
     }
-    h.push_str("</ul>\n</body></html>\n");
+    h.push_str("</ul>\n");
+    h.push_str(&appendix(info.model_identifier));
+    h.push_str("</body></html>\n");
     h
+}
+
+/// The project's account of the paper (docs/paper.md), which the controller's page carries so
+/// that the FMU alone explains its equations and every deviation from the printed paper.
+pub const PAPER_MD: &str = include_str!("../../docs/paper.md");
+
+/// Model-specific sections (HTML) after the tables.
+pub fn appendix(model_identifier: &str) -> String {
+    match model_identifier {
+        "IfsmoController" => format!("<div id=\"paper\">\n{}</div>\n", markdown(PAPER_MD, 1)),
+        _ => String::new(),
+    }
+}
+
+/// Inline Markdown: `code` and **bold**, everything else escaped.
+fn inline(s: &str) -> String {
+    let mut out = String::new();
+    for (i, part) in s.split('`').enumerate() {
+        if i % 2 == 1 {
+            out.push_str(&format!("<code>{}</code>", esc(part)));
+        } else {
+            let pieces: Vec<&str> = part.split("**").collect();
+            let paired = pieces.len() % 2 == 1;
+            for (j, p) in pieces.iter().enumerate() {
+                if j > 0 {
+                    out.push_str(match (paired, j % 2) {
+                        (false, _) => "**",
+                        (true, 1) => "<b>",
+                        _ => "</b>",
+                    });
+                }
+                out.push_str(&esc(p));
+            }
+        }
+    }
+    out
+}
+
+/// One block of the Markdown subset `markdown` understands.
+enum Block {
+    None,
+    Para(String),
+    List(Vec<String>),
+    Table(Vec<Vec<String>>),
+    Code(Vec<String>),
+}
+
+fn flush(b: &mut Block, out: &mut String) {
+    match std::mem::replace(b, Block::None) {
+        Block::None => {}
+        Block::Para(t) => out.push_str(&format!("<p>{}</p>\n", inline(&t))),
+        Block::List(items) => {
+            out.push_str("<ul>\n");
+            for i in items {
+                out.push_str(&format!("<li>{}</li>\n", inline(&i)));
+            }
+            out.push_str("</ul>\n");
+        }
+        Block::Table(rows) => {
+            out.push_str("<table>\n");
+            for (k, r) in rows.iter().enumerate() {
+                let tag = if k == 0 { "th" } else { "td" };
+                out.push_str("<tr>");
+                for c in r {
+                    out.push_str(&format!("<{tag}>{}</{tag}>", inline(c)));
+                }
+                out.push_str("</tr>\n");
+            }
+            out.push_str("</table>\n");
+        }
+        Block::Code(lines) => out.push_str(&format!("<pre>{}</pre>\n", esc(&lines.join("\n")))),
+    }
+}
+
+/// The cells of a table row `| a | b \| c |` (`\|` is a literal bar).
+fn cells(line: &str) -> Vec<String> {
+    let inner = line.trim().trim_start_matches('|').trim_end_matches('|');
+    let mut cells = vec![String::new()];
+    let mut chars = inner.chars().peekable();
+    while let Some(c) = chars.next() {
+        match c {
+            '\\' if chars.peek() == Some(&'|') => {
+                chars.next();
+                cells.last_mut().expect("one cell").push('|');
+            }
+            '|' => cells.push(String::new()),
+            _ => cells.last_mut().expect("one cell").push(c),
+        }
+    }
+    cells.into_iter().map(|c| c.trim().to_string()).collect()
+}
+
+/// HTML of the Markdown subset the project's docs/paper.md is written in: headings (shifted down
+/// by `shift` levels; a heading "§n …" gets the anchor `paper-n`), paragraphs, `- ` lists with
+/// indented continuation lines, tables, code blocks indented by four spaces, `code` and **bold**.
+pub fn markdown(md: &str, shift: usize) -> String {
+    let mut out = String::new();
+    let mut b = Block::None;
+    for line in md.lines() {
+        let t = line.trim_end();
+        if t.is_empty() {
+            flush(&mut b, &mut out);
+            continue;
+        }
+        if let Block::Code(lines) = &mut b {
+            if let Some(code) = t.strip_prefix("    ") {
+                lines.push(code.to_string());
+                continue;
+            }
+        }
+        if let Block::List(items) = &mut b {
+            if let Some(more) = t.strip_prefix("  ") {
+                let last = items.last_mut().expect("a list has an item");
+                last.push(' ');
+                last.push_str(more.trim_start());
+                continue;
+            }
+        }
+        if let Block::Para(p) = &mut b {
+            if !t.starts_with('#') && !t.starts_with('|') && !t.starts_with("- ") {
+                p.push(' ');
+                p.push_str(t.trim_start());
+                continue;
+            }
+        }
+        if t.starts_with('#') {
+            flush(&mut b, &mut out);
+            let level = t.chars().take_while(|&c| c == '#').count();
+            let text = t[level..].trim();
+            let n = (level + shift).min(6);
+            let id = text
+                .strip_prefix('§')
+                .and_then(|r| r.split(' ').next())
+                .map_or(String::new(), |k| format!(" id=\"paper-{k}\""));
+            out.push_str(&format!("<h{n}{id}>{}</h{n}>\n", inline(text)));
+        } else if t.starts_with('|') {
+            let row = cells(t);
+            let separator = row
+                .iter()
+                .all(|c| !c.is_empty() && c.chars().all(|x| matches!(x, '-' | ':')));
+            if !matches!(b, Block::Table(_)) {
+                flush(&mut b, &mut out);
+                b = Block::Table(Vec::new());
+            }
+            if let (Block::Table(rows), false) = (&mut b, separator) {
+                rows.push(row);
+            }
+        } else if let Some(item) = t.strip_prefix("- ") {
+            if !matches!(b, Block::List(_)) {
+                flush(&mut b, &mut out);
+                b = Block::List(Vec::new());
+            }
+            if let Block::List(items) = &mut b {
+                items.push(item.to_string());
+            }
+        } else if let (Some(code), Block::None) = (t.strip_prefix("    "), &b) {
+            b = Block::Code(vec![code.to_string()]);
+        } else {
+            flush(&mut b, &mut out);
+            b = Block::Para(t.trim_start().to_string());
+        }
+    }
+    flush(&mut b, &mut out);
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn markdown_subset_renders_every_block() {
+        let md = "# T\n\n## §7 PLL\n\nA `x<y` and **b**\nmore.\n\n- one\n  two\n- three\n\n\
+                  | a | b \\| c |\n|---|---|\n| 1 | 2 |\n\n    code & <x>\n    more\n";
+        let h = markdown(md, 1);
+        assert!(h.contains("<h2>T</h2>"), "{h}");
+        assert!(h.contains("<h3 id=\"paper-7\">§7 PLL</h3>"), "{h}");
+        assert!(
+            h.contains("<p>A <code>x&lt;y</code> and <b>b</b> more.</p>"),
+            "{h}"
+        );
+        assert!(
+            h.contains("<ul>\n<li>one two</li>\n<li>three</li>\n</ul>"),
+            "{h}"
+        );
+        assert!(
+            h.contains("<tr><th>a</th><th>b | c</th></tr>\n<tr><td>1</td><td>2</td></tr>"),
+            "{h}"
+        );
+        assert!(h.contains("<pre>code &amp; &lt;x&gt;\nmore</pre>"), "{h}");
+    }
+
+    #[test]
+    fn the_controller_page_carries_the_paper_account() {
+        let h = index_html::<super::super::controller::Controller>();
+        for k in 1..=17 {
+            assert!(
+                h.contains(&format!("id=\"paper-{k}\"")),
+                "section §{k} missing"
+            );
+        }
+        for tag in ["table", "ul", "pre", "p", "b", "code"] {
+            let open =
+                h.matches(&format!("<{tag}>")).count() + h.matches(&format!("<{tag} ")).count();
+            let close = h.matches(&format!("</{tag}>")).count();
+            assert_eq!(open, close, "<{tag}> not balanced");
+        }
+        assert!(
+            !h.contains("**") && !h.contains("```"),
+            "unrendered Markdown"
+        );
+    }
 }

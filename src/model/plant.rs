@@ -1,4 +1,4 @@
-//! SpmsmPlant: the reference plant (SPEC §4) as a model with one table of variables.
+//! SpmsmPlant: the reference plant (docs/design.md §4) as a model with one table of variables.
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};

@@ -1,4 +1,4 @@
-//! Parameter profiles (SPEC §6) for the controller FMU, written as flat JSON objects (variable
+//! Parameter profiles (docs/design.md §6) for the controller FMU, as flat JSON objects (variable
 //! name → value, enumerations by item name) and as SSP 1.0 parameter sets (.ssv). The values
 //! come from the core (`DriveParams::default()`, `DriveParams::digital_10k()`, …), so the files
 //! in `packaging/profiles/` are generated, and a test fails when they are stale.
@@ -43,7 +43,7 @@ pub fn digital_10k_plant() -> PlantParams {
     }
 }
 
-/// The profiles of SPEC §6.
+/// The profiles of docs/design.md §6.
 pub fn all() -> Vec<Profile> {
     let with = |params: DriveParams, inputs: DriveInputs| Controller {
         params,

@@ -365,7 +365,7 @@ mod tests {
             "control.Ts",
             "startup.mode",
         ] {
-            assert!(names.contains(&n), "SPEC §3 variable {n} missing");
+            assert!(names.contains(&n), "interface variable {n} missing");
         }
         let plant: Vec<&str> = crate::model::plant::VARS.iter().map(|v| v.name).collect();
         for n in [
@@ -388,7 +388,7 @@ mod tests {
             "theta0",
             "omega0",
         ] {
-            assert!(plant.contains(&n), "SPEC §4 variable {n} missing");
+            assert!(plant.contains(&n), "interface variable {n} missing");
         }
     }
 

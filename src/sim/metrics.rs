@@ -1,4 +1,4 @@
-//! Metrics of SPEC §7, computed from a [`Trace`].
+//! Metrics of docs/design.md §7, computed from a [`Trace`].
 //!
 //! The timeline is split into segments at every event. For each segment:
 //! * steady window: the last 20 ms of the segment;

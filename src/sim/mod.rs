@@ -1,4 +1,5 @@
-//! In-process closed loop of drive + reference plant, the scenarios of SPEC §7 and their metrics.
+//! In-process closed loop of drive + reference plant, the scenarios of docs/design.md §7 and their
+//! metrics.
 //!
 //! The loop emulates a co-simulation master stepping both units from t_k to t_k+1 with the
 //! outputs of t_k (Jacobi): the drive reads i(t_k) and returns the command for the next interval,

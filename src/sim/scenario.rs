@@ -1,4 +1,4 @@
-//! Scenarios of SPEC §7 as data: a timeline of speed-reference and load steps.
+//! Scenarios of docs/design.md §7 as data: a timeline of speed-reference and load steps.
 
 use crate::core::params::{DriveParams, ObserverKind};
 use crate::core::plant::PlantParams;
@@ -82,7 +82,7 @@ impl Scenario {
         }
     }
 
-    /// A scenario of SPEC §7 with the `paper` profile and the given observer.
+    /// A scenario of docs/design.md §7 with the `paper` profile and the given observer.
     /// `scale` shortens the simulated time (1.0 = full length) for quick runs.
     pub fn named(name: &str, kind: ObserverKind) -> Option<Self> {
         use Event::*;

@@ -4,7 +4,7 @@ libcosim's fixed-step algorithm steps every slave from t_k with the values trans
 the previous step (connections are delayed one step): the Jacobi scheme of cosim.closed_loop.
 So the two masters should agree to rounding; the only difference is time: libcosim counts in
 integer nanoseconds and passes t = k*1000 ns, h = 1000 ns converted to double, where FMPy's
-loop passes k*T_s and T_s. The controller counts samples by integer (SPEC §5), so only the
+loop passes k*T_s and T_s. The controller counts samples by integer (docs/design.md §5), so only the
 plant's step length can differ, in the last bit.
 
 Measured (0.02 s, 0 -> 1000 r/min, true plant speed):

@@ -1,4 +1,4 @@
-"""Each parameter profile of packaging/profiles (SPEC §6) loads into the FMUs as FMPy start
+"""Each parameter profile of packaging/profiles (docs/design.md §6) loads into the FMUs as FMPy start
 values and runs the drive in closed loop to its speed, locked, with an accurate angle."""
 import json
 import os

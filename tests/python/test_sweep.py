@@ -49,7 +49,7 @@ def test_four_points_resume_and_maps(tmp_path):
     for name in ("map_angle_err_max_rad_1000rpm.png", "map_locked_1000rpm.png",
                  "map_fluctuation_rpm_1000rpm.png", "summary.md"):
         assert (out / name).stat().st_size > 0, name
-    # ±30 % R_s and L_s at 1000 r/min: the IFSMO stays locked on the true plant (SPEC S6 range)
+    # ±30 % R_s and L_s at 1000 r/min: the IFSMO stays locked on the true plant (the S6 range of docs/design.md §7)
     assert all(g["locked"] == "True" and g["converged"] == "True" for g in got), got
     r = sweep(spec, out)  # nothing left to do
     assert "0 to run" in r.stdout and len(rows(out)) == 4

@@ -1,4 +1,4 @@
-"""Timing semantics of SPEC §5 and the initialization-mode values, through raw ctypes."""
+"""Timing semantics of docs/design.md §5 and the initialization-mode values, through raw ctypes."""
 import ctypes
 import math
 

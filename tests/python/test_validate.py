@@ -103,7 +103,7 @@ def test_model_structure_lists_every_output_without_feedthrough(fmu_path, mid):
 
 
 def test_contract_names(md):
-    """The names of SPEC §3 and §4 (tests outside the project drive them)."""
+    """The names of docs/design.md §3 and §4 (tests outside the project drive them)."""
     c = {v.name: v for v in md["IfsmoController"].modelVariables}
     for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref", "enable"):
         assert c[n].causality == "input", n
