@@ -263,7 +263,7 @@ mod tests {
     use super::*;
     use core::f64::consts::TAU;
 
-    /// Paper-notes 1: the phase detector must have the sign of θ − θ̂ for both speed signs once
+    /// docs/paper.md §2: the phase detector must have the sign of θ − θ̂ for both speed signs once
     /// normalised by the signed speed, otherwise the PLL has positive feedback.
     #[test]
     fn phase_detector_sign_for_both_speed_signs() {

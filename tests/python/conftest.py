@@ -1,6 +1,6 @@
 """Shared fixtures. Builds nothing: run ./packaging/build-fmu first.
 
-Run:  /tmp/research/venv/bin/python -m pytest -q tests/python
+Run:  .venv/bin/python -m pytest -q tests/python   (the venv of ./packaging/python-env)
 """
 import os
 import platform
