@@ -34,7 +34,8 @@ voltage limit u_dc/&radic;3 and centred SVPWM duty cycles.</p>
 before the call, runs observer, PLL and controllers over one T_s and updates the outputs. Outputs after
 the step describe t+h: the estimates for t+h and the voltage command for the interval that starts at
 t+h, i.e. a one-sample computation delay as in a real drive. With h = T_s the FMU behaves as the
-digital controller; with h &gt; T_s the inputs are held over several samples (allowed, worse). The
+digital controller; with h &gt; T_s the inputs are held over several samples (allowed, worse); when h
+is not a multiple of T_s the outputs describe the first sample instant at or after t+h. The
 communication point must equal the FMU's time (tolerance 10<sup>&minus;4</sup> T_s), h &gt; 0, and no
 step may pass a defined stop time. No output depends directly on an input (no feed-through).</p>
 <h2>Use with a plant</h2>
