@@ -341,25 +341,25 @@ impl Drive {
 
     /// Apply the identified values at their level (after a stage finished, or a restored
     /// state). A derived value out of range ends identification with its message.
-    fn apply_identified(&mut self) {
+    fn apply_identified(&mut self) -> Option<IdEvent> {
         let st = &mut self.state;
         let r = st.ident.result;
-        let level = r.level;
+        self.applied = r.level;
         match configure(&identified(&self.active, &r)) {
             Ok((active, _)) => {
                 self.coeffs = Coeffs::new(&active);
                 self.active = active;
+                None
             }
             Err(e) => {
                 st.ident.stage = IdStage::Failed;
-                st.out.id_event = Some(IdEvent::Failed(super::ident::IdFail::Implausible {
+                Some(IdEvent::Failed(super::ident::IdFail::Implausible {
                     name: e.name,
                     value: e.value,
                     limit: f64::NAN,
-                }));
+                }))
             }
         }
-        self.applied = level;
     }
 
     pub fn state(&self) -> &DriveState {
@@ -402,11 +402,12 @@ impl Drive {
     /// Process one sample with inputs checked beforehand (no per-sample validation).
     pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
         let inp = inp.get();
+        let mut applied_event = None;
         if self.state.ident.result.level != self.applied
             && self.active.startup.mode == StartupMode::Identify
         {
-            self.apply_identified();
-            self.after_identified_applied();
+            applied_event = self.apply_identified();
+            applied_event = applied_event.or(self.after_identified_applied());
         }
         let st = &mut self.state;
         let c = &self.coeffs;
@@ -441,6 +442,8 @@ impl Drive {
                 st.k += 1;
                 st.out = DriveOutputs {
                     startup_phase: StartupPhase::Fault,
+                    event: applied_event.map(|_| identification_fault(st)),
+                    id_event: applied_event,
                     ..DriveOutputs::default()
                 };
                 return &st.out;
@@ -762,7 +765,7 @@ impl Drive {
                 Some(IdEvent::Failed(_)) => Some(identification_fault(st)),
                 _ => event,
             },
-            id_event,
+            id_event: id_event.or(applied_event),
         };
         st.u_applied = u_obs;
         &st.out
@@ -803,10 +806,10 @@ impl Drive {
     /// After identified values were applied: at level 1 the start-up sequencer takes the
     /// identification's I/f spin over; at level 2 (done) the speed loop continues from the
     /// present speed without a bump.
-    fn after_identified_applied(&mut self) {
+    fn after_identified_applied(&mut self) -> Option<IdEvent> {
         let st = &mut self.state;
         if st.ident.stage == IdStage::Failed {
-            return;
+            return None;
         }
         if self.applied == 1 && st.ident.stage == IdStage::Handover {
             let id = &st.ident;
@@ -815,10 +818,11 @@ impl Drive {
                 .resume_open_loop(&mut st.startup, id.dir, id.theta_f, id.omega_f);
         } else if self.applied == 2 {
             st.speed_cmd = st.pll.omega / self.coeffs.p;
-            st.out.id_event = Some(IdEvent::Done {
+            return Some(IdEvent::Done {
                 time: st.ident.n_total as f64 * self.active.control.t_s,
             });
         }
+        None
     }
 
     /// The identified values (0 until known), for the `id.*` outputs.

@@ -3,6 +3,7 @@
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
+use crate::core::ident::IdEvent;
 use crate::core::{
     Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, LossOfLockAction,
     ObserverKind, PllShaping, SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
@@ -830,11 +831,20 @@ impl Model for Controller {
         for k in done..target {
             let before = self.drive.outputs().startup_phase;
             let out = self.drive.step_checked(&inputs);
-            let (event, phase) = (out.event, out.startup_phase);
-            if event.is_none() && phase == before {
+            let (event, phase, id_event) = (out.event, out.startup_phase, out.id_event);
+            if event.is_none() && phase == before && id_event.is_none() {
                 continue;
             }
             let t_k = self.t_start + (k + 1) as f64 * t_s;
+            if let Some(ev) = id_event {
+                // one line per identification stage (value, uncertainty, time), and the reason
+                // when it fails (followed by the fault event below)
+                self.events.push(ModelEvent {
+                    warning: matches!(ev, IdEvent::Failed(_) | IdEvent::Saliency { .. }),
+                    category: "logController",
+                    text: format!("sample time {t_k:.6} s: {ev}"),
+                });
+            }
             if let Some(ev) = event {
                 let text = format!("sample time {t_k:.6} s: {ev}");
                 self.events.push(ModelEvent {
@@ -845,7 +855,7 @@ impl Model for Controller {
                 if ev.action == FaultAction::Stop {
                     return Err(StepError::Terminate(text));
                 }
-            } else if self.events.len() < 64 {
+            } else if phase != before && self.events.len() < 64 {
                 let name = |p: StartupPhase| {
                     STARTUP_PHASE
                         .items

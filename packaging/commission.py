@@ -1,0 +1,184 @@
+"""Self-commissioning of a motor FMU: co-simulate IfsmoController.fmu (startup.mode = identify)
+with the user's plant FMU, then write the identified nameplate and the frozen auto-tuned gains
+as a profile, a short report and a plot (docs/commissioning.md).
+
+    packaging/commission PLANT.fmu [--param NAME=VALUE]... [--controller NAME=VALUE]...
+        [--u-dc V] [--speed RPM] [--ts S] [--max-time S] [--out DIR] [--map CTRL=PLANT]...
+
+--param sets a plant parameter, --controller a controller parameter (at least motor.pole_pairs,
+motor.i_rated, motor.n_rated: the nameplate identification needs). The plant FMU must take the
+phase voltages and give the phase currents; by default under SpmsmPlant's names (inputs u_a,
+u_b, u_c; outputs i_a, i_b, i_c); --map u_a=Va renames one. If the plant has an output omega_m
+(rad/s) it is plotted beside the estimate.
+"""
+
+import argparse
+import json
+import math
+import os
+import re
+import sys
+
+ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
+sys.path.insert(0, os.path.join(ROOT, "tests", "python"))
+import cosim  # noqa: E402
+
+RPM = 60.0 / (2.0 * math.pi)
+
+
+def parse_assignments(items):
+    out = {}
+    for a in items or []:
+        name, _, value = a.partition("=")
+        if not _:
+            raise SystemExit(f"expected NAME=VALUE, got {a!r}")
+        try:
+            out[name] = float(value)
+        except ValueError:
+            out[name] = value
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("plant")
+    ap.add_argument("--param", action="append", help="plant parameter NAME=VALUE")
+    ap.add_argument("--controller", action="append", help="controller parameter NAME=VALUE")
+    ap.add_argument("--map", action="append", help="controller-side name = plant-side name")
+    ap.add_argument("--u-dc", type=float, default=300.0, help="DC link (V)")
+    ap.add_argument("--speed", type=float, default=None,
+                    help="speed reference after identification (r/min; default half of n_rated)")
+    ap.add_argument("--ts", type=float, default=100e-6, help="control.Ts (s)")
+    ap.add_argument("--max-time", type=float, default=4.0, help="simulated time limit (s)")
+    ap.add_argument("--out", default=os.path.join(ROOT, "target", "commission"))
+    ap.add_argument("--controller-fmu",
+                    default=os.path.join(ROOT, "target", "fmu", "IfsmoController.fmu"))
+    a = ap.parse_args(argv)
+
+    ctrl_params = {"startup.mode": "identify", "control.Ts": a.ts}
+    ctrl_params.update(parse_assignments(a.controller))
+    for need in ("motor.pole_pairs", "motor.i_rated", "motor.n_rated"):
+        if need not in ctrl_params:
+            raise SystemExit(f"--controller {need}=VALUE is required (the nameplate identification needs)")
+    plant_params = parse_assignments(a.param)
+    names = {n: n for n in ("u_a", "u_b", "u_c", "i_a", "i_b", "i_c")}
+    names.update({k: str(v) for k, v in parse_assignments(a.map).items()})
+    n_rated = float(ctrl_params["motor.n_rated"])
+    speed = a.speed / RPM if a.speed is not None else 0.5 * n_rated
+
+    ctrl = cosim.Unit(a.controller_fmu, "controller", ctrl_params, logging_on=True)
+    plant = cosim.Unit(a.plant, "plant", plant_params)
+    try:
+        c_in = [ctrl.vr(n) for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")]
+        c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est")]
+        c_stage = ctrl.vr("id_stage")
+        p_in = [plant.vr(names[n]) for n in ("u_a", "u_b", "u_c")]
+        p_out = [plant.vr(names[n]) for n in ("i_a", "i_b", "i_c")]
+        p_w = plant.vr("omega_m") if "omega_m" in plant.vars else None
+        stage_names = {int(i.value): i.name for i in ctrl.vars["id_stage"].declaredType.items}
+        t_s = a.ts
+        n = int(round(a.max_time / t_s))
+        u = [0.0, 0.0, 0.0]
+        rows, stages = [], []
+        done_at = None
+        for k in range(n):
+            t = k * t_s
+            y = plant.slave.getReal(p_out)
+            ctrl.slave.setReal(c_in, [y[0], y[1], y[2], a.u_dc, speed])
+            ctrl.slave.doStep(t, t_s)
+            plant.slave.setReal(p_in, u)
+            plant.slave.doStep(t, t_s)
+            o = ctrl.slave.getReal(c_out)
+            u = o[0:3]
+            stage = stage_names.get(ctrl.slave.getInteger([c_stage])[0], "?")
+            if not stages or stages[-1][1] != stage:
+                stages.append(((k + 1) * t_s, stage))
+            if k % max(1, int(round(2e-4 / t_s))) == 0:
+                w = plant.slave.getReal([p_w])[0] if p_w is not None else float("nan")
+                rows.append(((k + 1) * t_s, y[0], y[1], y[2], o[3] * RPM, w * RPM, stage))
+            if stage == "failed":
+                break
+            if stage == "done" and done_at is None:
+                done_at = (k + 1) * t_s
+            if done_at is not None and (k + 1) * t_s > done_at + 0.3:
+                break
+        ident = {n: ctrl.slave.getReal([ctrl.vr(n)])[0]
+                 for n in ("id.R_s", "id.L_s", "id.L_d", "id.L_q", "id.psi_f", "id.J")}
+        tuned = {}
+        for v in ctrl.md.modelVariables:
+            if v.name.startswith("tuned."):
+                val = ctrl.slave.getReal([v.valueReference])[0]
+                target = ctrl.vars.get(v.name[len("tuned."):])
+                if target is not None and target.type == "Boolean":
+                    val = bool(val)
+                tuned[v.name[len("tuned."):]] = val
+        messages = [m[2] for m in ctrl.messages]
+    finally:
+        ctrl.close()
+        plant.close()
+
+    os.makedirs(a.out, exist_ok=True)
+    ok = done_at is not None
+    profile = None
+    if ok:
+        profile = {"tuning.mode": "manual", "startup.mode": "if_ramp", "control.Ts": t_s,
+                   "motor.R_s": ident["id.R_s"], "motor.L_s": ident["id.L_s"],
+                   "motor.psi_f": ident["id.psi_f"], "motor.J": ident["id.J"]}
+        for k in ("motor.pole_pairs", "motor.i_rated", "motor.n_rated"):
+            profile[k] = ctrl_params[k]
+        profile.update(tuned)
+        with open(os.path.join(a.out, "profile.json"), "w") as f:
+            json.dump(profile, f, indent=2)
+    measured = []
+    pat = re.compile(r"identification: (\S+(?: \(\S+\))?) = (\S+) \(uncertainty (\S+) %, stage took (\S+) s\)")
+    for m in messages:
+        g = pat.search(m)
+        if g:
+            measured.append(g.groups())
+    lines = ["# Commissioning report", "",
+             f"Plant `{os.path.basename(a.plant)}`, controller T_s = {t_s:g} s, u_dc = {a.u_dc:g} V, "
+             f"nameplate {', '.join(f'{k} = {ctrl_params[k]:g}' for k in ('motor.pole_pairs', 'motor.i_rated', 'motor.n_rated'))}.",
+             "", ("Identification **done** after %.3f s; the profile is `profile.json` "
+                  "(identified nameplate and the frozen auto-tuned gains, tuning.mode = manual)." % done_at)
+             if ok else "Identification **did not finish**: see the messages below.",
+             "", "| value | identified | uncertainty | stage ended at |", "|---|---|---|---|"]
+    for name, value, unc, t in measured:
+        lines.append(f"| {name} | {float(value):.6g} | {unc} % | {t} s |")
+    lines += ["", "| stage | from (s) |", "|---|---|"]
+    for t, s in stages:
+        lines.append(f"| {s} | {t:.4f} |")
+    lines += ["", "Messages of the controller:", ""] + [f"- {m}" for m in messages]
+    lines += ["", "![currents and speed](commission.png)"]
+    with open(os.path.join(a.out, "commission.md"), "w") as f:
+        f.write("\n".join(lines) + "\n")
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        tt = [r[0] for r in rows]
+        fig, ax = plt.subplots(2, 1, figsize=(9, 6), sharex=True)
+        for j, ph in enumerate("abc"):
+            ax[0].plot(tt, [r[1 + j] for r in rows], lw=0.6, label=f"i_{ph}")
+        ax[0].set_ylabel("phase current (A)")
+        ax[0].legend(loc="upper right")
+        ax[1].plot(tt, [r[4] for r in rows], lw=0.8, label="speed_est")
+        if p_w is not None:
+            ax[1].plot(tt, [r[5] for r in rows], lw=0.8, ls="--", label="plant omega_m")
+        ax[1].set_ylabel("speed (r/min)")
+        ax[1].set_xlabel("time (s)")
+        ax[1].legend(loc="upper left")
+        for t, s in stages:
+            for x in ax:
+                x.axvline(t, color="0.8", lw=0.5)
+            ax[0].text(t, ax[0].get_ylim()[1], s, rotation=90, fontsize=6, va="top")
+        fig.tight_layout()
+        fig.savefig(os.path.join(a.out, "commission.png"), dpi=110)
+    except ImportError:
+        pass
+    print(f"{'done' if ok else 'FAILED'}: " + ", ".join(f"{k} = {v:.5g}" for k, v in ident.items()))
+    print(f"report: {os.path.join(a.out, 'commission.md')}")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
