@@ -42,9 +42,17 @@ fn main() {
         let w_ref = 0.5 * truth.n_rated;
         println!("== {} (T_s {t_s:e})", m.name);
         let mut done_at = None;
+        let noise: f64 = std::env::var("NOISE")
+            .ok()
+            .map_or(0.0, |v| v.parse().unwrap());
+        let mut rng = ifsmo_fmu::core::Rng::seeded(1);
         for k in 0..n {
+            let mut i_abc = plant.i_abc();
+            for x in &mut i_abc {
+                *x += noise * rng.normal_pair().0;
+            }
             let inp = DriveInputs {
-                i_abc: plant.i_abc(),
+                i_abc,
                 u_dc: m.u_dc,
                 speed_ref: w_ref,
                 enable: true,

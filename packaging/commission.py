@@ -8,7 +8,8 @@ as a profile, a short report and a plot (docs/commissioning.md).
 --param sets a plant parameter, --controller a controller parameter (at least motor.pole_pairs,
 motor.i_rated, motor.n_rated: the nameplate identification needs). The plant FMU must take the
 phase voltages and give the phase currents; by default under SpmsmPlant's names (inputs u_a,
-u_b, u_c; outputs i_a, i_b, i_c); --map u_a=Va renames one. If the plant has an output omega_m
+u_b, u_c; outputs i_a, i_b, i_c); --map u_a=Va renames one. A plant with inputs duty_a..duty_c
+(a switched inverter) gets the controller's duty cycles as well. If the plant has an output omega_m
 (rad/s) it is plotted beside the estimate.
 """
 
@@ -70,26 +71,35 @@ def main(argv=None):
     plant = cosim.Unit(a.plant, "plant", plant_params)
     try:
         c_in = [ctrl.vr(n) for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")]
-        c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est")]
+        c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est", "duty_a", "duty_b",
+                                      "duty_c")]
         c_stage = ctrl.vr("id_stage")
         p_in = [plant.vr(names[n]) for n in ("u_a", "u_b", "u_c")]
+        # a plant with a switched inverter takes the duty cycles (SpmsmPlant: inverter.model)
+        duty = [d for d in ("duty_a", "duty_b", "duty_c") if d in plant.vars]
+        if len(duty) == 3:
+            p_in += [plant.vr(d) for d in duty]
         p_out = [plant.vr(names[n]) for n in ("i_a", "i_b", "i_c")]
         p_w = plant.vr("omega_m") if "omega_m" in plant.vars else None
         stage_names = {int(i.value): i.name for i in ctrl.vars["id_stage"].declaredType.items}
         t_s = a.ts
         n = int(round(a.max_time / t_s))
-        u = [0.0, 0.0, 0.0]
+        u = [0.0, 0.0, 0.0] + ([0.5, 0.5, 0.5] if len(duty) == 3 else [])
         rows, stages = [], []
         done_at = None
         for k in range(n):
             t = k * t_s
             y = plant.slave.getReal(p_out)
             ctrl.slave.setReal(c_in, [y[0], y[1], y[2], a.u_dc, speed])
-            ctrl.slave.doStep(t, t_s)
+            try:
+                ctrl.slave.doStep(t, t_s)
+            except Exception:  # a failed identification stops the controller (fmi2Discard)
+                stages.append(((k + 1) * t_s, "failed"))
+                break
             plant.slave.setReal(p_in, u)
             plant.slave.doStep(t, t_s)
             o = ctrl.slave.getReal(c_out)
-            u = o[0:3]
+            u = o[0:3] + (o[4:7] if len(duty) == 3 else [])
             stage = stage_names.get(ctrl.slave.getInteger([c_stage])[0], "?")
             if not stages or stages[-1][1] != stage:
                 stages.append(((k + 1) * t_s, stage))

@@ -664,7 +664,10 @@ impl IdentCoeffs {
                             let r0 = 0.5 * (st.acc[0] + st.acc[1]);
                             st.enter(IdStage::Level1);
                             st.acc = [0.0; 3];
-                            if r0 > 0.0 {
+                            // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
+                            // inverter's blanking at zero current spoilt it: the PI step instead
+                            let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+                            if r0 > 0.0 && r0 < l_app / self.t_s {
                                 // the pulses' resistance starts the voltage mode directly
                                 st.result.r_s = r0;
                                 st.sub = 1;
@@ -708,7 +711,9 @@ impl IdentCoeffs {
                 };
                 // the first level rises over 20 windows: a rotor far from the test axis falls
                 // into it with the little energy of a small current (damped), not the full one
-                let rise = if st.stage == IdStage::Level1 {
+                let rise = if st.stage == IdStage::Level1 && st.sub == 0 {
+                    1.0
+                } else if st.stage == IdStage::Level1 {
                     (n as f64 / (20 * self.n_win) as f64).min(1.0)
                 } else {
                     1.0
