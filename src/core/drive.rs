@@ -334,6 +334,8 @@ impl Drive {
             active = configure(&identified(&active, &r))?.0;
         }
         self.coeffs = Coeffs::new(&active);
+        // the identification tests J unless the user gave it
+        self.coeffs.ident.j_given = params.motor.j;
         self.active = active;
         self.applied = r.level;
         Ok(())
@@ -347,7 +349,10 @@ impl Drive {
         self.applied = r.level;
         match configure(&identified(&self.active, &r)) {
             Ok((active, _)) => {
+                let j_given = self.coeffs.ident.j_given;
                 self.coeffs = Coeffs::new(&active);
+                // the identification tests J unless the user gave it (not the design's J)
+                self.coeffs.ident.j_given = j_given;
                 self.active = active;
                 None
             }
@@ -843,6 +848,12 @@ fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
     }
     if r.level >= 2 && r.j > 0.0 {
         q.motor.j = r.j;
+    } else if r.level == 1 && p.motor.j <= 0.0 {
+        // the closed-loop tests run before J is known: the speed loop is designed for a rotor
+        // lighter than auto tuning's lightest (half its rated acceleration time), so that it is
+        // damped for the lightest rotors the test meets and stable for every heavier one
+        q.motor.j =
+            super::ident::TAU_LIGHT * q.motor.torque_constant() * q.motor.i_rated / q.motor.n_rated;
     }
     q
 }

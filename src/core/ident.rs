@@ -26,6 +26,9 @@ use core::f64::consts::{FRAC_PI_2, PI};
 
 /// Largest half-period of the square-wave injection (samples).
 pub const N_HALF_MAX: usize = 16;
+/// Rated acceleration time (0 → n_rated at i_rated, s) of the rotor the speed loop is designed for
+/// during the closed-loop tests, while J is unknown: half auto tuning's lightest rotor.
+pub const TAU_LIGHT: f64 = 0.5 * super::tuning::TAU_M_LIGHT;
 /// Rated acceleration time assumed for the heaviest rotor (s): sets the I/f ramp while J is unknown.
 const TAU_HEAVY: f64 = 0.3;
 
