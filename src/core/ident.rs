@@ -785,8 +785,12 @@ impl IdentCoeffs {
                         let [u_w, i_w, i_b] = st.acc;
                         st.acc = [0.0; 3];
                         let off = (i_w / (self.n_win as f64 * i_ref.alpha) - 1.0).abs() > 0.1;
-                        if off && u_w / i_w > 0.0 {
-                            st.result.r_s = u_w / i_w;
+                        // (only at the full level: at a small current the inverter's blanking
+                        // voltage dominates ū; and within the pulses' physical bound)
+                        let r_w = u_w / i_w;
+                        let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+                        if off && rise >= 1.0 && r_w > 0.0 && r_w < l_app / self.t_s {
+                            st.result.r_s = r_w;
                         }
                         if off || i_b.abs() > 0.02 * i_w.abs() {
                             st.settle = Settle::default();
