@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{1707b407-ad86-5566-0dc4-7518dd76b0f3}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{709d7f4b-465d-7244-e380-fd79ff8d9d39}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -235,7 +235,7 @@
       <Real unit="A"/>
     </ScalarVariable>
     <!-- index 24 -->
-    <ScalarVariable name="observer_locked" valueReference="37" description="true while the estimate is trusted: speed above startup.lock_omega_min, EMF magnitude consistent with psi_f*speed, PLL error small, for 1 ms" causality="output" variability="discrete" initial="calculated">
+    <ScalarVariable name="observer_locked" valueReference="37" description="true while the estimate is trusted: speed above startup.lock_omega_min, the EMF on the estimated q axis with the sign of the speed and a magnitude consistent with psi_f*speed, PLL error small, all for startup.lock_time" causality="output" variability="discrete" initial="calculated">
       <Boolean/>
     </ScalarVariable>
     <!-- index 25 -->

@@ -149,12 +149,14 @@ fn no_allocation_per_step_and_small_instances() {
         at_start <= 16,
         "{at_start} allocations for one logged event"
     );
-    // 4.5 KiB: since auto tuning the controller keeps the configuration as set and the one in
-    // use (2 × 424 B), and 32 more variables (the tuned.* outputs) in its dispatch tables; it was
-    // 3778 B before (docs/performance.md)
+    // 5.25 KiB: since auto tuning the controller keeps the configuration as set and the one in
+    // use (2 × 424 B), and 32 more variables (the tuned.* outputs) in its dispatch tables (it was
+    // 3778 B before, docs/performance.md); self-commissioning adds its state to the drive's
+    // (about 0.55 KiB: the injection's 16 current bins, the measurement windows, the values
+    // identified and the ones in use) and 8 outputs: 5146 B
     assert!(
-        c_bytes <= 4608,
-        "controller instance holds {c_bytes} B of heap (budget 4.5 KiB)"
+        c_bytes <= 5376,
+        "controller instance holds {c_bytes} B of heap (budget 5.25 KiB)"
     );
     assert!(
         p_bytes <= 4096,

@@ -248,3 +248,76 @@ fn too_small_an_emf_is_reported() {
     let msg = failure(&o);
     assert!(msg.contains("EMF too small to measure"), "{msg}");
 }
+
+/// An FMU state saved in every stage of identification and restored into a new drive continues
+/// bit-identically to the run that was not interrupted (the identified values in use included).
+#[test]
+fn state_saved_mid_identification_continues_identically() {
+    use ifsmo_fmu::model::state_io::{get_drive_state, put_drive_state, Reader};
+    let m = motor("bldc-24v");
+    let t_s = 100e-6;
+    let p = identify_params(&m, t_s);
+    let plant_p = PlantParams {
+        h_int: t_s / 10.0,
+        theta0: 1.0,
+        ..m.plant
+    };
+    let mut drive = Drive::new(p).unwrap();
+    let mut plant = Plant::new(plant_p).unwrap();
+    let mut u = AlphaBeta::ZERO;
+    let w_ref = 100.0;
+    let mut seen = Vec::new();
+    for _ in 0..(2.0 / t_s) as usize {
+        let stage = drive.state().ident.stage;
+        if !seen.contains(&stage) {
+            seen.push(stage);
+            // save, restore into a fresh drive and a cloned plant, run both 500 samples
+            let mut buf = Vec::new();
+            put_drive_state(&mut buf, drive.state());
+            let restored = get_drive_state(&mut Reader::new(&buf)).unwrap();
+            let mut d2 = Drive::new(p).unwrap();
+            d2.set_state(restored);
+            let (mut a, mut b) = (drive.clone(), d2);
+            let (mut pa, mut pb) = (plant.clone(), plant.clone());
+            let (mut ua, mut ub) = (u, u);
+            for _ in 0..500 {
+                let ia = DriveInputs {
+                    i_abc: pa.i_abc(),
+                    u_dc: m.u_dc,
+                    speed_ref: w_ref,
+                    enable: true,
+                };
+                let ib = DriveInputs {
+                    i_abc: pb.i_abc(),
+                    ..ia
+                };
+                let oa = *a.step(&ia).unwrap();
+                let ob = *b.step(&ib).unwrap();
+                assert_eq!(
+                    oa.u_ab, ob.u_ab,
+                    "stage {stage:?}: commands differ after restore"
+                );
+                assert_eq!(
+                    a.params(),
+                    b.params(),
+                    "stage {stage:?}: configuration in use"
+                );
+                pa.step_ab(ua, 0.0, t_s);
+                pb.step_ab(ub, 0.0, t_s);
+                ua = oa.u_ab;
+                ub = ob.u_ab;
+            }
+        }
+        let inp = DriveInputs {
+            i_abc: plant.i_abc(),
+            u_dc: m.u_dc,
+            speed_ref: w_ref,
+            enable: true,
+        };
+        let out = *drive.step(&inp).unwrap();
+        plant.step_ab(u, 0.0, t_s);
+        u = out.u_ab;
+    }
+    assert!(seen.contains(&IdStage::Done), "{seen:?}");
+    assert!(seen.len() >= 12, "stages seen: {seen:?}");
+}

@@ -279,8 +279,6 @@ pub struct Drive {
     active: DriveParams,
     coeffs: Coeffs,
     state: DriveState,
-    /// How far identified values are applied to `active` (`IdResult::level`).
-    applied: u32,
 }
 
 /// Validate `params` and derive the configuration in use, with the auto-tuning design figures
@@ -315,7 +313,6 @@ impl Drive {
             coeffs: Coeffs::new(&active),
             active,
             state: DriveState::default(),
-            applied: 0,
         };
         Ok((drive, design))
     }
@@ -329,7 +326,8 @@ impl Drive {
     /// Replace the configuration (validated first); the state is kept as it is.
     pub fn set_params(&mut self, params: DriveParams) -> Result<(), ParamError> {
         let (mut active, _) = configure(&params)?;
-        let r = self.state.ident.result;
+        // the identified values in use so far stay in use
+        let r = self.state.ident.in_use;
         if r.level > 0 && params.startup.mode == StartupMode::Identify {
             active = configure(&identified(&active, &r))?.0;
         }
@@ -337,7 +335,6 @@ impl Drive {
         // the identification tests J unless the user gave it
         self.coeffs.ident.j_given = params.motor.j;
         self.active = active;
-        self.applied = r.level;
         Ok(())
     }
 
@@ -346,7 +343,7 @@ impl Drive {
     fn apply_identified(&mut self) -> Option<IdEvent> {
         let st = &mut self.state;
         let r = st.ident.result;
-        self.applied = r.level;
+        st.ident.in_use = r;
         match configure(&identified(&self.active, &r)) {
             Ok((active, _)) => {
                 let j_given = self.coeffs.ident.j_given;
@@ -371,14 +368,19 @@ impl Drive {
         &self.state
     }
 
-    /// Restore a saved state (e.g. an FMU state); identified values it holds are applied.
+    /// Restore a saved state (e.g. an FMU state) into a drive built from the same parameters:
+    /// the identified values that were in use when it was saved are in use again (values
+    /// identified but not yet applied are applied by the next sample, as they would have been).
     pub fn set_state(&mut self, state: DriveState) {
         self.state = state;
-        if self.active.startup.mode == StartupMode::Identify
-            && self.state.ident.result.level != self.applied
-            && self.state.ident.result.level > 0
-        {
-            self.apply_identified();
+        let r = self.state.ident.in_use;
+        if self.active.startup.mode == StartupMode::Identify && r.level > 0 {
+            if let Ok((active, _)) = configure(&identified(&self.active, &r)) {
+                let j_given = self.coeffs.ident.j_given;
+                self.coeffs = Coeffs::new(&active);
+                self.coeffs.ident.j_given = j_given;
+                self.active = active;
+            }
         }
     }
 
@@ -408,7 +410,7 @@ impl Drive {
     pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
         let inp = inp.get();
         let mut applied_event = None;
-        if self.state.ident.result.level != self.applied
+        if self.state.ident.result.level != self.state.ident.in_use.level
             && self.active.startup.mode == StartupMode::Identify
         {
             applied_event = self.apply_identified();
@@ -816,12 +818,12 @@ impl Drive {
         if st.ident.stage == IdStage::Failed {
             return None;
         }
-        if self.applied == 1 && st.ident.stage == IdStage::Handover {
+        if st.ident.in_use.level == 1 && st.ident.stage == IdStage::Handover {
             let id = &st.ident;
             self.coeffs
                 .startup
                 .resume_open_loop(&mut st.startup, id.dir, id.theta_f, id.omega_f);
-        } else if self.applied == 2 {
+        } else if st.ident.in_use.level == 2 {
             st.speed_cmd = st.pll.omega / self.coeffs.p;
             return Some(IdEvent::Done {
                 time: st.ident.n_total as f64 * self.active.control.t_s,

@@ -25,7 +25,7 @@ use super::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
 use core::f64::consts::{FRAC_PI_2, PI};
 
 /// Largest half-period of the square-wave injection (samples).
-pub const N_HALF_MAX: usize = 16;
+pub const N_HALF_MAX: usize = 8;
 /// Rated acceleration time (0 → n_rated at i_rated, s) of the rotor the speed loop is designed for
 /// during the closed-loop tests, while J is unknown: half auto tuning's lightest rotor.
 pub const TAU_LIGHT: f64 = 0.5 * super::tuning::TAU_M_LIGHT;
@@ -327,9 +327,11 @@ pub struct IdentState {
     pub u1: f64,
     pub i1: f64,
     pub u_bias: f64,
-    /// Injection: half period (samples), bins of the periodic current (A·count), two halves.
+    /// Injection: half period (samples), bins of the periodic current (A·count) of the half in
+    /// progress, and the ripple amplitude of the first half (A).
     pub n_half: u32,
-    pub bins: [[f64; 2 * N_HALF_MAX]; 2],
+    pub bins: [f64; 2 * N_HALF_MAX],
+    pub ripple0: f64,
     /// Mean |e| at rest (noise floor) and the largest window mean of the align stage (V).
     pub e_floor: f64,
     pub e_peak: f64,
@@ -343,6 +345,9 @@ pub struct IdentState {
     /// Acceleration of the first half of the test (rad/s² mechanical; f64::MAX: too short).
     pub a_up: f64,
     pub result: IdResult,
+    /// The values the drive's configuration in use was built from (`result` as it was when last
+    /// applied; the drive applies a higher `result.level` at the start of the next sample).
+    pub in_use: IdResult,
 }
 
 impl IdentState {
@@ -377,6 +382,11 @@ impl IdentState {
             &mut self.result.l_q,
             &mut self.result.psi_f,
             &mut self.result.j,
+            &mut self.in_use.r_s,
+            &mut self.in_use.l_d,
+            &mut self.in_use.l_q,
+            &mut self.in_use.psi_f,
+            &mut self.in_use.j,
         ] {
             f(x);
         }
@@ -387,7 +397,8 @@ impl IdentState {
             .chain(self.acc.iter_mut())
             .chain(st.h_num.iter_mut())
             .chain(st.h_den.iter_mut())
-            .chain(self.bins.iter_mut().flatten())
+            .chain(self.bins.iter_mut())
+            .chain(core::iter::once(&mut self.ripple0))
             .chain(self.reg.iter_mut())
         {
             f(x);
@@ -402,6 +413,7 @@ impl IdentState {
         let mut nh = self.n_half as u64;
         let mut phase = self.settle.phase as u64;
         let mut level = self.result.level as u64;
+        let mut applied = self.in_use.level as u64;
         for x in [
             &mut stage,
             &mut self.n,
@@ -411,6 +423,7 @@ impl IdentState {
             &mut phase,
             &mut nh,
             &mut level,
+            &mut applied,
         ] {
             f(x);
         }
@@ -419,6 +432,7 @@ impl IdentState {
         self.n_half = (nh as u32).min(N_HALF_MAX as u32);
         self.settle.phase = (phase as u32).min(5);
         self.result.level = (level as u32).min(2);
+        self.in_use.level = (applied as u32).min(self.result.level);
     }
 
     fn enter(&mut self, stage: IdStage) {
@@ -846,7 +860,7 @@ impl IdentCoeffs {
                         // ripple amplitude 0.1·i_rated: a = (U_h/R)·tanh(x/2)
                         let amp = 0.1 * self.i_rated * r / (0.5 * x).tanh();
                         st.amp = amp.min(0.5 * (u_max - u_mean.abs()).max(0.0));
-                        st.bins = [[0.0; 2 * N_HALF_MAX]; 2];
+                        st.bins = [0.0; 2 * N_HALF_MAX];
                         st.enter(IdStage::InjectD);
                     }
                 }
@@ -868,30 +882,35 @@ impl IdentCoeffs {
                 let nh = st.n_half as u64;
                 let period = 2 * nh;
                 let settle = 8 * period;
-                let periods = (4 * self.n_win / period).max(64);
+                // an even number of periods: two equal halves
+                let periods = (4 * self.n_win / period).max(64).div_ceil(2) * 2;
                 i_ref = AlphaBeta::new(st.i1, 0.0);
                 let ph = (n + nh / 2) % period;
                 let sq = if ph < nh { st.amp } else { -st.amp };
                 let axis = if st.stage == IdStage::InjectD { 0 } else { 1 };
+                // ripple amplitude of one half, from its mean periodic waveform
+                let amp_of = |b: &[f64]| {
+                    let b = &b[..period as usize];
+                    let mx = b.iter().cloned().fold(f64::MIN, f64::max);
+                    let mn = b.iter().cloned().fold(f64::MAX, f64::min);
+                    0.5 * (mx - mn) / (periods / 2) as f64
+                };
                 if n >= settle {
-                    let k = (n - settle) / period;
-                    let h = if k < periods / 2 { 0 } else { 1 };
-                    let x = if axis == 0 { i.alpha - st.i1 } else { i.beta };
-                    st.bins[h][((n - settle) % period) as usize] += x;
-                    if k >= periods {
-                        // ripple amplitude of each half, from the mean periodic waveform
-                        let amp_of = |b: &[f64]| {
-                            let b = &b[..period as usize];
-                            let mx = b.iter().cloned().fold(f64::MIN, f64::max);
-                            let mn = b.iter().cloned().fold(f64::MAX, f64::min);
-                            0.5 * (mx - mn) / (periods / 2) as f64
-                        };
+                    let (k, pos) = ((n - settle) / period, (n - settle) % period);
+                    if k == periods / 2 && pos == 0 {
+                        st.ripple0 = amp_of(&st.bins);
+                        st.bins = [0.0; 2 * N_HALF_MAX];
+                    }
+                    if k < periods {
+                        let x = if axis == 0 { i.alpha - st.i1 } else { i.beta };
+                        st.bins[pos as usize] += x;
+                    } else {
                         let r = st.result.r_s;
                         let l_of = |a: f64| {
                             let ratio = a * r / st.amp;
                             (ratio, nh as f64 * self.t_s * r / (2.0 * ratio.atanh()))
                         };
-                        let (a0, a1) = (amp_of(&st.bins[0]), amp_of(&st.bins[1]));
+                        let (a0, a1) = (st.ripple0, amp_of(&st.bins));
                         let (ratio, l) = l_of(0.5 * (a0 + a1));
                         const RATIO_MAX: f64 = 0.98;
                         if ratio.is_nan() || ratio >= RATIO_MAX {
@@ -911,7 +930,7 @@ impl IdentCoeffs {
                             );
                         }
                         let unc = ((l_of(a0).1 - l_of(a1).1) / l).abs();
-                        st.bins = [[0.0; 2 * N_HALF_MAX]; 2];
+                        st.bins = [0.0; 2 * N_HALF_MAX];
                         let name = if axis == 0 {
                             st.result.l_d = l;
                             "L_d"

@@ -468,7 +468,7 @@ pub static VARS: &[Var<Controller>] = &[
     output!(36, "i_q_ref", REAL, Continuous, Some("A"), None,
         "q-current reference from the speed controller", |o| o.i_dq_ref.q),
     output!(37, "observer_locked", BOOL, Discrete, None, None,
-        "true while the estimate is trusted: speed above startup.lock_omega_min, EMF magnitude consistent with psi_f*speed, PLL error small, for 1 ms",
+        "true while the estimate is trusted: speed above startup.lock_omega_min, the EMF on the estimated q axis with the sign of the speed and a magnitude consistent with psi_f*speed, PLL error small, all for startup.lock_time",
         |o| b(o.observer_locked)),
     output!(38, "startup_phase", VarType::Enumeration(&STARTUP_PHASE), Discrete, None, None,
         "phase of the start-up sequence", |o| o.startup_phase as i32 as f64),
