@@ -33,7 +33,9 @@ fn main() {
         let mut d = Drive::new(p).unwrap();
         let mut plant = Plant::new(PlantParams {
             h_int: t_s / 10.0,
-            theta0: 1.0,
+            theta0: std::env::var("THETA0")
+                .ok()
+                .map_or(1.0, |v| v.parse::<f64>().unwrap().to_radians()),
             ..m.plant
         })
         .unwrap();

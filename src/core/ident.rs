@@ -864,7 +864,10 @@ impl IdentCoeffs {
                         st.enter(IdStage::InjectD);
                     }
                 }
-                if n > self.n_timeout && st.stage != IdStage::Failed {
+                // (the first level twice as long: a rotor that starts near the unstable 180° of
+                // the test axis creeps out of it slowly when the voltage mode damps it heavily)
+                let limit = if st.stage == IdStage::Level1 { 2 } else { 1 } * self.n_timeout;
+                if st.n > limit && st.stage != IdStage::Failed {
                     let stage = st.stage;
                     ev = self.fail(
                         st,
@@ -1042,7 +1045,10 @@ impl IdentCoeffs {
                     }
                     if n >= n_r {
                         if let Some(m) = st.settle.add(e, w, self.n_win, 0.01) {
-                            let limit = 5.0 * st.e_floor.max(1e-6 * u_max);
+                            // 5× the EMF estimate's floor at rest (the smallest window mean of
+                            // the align; capped at 0.2 % of the voltage range for a rotor that
+                            // never came to rest there)
+                            let limit = 5.0 * st.e_floor.clamp(1e-6 * u_max, 2e-3 * u_max);
                             let e_mean = m.num / (4.0 * self.n_win as f64);
                             if e_mean < limit {
                                 ev = self.fail(st, IdFail::EmfTooSmall { e: e_mean, limit });
