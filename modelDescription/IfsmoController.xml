@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{4c8d5aa9-1f38-24af-f71d-9a5241b21fc0}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{9c6391af-85ee-59a5-2637-3499ffa4943e}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -109,6 +109,25 @@
         <Item name="ignore" value="1" description="no supervision: keep running closed loop (the paper&apos;s behaviour)"/>
         <Item name="restart" value="2" description="log a warning and re-enter the start-up sequence; stop after startup.max_restarts"/>
         <Item name="stop" value="3" description="log a warning, zero voltage, and end the simulation (fmi2Discard, Terminated = true)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="IfsmoSwitch" description="IFSMO switching function">
+      <Enumeration>
+        <Item name="boundary_layer" value="1" description="sgn(s) outside the layer, tanh(pi s/Delta) inside, eq. (6)"/>
+        <Item name="sign" value="2" description="sgn(s) everywhere (the surface without its boundary layer)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="IfsmoSurface" description="IFSMO sliding surface">
+      <Enumeration>
+        <Item name="power" value="1" description="s = i_err + chi |i_err|^gamma sgn(i_err), eq. (7)"/>
+        <Item name="linear" value="2" description="s = i_err (chi = 0: the boundary layer alone)"/>
+      </Enumeration>
+    </SimpleType>
+    <SimpleType name="PllSelect" description="PLL phase detector">
+      <Enumeration>
+        <Item name="by_observer" value="1" description="normalised for IFSMO, fixed-gain for FSMO, atan2 tracker for SMO_LPF"/>
+        <Item name="normalised" value="2" description="normalised, speed-scheduled PLL with either full-order observer"/>
+        <Item name="fixed" value="3" description="fixed-gain PLL designed at pll.omega_design with either full-order observer"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>
@@ -605,6 +624,18 @@
     <!-- index 121 -->
     <ScalarVariable name="startup.max_restarts" valueReference="175" description="on_loss_of_lock = restart: stop after this many restarts (counted from enable)" causality="parameter" variability="tunable" initial="exact">
       <Integer min="0" max="1000" start="3"/>
+    </ScalarVariable>
+    <!-- index 122 -->
+    <ScalarVariable name="observer.ifsmo_switch" valueReference="190" description="IFSMO switching function: boundary_layer (eq. 6) or sign (the surface alone, which is then the FSMO&apos;s sign function)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="IfsmoSwitch" start="1"/>
+    </ScalarVariable>
+    <!-- index 123 -->
+    <ScalarVariable name="observer.ifsmo_surface" valueReference="191" description="IFSMO sliding surface: power (eq. 7) or linear (s = i_err, the boundary layer alone, as chi = 0 also in auto tuning)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="IfsmoSurface" start="1"/>
+    </ScalarVariable>
+    <!-- index 124 -->
+    <ScalarVariable name="pll.select" valueReference="192" description="PLL phase detector: by_observer, or normalised / fixed with either full-order observer (SMO_LPF keeps its atan2 tracker)" causality="parameter" variability="tunable" initial="exact">
+      <Enumeration declaredType="PllSelect" start="1"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -74,6 +74,8 @@ def _unit(fmu_path, name, start_values):
     vars_ = {v.name: v for v in md.modelVariables}
     for k, v in start_values.items():
         var = vars_[k]
+        if var.type == "Enumeration" and isinstance(v, str):  # a profile's item name
+            v = next(int(i.value) for i in var.declaredType.items if i.name == v)
         if var.type == "Real":
             s.setReal([var.valueReference], [float(v)])
         elif var.type == "Boolean":
@@ -116,14 +118,16 @@ def cosimulate(run, scale=1.0):
 
         c_in_vr = arr(fmi2ValueReference, [cv[k] for k in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")])
         c_out_names = ("u_a", "u_b", "u_c", "speed_est", "theta_est", "e_alpha_est",
-                       "e_beta_est", "i_q")
+                       "e_beta_est", "i_q", "duty_a", "duty_b", "duty_c")
         c_out_vr = arr(fmi2ValueReference, [cv[k] for k in c_out_names])
         lock_vr = arr(fmi2ValueReference, [cv["observer_locked"]])
-        p_in_vr = arr(fmi2ValueReference, [pv[k] for k in ("u_a", "u_b", "u_c", "load_torque")])
+        # the plant takes the phase voltages (averaged inverter) and the duty cycles (switched)
+        p_in_vr = arr(fmi2ValueReference, [pv[k] for k in ("u_a", "u_b", "u_c", "load_torque",
+                                                           "duty_a", "duty_b", "duty_c")])
         p_out_vr = arr(fmi2ValueReference, [pv[k] for k in ("i_a", "i_b", "i_c", "theta_e", "omega_m")])
         c_in = (fmi2Real * 5)()
-        c_out = (fmi2Real * 8)()
-        p_in = (fmi2Real * 4)()
+        c_out = (fmi2Real * 11)()
+        p_in = (fmi2Real * 7)(0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5)
         p_out = (fmi2Real * 5)()
         lock = (ctypes.c_int * 1)()
         # The per-sample calls go straight to the functions of the libraries FMPy loaded, with
@@ -132,9 +136,10 @@ def cosimulate(run, scale=1.0):
         p_set, p_get, p_step = (_raw(plant, f) for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"))
         cc, pc = ctrl.component, plant.component
         events = sorted(run["events"])
-        rec_c = np.empty((n, 8))  # controller outputs, c_out_names order
+        rec_c = np.empty((n, 11))  # controller outputs, c_out_names order
         rec_p = np.empty((n, 5))  # plant outputs i_a, i_b, i_c, theta_e, omega_m
         rec_x = np.empty((n, 3))  # speed reference (r/min), load (N·m), observer_locked
+        warn = np.zeros(n)
         c_view, p_view = np.frombuffer(c_out), np.frombuffer(p_out)
         p_get(pc, p_out_vr, 5, p_out)
         speed, load, ev = 0.0, 0.0, 0
@@ -149,11 +154,16 @@ def cosimulate(run, scale=1.0):
                 ev += 1
             c_in[0], c_in[1], c_in[2], c_in[4] = p_out[0], p_out[1], p_out[2], speed / RPM
             p_in[3] = load
-            if (c_set(cc, c_in_vr, 5, c_in) | c_step(cc, t, t_s, 1) | p_set(pc, p_in_vr, 4, p_in)
-                    | p_step(pc, t, t_s, 1) | c_get(cc, c_out_vr, 8, c_out)
-                    | p_get(pc, p_out_vr, 5, p_out) | c_getb(cc, lock_vr, 1, lock)):
+            # fmi2Warning (1) is a supervision event of the controller (a restart of the start-up),
+            # counted; anything worse fails the run
+            status = max(c_set(cc, c_in_vr, 5, c_in), c_step(cc, t, t_s, 1), p_set(pc, p_in_vr, 7, p_in),
+                         p_step(pc, t, t_s, 1), c_get(cc, c_out_vr, 11, c_out),
+                         p_get(pc, p_out_vr, 5, p_out), c_getb(cc, lock_vr, 1, lock))
+            if status > 1:
                 raise RuntimeError(f"{run['name']} {run['observer']}: an FMI call failed at t = {t}")
+            warn[k] = status
             p_in[0], p_in[1], p_in[2] = c_out[0], c_out[1], c_out[2]
+            p_in[4], p_in[5], p_in[6] = c_out[8], c_out[9], c_out[10]
             rec_c[k] = c_view
             rec_p[k] = p_view
             rec_x[k] = (speed, load, lock[0])
@@ -161,7 +171,7 @@ def cosimulate(run, scale=1.0):
             "t": (np.arange(n) + 1) * t_s, "n_ref": rec_x[:, 0], "n": rec_p[:, 4] * RPM,
             "n_est": rec_c[:, 3] * RPM, "theta": rec_p[:, 3], "theta_est": rec_c[:, 4],
             "e_alpha": rec_c[:, 5], "e_beta": rec_c[:, 6], "i_q": rec_c[:, 7],
-            "load": rec_x[:, 1], "locked": rec_x[:, 2],
+            "load": rec_x[:, 1], "locked": rec_x[:, 2], "warnings": warn,
         }
     finally:
         for s in (ctrl, plant):
@@ -203,11 +213,13 @@ def metrics(run, tr, scale=1.0):
         segs.append({
             "t_start": t0, "kind": kind, "n_ref": n_ref, "convergence": conv,
             "fluctuation": float(np.ptp(tr["n"][st])),
+            "mean_speed": float(np.mean(tr["n"][st])),
             "max_speed_err_transient": float(np.max(np.abs(tr["n_est"][tr_part] - tr["n"][tr_part]), initial=0.0)),
             "max_speed_err_steady": float(np.max(np.abs(tr["n_est"][st] - tr["n"][st]))),
             "angle_err_mean": float(ang.mean()), "angle_err_max": float(ang.max()),
             "max_drop": float(np.max(np.sign(n_ref) * (n_ref - n))) if kind == "load" else 0.0,
             "locked_fraction": float(tr["locked"][st].mean()),
+            "events": int(np.sum(tr["warnings"][k0:k1])) if "warnings" in tr else 0,
         })
     return segs
 
@@ -238,6 +250,94 @@ def auto_runs(runs):
     return out
 
 
+# ---------------------------------------------------------------------------------------------
+# realistic-10k, the ablation and the noise curve
+# ---------------------------------------------------------------------------------------------
+
+PROFILES = os.path.join(ROOT, "packaging", "profiles")
+# Start-up allowance of the realistic runs (s): the I/f start from the unknown rotor angle reaches
+# 1000 r/min, locked, 0.28 s after enable (measured with realistic-10k); every event of a scenario
+# after t = 0 comes this much later, and the run is this much longer.
+REALISTIC_T0 = 0.5
+# Observers of the realistic table: kind 1 IFSMO, 2 FSMO, 3 SMO_LPF; fsmo_switch 2 = sign.
+OBSERVERS = {"IFSMO": {"observer.kind": 1}, "FSMO_sign": {"observer.kind": 2, "observer.fsmo_switch": 2},
+             "FSMO": {"observer.kind": 2}, "SMO_LPF": {"observer.kind": 3}}
+# The ablation: the IFSMO with its surface alone (linear surface = chi 0, or sign switching) and
+# the sign IFSMO, which is the sign FSMO with the normalised PLL.
+ABLATION = {"IFSMO": {}, "IFSMO_chi0": {"observer.ifsmo_surface": 2},
+            "IFSMO_sign": {"observer.ifsmo_switch": 2}, "FSMO_sign": None, "FSMO": None, "SMO_LPF": None}
+ABLATION_TEXT = {
+    "IFSMO": "IFSMO: power surface eq. 7 and boundary layer eq. 6 (the paper's observer)",
+    "IFSMO_chi0": "IFSMO, χ = 0 (`observer.ifsmo_surface = linear`): the boundary layer alone",
+    "IFSMO_sign": "IFSMO, sign switching (`observer.ifsmo_switch = sign`): the surface alone; sgn(s) = sgn(ĩ), "
+                  "so this is the sign FSMO with the normalised PLL",
+    "FSMO_sign": "FSMO, sign function, fixed-gain PLL (the paper's baseline)",
+    "FSMO": "FSMO, saturation sat(ĩ/Δ), fixed-gain PLL",
+    "SMO_LPF": "SMO + low-pass + atan2",
+}
+# The auto-tuned start hands over at 0.15·n_rated (src/core/tuning.rs).
+HANDOVER_RPM = 150.0
+NOISE_LSB = (0, 1, 2, 3, 5, 7, 10)
+NOISE_LSB_QUICK = (0, 5, 10)
+# 100 r/min with 2 N·m (a target of the realistic profile; not one of S1-S5): load at 0.05 s.
+S2L = {"name": "S2L", "title": "100 r/min, 2 N*m load step at 0.05 s", "duration": 0.15,
+       "events": [[0.0, "speed", 100.0], [0.05, "load", 2.0]]}
+
+
+def _profile(name):
+    with open(os.path.join(PROFILES, name)) as f:
+        return json.load(f)
+
+
+def realistic_runs(runs, quick):
+    """S1-S5 (those selected) and S2L under the realistic-10k profile, every observer, with and
+    without dead-time compensation (without: the controller is not told of the blanking time);
+    the ablation's IFSMO variants at 100 and 1000 r/min; the IFSMO's noise curve at 1000 and
+    100 r/min with 2 N·m."""
+    ctrl, plant = _profile("realistic-10k.json"), _profile("realistic-10k.plant.json")
+    base = [r for r in runs if r["observer"] == "IFSMO" and r["name"] in ("S1", "S2", "S3", "S4", "S5")]
+    scen = [{k: r[k] for k in ("name", "title", "duration", "events")} for r in base] + [S2L]
+    lsb = plant["sensor.lsb"]
+
+    def make(sc, label, extra_c=None, extra_p=None):
+        ev = [[t + REALISTIC_T0 if t > 0 else t, k, v] for t, k, v in sc["events"]]
+        # below the handover speed the start stays in I/f (its convergence check needs
+        # 2·lock_omega_min = 100 r/min): start to the handover speed, then the scenario's speed
+        first = ev[0][2]
+        start = abs(first) < HANDOVER_RPM
+        if start:
+            ev = [[0.0, "speed", math.copysign(HANDOVER_RPM, first)], [REALISTIC_T0, "speed", first]] + ev[1:]
+        return {"name": f"{sc['name']}_r10k", "title": sc["title"], "observer": label, "realistic": True,
+                "duration": sc["duration"] + REALISTIC_T0, "u_dc": 300.0, "T_s": ctrl["control.Ts"],
+                "events": ev, "drop_first": start,
+                "controller": {**ctrl, **(extra_c or {})}, "plant": {**plant, **(extra_p or {})}}
+    out = []
+    no_comp = {"control.dead_time": 0.0, "control.dead_time_comp": False}
+    for sc in scen:
+        for obs, c in OBSERVERS.items():
+            out.append(make(sc, obs, c))
+            out.append(make(sc, obs + "_nodtc", {**c, **no_comp}))
+        if sc["name"] in ("S1", "S2"):
+            out += [make(sc, obs, c) for obs, c in ABLATION.items() if c]
+        if sc["name"] in ("S3", "S2L"):
+            for k in (NOISE_LSB_QUICK if quick else NOISE_LSB):
+                out.append(make(sc, f"IFSMO_noise{k}", None, {"sensor.noise_rms": k * lsb}))
+    return out
+
+
+def ablation_runs(runs):
+    """The ablation's IFSMO variants under ideal conditions (paper profile), S1 and S2."""
+    out = []
+    for r in runs:
+        if r["observer"] == "IFSMO" and r["name"] in ("S1", "S2"):
+            for obs, c in ((o, c) for o, c in ABLATION.items() if c):
+                q = {k: v for k, v in r.items() if k != "segments"}
+                q["controller"] = {**r["controller"], **c}
+                q["observer"] = obs
+                out.append(q)
+    return out
+
+
 def zoo_section(out, quick):
     """The motor zoo (src/bin/zoo.rs), in-process, with its plots; quick mode: the paper motor."""
     exe = os.path.join(ROOT, "target", "release", "zoo")
@@ -256,8 +356,15 @@ def zoo_section(out, quick):
 def job(args):
     run, scale, out, csv_every = args
     t0 = time.time()
-    tr = cosimulate(run, scale)
+    if run.get("realistic"):
+        scale = 1.0  # the start from an unknown angle takes what it takes
+    try:
+        tr = cosimulate(run, scale)
+    except RuntimeError as e:  # reported as a failed run, not a failed report
+        return run["name"], run["observer"], [], {"error": str(e)}, time.time() - t0
     segs = metrics(run, tr, scale)
+    if run.get("drop_first"):  # the start to the handover speed, not a segment of the scenario
+        segs = segs[1:]
     # CSV trace, decimated to 10 µs (every sample for coarser T_s)
     every = csv_every or max(1, int(round(1e-5 / run["T_s"])))
     path = os.path.join(out, "traces", f"{run['name']}_{run['observer']}.csv")
@@ -320,6 +427,227 @@ def plot_compare(name, traces, path, title):
     fig.tight_layout()
     fig.savefig(path, dpi=90)
     plt.close(fig)
+
+
+def plot_steady(traces, out):
+    """Like the paper's Figs. 6-8: the sign FSMO beside the IFSMO in steady state (the last 20 ms
+    of S1 and S2, ideal and realistic-10k): estimated EMF, true and estimated speed, angle error."""
+    import matplotlib.pyplot as plt
+    for name in ("S1", "S2", "S1_r10k", "S2_r10k"):
+        obs = [o for o in ("FSMO_sign", "IFSMO") if (name, o) in traces and "t" in traces[(name, o)]]
+        if len(obs) < 2:
+            continue
+        fig, ax = plt.subplots(3, 2, figsize=(12, 9), squeeze=False)
+        for j, o in enumerate(obs):
+            tr = traces[(name, o)]
+            w = tr["t"] > tr["t"][-1] - STEADY_WINDOW
+            t = tr["t"][w] * 1e3
+            ax[0][j].plot(t, tr["e_alpha"][w], label="ê_α")
+            ax[0][j].plot(t, tr["e_beta"][w], label="ê_β")
+            ax[0][j].set(title=f"{o}: estimated back-EMF", xlabel="t [ms]", ylabel="V")
+            ax[0][j].legend()
+            ax[1][j].plot(t, tr["n"][w], label="actual n")
+            ax[1][j].plot(t, tr["n_est"][w], "--", label="estimated n̂")
+            ax[1][j].set(title=f"{o}: speed", xlabel="t [ms]", ylabel="r/min")
+            ax[1][j].legend()
+            ax[2][j].plot(t, np.degrees(wrap_pi(tr["theta_est"][w] - tr["theta"][w])))
+            ax[2][j].set(title=f"{o}: angle error θ̂ − θ", xlabel="t [ms]", ylabel="deg")
+        for r in range(3):  # the same scale side by side
+            lo = min(a.get_ylim()[0] for a in ax[r])
+            hi = max(a.get_ylim()[1] for a in ax[r])
+            for a in ax[r]:
+                a.set_ylim(lo, hi)
+        cond = "realistic-10k" if name.endswith("_r10k") else "ideal inverter and sensors (paper profile)"
+        fig.suptitle(f"{name.split('_')[0]}, steady state (last 20 ms), {cond}: sign FSMO beside IFSMO")
+        fig.tight_layout()
+        fig.savefig(os.path.join(out, f"steady_{name}.png"), dpi=90)
+        plt.close(fig)
+
+
+def noise_points(res, name, seg):
+    """(noise in LSB rms, angle error max in deg, fluctuation in r/min) of the noise runs."""
+    pts = []
+    for k in NOISE_LSB:
+        segs = res.get((name, f"IFSMO_noise{k}"))
+        if segs and len(segs) > seg:
+            s = segs[seg]
+            pts.append((k, math.degrees(s["angle_err_max"]), s["fluctuation"], s["locked_fraction"]))
+    return pts
+
+
+def plot_noise(results, out, quick):
+    import matplotlib.pyplot as plt
+    res = {(n, o): s for n, o, s in results}
+    fig, ax = plt.subplots(1, 2, figsize=(12, 4.5))
+    for name, label in (("S3_r10k", "1000 r/min, 2 N·m"), ("S2L_r10k", "100 r/min, 2 N·m")):
+        pts = noise_points(res, name, 1)
+        if pts:
+            k, ang, fl, _ = zip(*pts)
+            ax[0].plot(k, ang, "o-", label=label)
+            ax[1].plot(k, fl, "o-", label=label)
+    ax[0].set(title="IFSMO, realistic-10k: steady angle error (max over 20 ms)",
+              xlabel="current noise [LSB rms]", ylabel="deg", yscale="log")
+    ax[1].set(title="IFSMO, realistic-10k: speed fluctuation (max − min over 20 ms)",
+              xlabel="current noise [LSB rms]", ylabel="r/min", yscale="log")
+    for a in ax:
+        a.legend()
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "noise_curve.png"), dpi=90)
+    plt.close(fig)
+
+
+def ablation_section(L, res):
+    L.append("## Ablation: which mechanism buys what")
+    L.append("")
+    L.append("Steady state of S2 (100 r/min) and S1 (1000 r/min), no load: fluctuation of the true speed "
+             "(max − min over the last 20 ms, r/min) and the largest angle error in that window (degrees). "
+             "Ideal = the paper profile (averaged inverter, ideal sensors, T_s = 1 µs, Table 2's gains); "
+             "realistic = the realistic-10k profile (switched 10 kHz inverter, 1 µs blanking compensated, "
+             "12-bit ADC with 1 LSB rms noise, auto tuning, I/f start from an unknown angle). Every "
+             "variant is selectable in the FMU (`observer.kind`, `observer.fsmo_switch`, "
+             "`observer.ifsmo_surface`, `observer.ifsmo_switch`, `pll.select`).")
+    L.append("")
+    L.append("| observer | 100 r/min ideal: fluct. | angle [°] | 1000 r/min ideal: fluct. | angle [°] | "
+             "100 r/min realistic: fluct. | angle [°] | 1000 r/min realistic: fluct. | angle [°] |")
+    L.append("|---|---|---|---|---|---|---|---|---|")
+
+    def v(name, obs, key):
+        segs = res.get((name, obs))
+        if not segs:
+            return None
+        x = segs[0][key]
+        return math.degrees(x) if key == "angle_err_max" else x
+    for obs in ABLATION:
+        cells = []
+        for name in ("S2", "S1", "S2_r10k", "S1_r10k"):
+            for key, nd in (("fluctuation", 3), ("angle_err_max", 3)):
+                x = v(name, obs, key)
+                cells.append("n/a" if x is None else fmt(x, nd))
+        L.append(f"| {ABLATION_TEXT[obs]} | " + " | ".join(cells) + " |")
+    L.append("")
+    for name, cond in (("S1", "1000 r/min, ideal"), ("S2", "100 r/min, ideal"),
+                       ("S1_r10k", "1000 r/min, realistic"), ("S2_r10k", "100 r/min, realistic")):
+        f = {o: v(name, o, "fluctuation") for o in ABLATION}
+        a = {o: v(name, o, "angle_err_max") for o in ABLATION}
+        if any(x is None for x in list(f.values()) + list(a.values())):
+            continue
+        L.append(f"- {cond}: the normalised PLL alone (sign FSMO → sign IFSMO) takes the fluctuation "
+                 f"{f['FSMO_sign']:.3g} → {f['IFSMO_sign']:.3g} r/min and the angle error "
+                 f"{a['FSMO_sign']:.3g}° → {a['IFSMO_sign']:.3g}°; the continuous switching function "
+                 f"(sign IFSMO → IFSMO) {f['IFSMO_sign']:.3g} → {f['IFSMO']:.3g} r/min, "
+                 f"{a['IFSMO_sign']:.3g}° → {a['IFSMO']:.3g}°; the power surface on top of the layer "
+                 f"(χ = 0 → IFSMO) {f['IFSMO_chi0']:.3g} → {f['IFSMO']:.3g} r/min, "
+                 f"{a['IFSMO_chi0']:.3g}° → {a['IFSMO']:.3g}°; the saturated FSMO (a boundary layer and "
+                 f"the fixed PLL) {f['FSMO']:.3g} r/min, {a['FSMO']:.3g}°.")
+    L.append("")
+    for f in ("steady_S1.png", "steady_S2.png"):
+        L.append(f"![{f}]({f})")
+        L.append("")
+
+
+REALISTIC_OBS = ("IFSMO", "FSMO_sign", "FSMO", "SMO_LPF")
+
+
+def realistic_section(L, res, quick, failures):
+    L.append("## realistic-10k: switched inverter, blanking time, 12-bit ADC with noise")
+    L.append("")
+    L.append("The `realistic-10k` profiles (`packaging/profiles/realistic-10k.json` for the controller, "
+             "`realistic-10k.plant.json` for the plant): controller auto-tuned from the nameplate "
+             "(J known), T_s = 100 µs = one period of the 10 kHz carrier, `control.dead_time` = 1 µs "
+             "compensated, I/f start (`if_ramp`) with restart on loss of lock; plant: switched "
+             "inverter (`inverter.model = switched`, 1 µs blanking), currents quantised by a 12-bit ADC "
+             "over ±2·i_max (`sensor.lsb` = 4·i_max/4096 = 0.0396 A, i_max = 40.5 A) with 1 LSB rms of "
+             "Gaussian noise (`sensor.noise_rms`, seed 1), rotor at rest at 2.5 rad (unknown to the "
+             f"controller). Each scenario's events after t = 0 come {REALISTIC_T0} s later (the start-up "
+             "allowance; the start reaches 1000 r/min locked in ≈ 0.28 s). \"no comp.\": the same with "
+             "`control.dead_time = 0`, `control.dead_time_comp = false` (a controller that does not "
+             "know the blanking time). S2L (100 r/min, 2 N·m at 0.05 s) is added for the low-speed "
+             "load target. Angle errors in degrees here.")
+    L.append("")
+    cols = [(o, "") for o in REALISTIC_OBS] + [(o, "_nodtc") for o in REALISTIC_OBS]
+    L.append("| scenario | segment n* [r/min] | load [N·m] | metric | " +
+             " | ".join(f"{o}{' no comp.' if s else ''}" for o, s in cols) + " |")
+    L.append("|---|---|---|---|" + "---|" * len(cols))
+    for name in ("S1", "S2", "S3", "S4", "S5", "S2L"):
+        key = f"{name}_r10k"
+        base = res.get((key, "IFSMO"))
+        if not base:
+            continue
+        for i, seg in enumerate(base):
+            load = 2.0 if seg["kind"] == "load" else 0.0
+            for label, k, scale, nd in (("mean speed [r/min]", "mean_speed", 1.0, 2),
+                                        ("fluctuation [r/min]", "fluctuation", 1.0, 3),
+                                        ("angle error max [°]", "angle_err_max", 180 / math.pi, 3),
+                                        ("locked", "locked_fraction", 1.0, 2),
+                                        ("supervision events", "events", 1.0, 0)):
+                cells = []
+                for o, s in cols:
+                    segs = res.get((key, o + s))
+                    if (key, o + s) in (failures or {}):
+                        cells.append("FMI error")
+                    elif segs and i < len(segs):
+                        cells.append(fmt(segs[i][k] * scale, nd))
+                    else:
+                        cells.append("n/a")
+                L.append(f"| {name} | {seg['n_ref']:.0f} | {load:g} | {label} | " + " | ".join(cells) + " |")
+    L.append("")
+    # the targets of the realistic profile for the IFSMO, compensated
+    L.append("Targets for the IFSMO (compensated), measured:")
+    L.append("")
+    L.append("| target | measured | met |")
+    L.append("|---|---|---|")
+
+    def seg(name, i):
+        segs = res.get((f"{name}_r10k", "IFSMO"))
+        return segs[i] if segs and len(segs) > i else None
+    checks = []
+    s1, s3, s2l = seg("S1", 0), seg("S3", 1), seg("S2L", 1)
+    if s1:
+        a = math.degrees(s1["angle_err_max"])
+        checks.append(("1000 r/min, no load: steady angle error ≤ 1°", f"{a:.3f}°", a <= 1.0))
+    if s3:
+        a = math.degrees(s3["angle_err_max"])
+        checks.append(("1000 r/min, 2 N·m: steady angle error ≤ 0.4°", f"{a:.3f}°", a <= 0.4))
+        checks.append(("1000 r/min, 2 N·m: fluctuation ≤ 1 r/min", f"{s3['fluctuation']:.3f} r/min",
+                       s3["fluctuation"] <= 1.0))
+    if s2l:
+        a = math.degrees(s2l["angle_err_max"])
+        checks.append(("100 r/min, 2 N·m: locked", f"locked {s2l['locked_fraction']:.2f} of the window",
+                       s2l["locked_fraction"] >= 1.0))
+        checks.append(("100 r/min, 2 N·m: steady angle error ≤ 1°", f"{a:.3f}°", a <= 1.0))
+    worst = None
+    for name in ("S1", "S2", "S3", "S4", "S5", "S2L"):
+        for s in res.get((f"{name}_r10k", "IFSMO")) or []:
+            e = abs(s["mean_speed"] - s["n_ref"]) / abs(s["n_ref"])
+            if worst is None or e > worst[0]:
+                worst = (e, name, s["n_ref"])
+    if worst:
+        checks.append(("mean speed within 1 % in every segment",
+                       f"worst {100 * worst[0]:.2f} % ({worst[1]}, {worst[2]:.0f} r/min)", worst[0] <= 0.01))
+    for t, m, ok in checks:
+        L.append(f"| {t} | {m} | {'yes' if ok else '**no**'} |")
+    L.append("")
+    L.append("Noise curve: the IFSMO (compensated) at 1000 and 100 r/min with 2 N·m (S3, S2L under "
+             "realistic-10k, second segment) as the current noise grows; ADC step fixed at 1 LSB.")
+    L.append("")
+    res_pts = [("S3_r10k", "1000 r/min"), ("S2L_r10k", "100 r/min")]
+    L.append("| noise [LSB rms] | " + " | ".join(f"{lab}: angle max [°] | fluct. [r/min] | locked"
+                                            for _, lab in res_pts) + " |")
+    L.append("|---|" + "---|---|---|" * len(res_pts))
+    pts = {name: {p[0]: p for p in noise_points(res, name, 1)} for name, _ in res_pts}
+    for k in NOISE_LSB:
+        if all(k not in pts[n] for n, _ in res_pts):
+            continue
+        cells = []
+        for n, _ in res_pts:
+            p = pts[n].get(k)
+            cells += [fmt(p[1], 3), fmt(p[2], 3), fmt(p[3], 2)] if p else ["n/a"] * 3
+        L.append(f"| {k} | " + " | ".join(cells) + " |")
+    L.append("")
+    for f in ("noise_curve.png", "steady_S1_r10k.png", "steady_S2_r10k.png"):
+        L.append(f"![{f}]({f})")
+        L.append("")
 
 
 # ---------------------------------------------------------------------------------------------
@@ -387,7 +715,7 @@ def md_to_html(md):
             + "\n".join(out) + "</body></html>\n")
 
 
-def write_report(out, runs, results, quick, elapsed):
+def write_report(out, runs, results, quick, elapsed, failures=None):
     ref = {(r["name"], r["observer"]): r for r in runs}
     res = {(n, o): segs for n, o, segs in results}
     L = []
@@ -462,6 +790,8 @@ def write_report(out, runs, results, quick, elapsed):
                  f"tolerance {tol:g}. Both masters run the same Jacobi loop at h = T_s, so they agree "
                  f"to rounding.")
         L.append("")
+    ablation_section(L, res)
+    realistic_section(L, res, quick, failures)
     L.append("## Auto tuning on the paper's motor, beside Table 2's gains")
     L.append("")
     L.append("The same scenarios with `tuning.mode = auto` (every gain derived from the nameplate, "
@@ -587,15 +917,19 @@ def main():
     names = a.scenarios.split(",")
     scale = 0.5 if a.quick else 1.0
     runs = reference_runs(names, a.quick)
-    runs += sign_runs(runs) + auto_runs(runs)
+    runs += sign_runs(runs) + auto_runs(runs) + ablation_runs(runs) + realistic_runs(runs, a.quick)
     os.makedirs(os.path.join(a.out, "traces"), exist_ok=True)
     for f in os.listdir(a.out):
         if f.endswith(".png"):
             os.remove(os.path.join(a.out, f))
     print(f"{len(runs)} co-simulations through FMPy ({a.jobs} processes)", flush=True)
-    results, traces = [], {}
+    results, traces, failures = [], {}, {}
     with Pool(a.jobs) as pool:
         for name, obs, segs, tr, dt in pool.imap_unordered(job, [(r, scale, a.out, a.csv_every) for r in runs]):
+            if "error" in tr:
+                print(f"  {name:<4} {obs:<8} {dt:5.1f} s  FAILED: {tr['error']}", flush=True)
+                failures[(name, obs)] = tr["error"]
+                continue
             s0 = segs[0] if segs else {}
             conv = s0.get("convergence")
             print(f"  {name:<4} {obs:<8} {dt:5.1f} s  convergence "
@@ -613,7 +947,9 @@ def main():
         group = {o: tr for (n, o), tr in traces.items() if n == name}
         if group:
             plot_compare(name, group, os.path.join(a.out, f"{name}_compare.png"), title)
-    write_report(a.out, runs, results, a.quick, time.time() - start)
+    plot_steady(traces, a.out)
+    plot_noise(results, a.out, a.quick)
+    write_report(a.out, runs, results, a.quick, time.time() - start, failures)
     print(f"wrote {os.path.join(a.out, 'report.md')} and report.html, "
           f"{len([f for f in os.listdir(a.out) if f.endswith('.png')])} plots, "
           f"{len(runs)} CSV traces in {time.time() - start:.1f} s")

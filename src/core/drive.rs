@@ -16,7 +16,9 @@
 use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{DriveParams, Kernels, ObserverKind, ParamError, SpeedErrorUnit, StartupMode};
+use super::params::{
+    DriveParams, Kernels, ObserverKind, ParamError, PllSelect, SpeedErrorUnit, StartupMode,
+};
 use super::pll::{PllCoeffs, PllMode, PllState};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
@@ -227,10 +229,12 @@ impl Coeffs {
     fn new(p: &DriveParams) -> Self {
         let t_s = p.control.t_s;
         let libm = p.control.kernels == Kernels::Libm;
-        let mode = match p.observer.kind {
-            ObserverKind::Ifsmo => PllMode::Normalised,
-            ObserverKind::Fsmo => PllMode::Fixed,
-            ObserverKind::SmoLpf => PllMode::Atan2,
+        let mode = match (p.observer.kind, p.pll.select) {
+            (ObserverKind::SmoLpf, _) => PllMode::Atan2,
+            (_, PllSelect::Normalised) => PllMode::Normalised,
+            (_, PllSelect::Fixed) => PllMode::Fixed,
+            (ObserverKind::Ifsmo, PllSelect::ByObserver) => PllMode::Normalised,
+            (ObserverKind::Fsmo, PllSelect::ByObserver) => PllMode::Fixed,
         };
         Self {
             observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm),

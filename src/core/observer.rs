@@ -9,6 +9,10 @@
 //!
 //! * IFSMO: s = ĩ + χ·|ĩ|^γ·sgn(ĩ) (eq. 7); Γ(s) = sgn(s) for |s| ≥ Δ, tanh(π·s/Δ) inside (eq. 6).
 //! * FSMO:  s = ĩ; Γ = sat(ĩ/Δ) or sgn(ĩ).
+//! * Ablation of the IFSMO (`observer.ifsmo_surface`, `observer.ifsmo_switch`): the linear
+//!   surface s = ĩ keeps the boundary layer alone (χ = 0); the sign switch keeps the surface
+//!   alone, Γ = sgn(s) = sgn(ĩ) — the FSMO's sign function, so with the normalised PLL
+//!   (`pll.select`) it differs from the sign FSMO only in the PLL.
 //!
 //! Because s is monotone in ĩ, sgn(s) = sgn(ĩ): outside the boundary layer the IFSMO equals the
 //! FSMO; inside, the surface steepens the layer, with infinite slope at ĩ = 0 (paper-notes 14).
@@ -26,7 +30,9 @@
 
 use super::fastmath::{self, PowGamma};
 use super::frames::{AlphaBeta, CosSin};
-use super::params::{FsmoSwitch, MotorParams, ObserverKind, ObserverParams};
+use super::params::{
+    FsmoSwitch, IfsmoSurface, IfsmoSwitch, MotorParams, ObserverKind, ObserverParams,
+};
 use core::f64::consts::PI;
 
 /// Sign with sgn(0) = 0.
@@ -81,6 +87,7 @@ pub struct ObserverState {
 pub struct ObserverCoeffs {
     kind: ObserverKind,
     fsmo_switch: FsmoSwitch,
+    ifsmo_sign: bool,
     /// T_s/L_s (A/(V)).
     ts_over_l: f64,
     /// 1 − R_s·T_s/L_s.
@@ -107,11 +114,15 @@ impl ObserverCoeffs {
         Self {
             kind: p.kind,
             fsmo_switch: p.fsmo_switch,
+            ifsmo_sign: p.ifsmo_switch == IfsmoSwitch::Sign,
             ts_over_l,
             decay: 1.0 - motor.r_s * ts_over_l,
             k: p.k,
             m_ts_over_l: p.m * ts_over_l,
-            chi: p.chi,
+            chi: match p.ifsmo_surface {
+                IfsmoSurface::Power => p.chi,
+                IfsmoSurface::Linear => 0.0,
+            },
             pow: PowGamma::new(p.gamma),
             delta: p.delta,
             inv_delta: 1.0 / p.delta,
@@ -136,6 +147,8 @@ impl ObserverCoeffs {
     #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
         match self.kind {
+            // sgn(s) = sgn(ĩ): the surface changes nothing without the layer
+            ObserverKind::Ifsmo if self.ifsmo_sign => sgn(i_err),
             ObserverKind::Ifsmo if self.libm => {
                 let s = i_err + self.chi * i_err.abs().powf(self.pow.gamma()) * sgn(i_err);
                 if s.abs() >= self.delta {

@@ -200,6 +200,35 @@ pub enum FsmoSwitch {
     Sign = 2,
 }
 
+/// Switching function of the IFSMO (the ablation of its two mechanisms).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IfsmoSwitch {
+    /// sgn(s) outside the layer, tanh(π·s/Δ) inside, eq. (6).
+    BoundaryLayer = 1,
+    /// sgn(s), which is sgn(ĩ) since s is monotone in ĩ: the surface without its layer.
+    Sign = 2,
+}
+
+/// Sliding surface of the IFSMO.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum IfsmoSurface {
+    /// s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7).
+    Power = 1,
+    /// s = ĩ (χ = 0 whatever observer.chi or the tuning says): the boundary layer alone.
+    Linear = 2,
+}
+
+/// Which phase detector the PLL uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PllSelect {
+    /// By observer: normalised for the IFSMO, fixed-gain for the FSMO, atan2 tracker for SMO+LPF.
+    ByObserver = 1,
+    /// The normalised, speed-scheduled PLL with any full-order observer.
+    Normalised = 2,
+    /// The fixed-gain PLL designed at pll.omega_design with any full-order observer.
+    Fixed = 3,
+}
+
 /// Observer gains (the paper's Table 2 and the boundary layer it omits).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObserverParams {
@@ -216,6 +245,9 @@ pub struct ObserverParams {
     pub delta: f64,
     /// FSMO switching function.
     pub fsmo_switch: FsmoSwitch,
+    /// IFSMO switching function and surface (ablation; defaults: the paper's).
+    pub ifsmo_switch: IfsmoSwitch,
+    pub ifsmo_surface: IfsmoSurface,
     /// SMO+LPF: low-pass cut-off as a multiple of |ω̂_e| (1).
     pub lpf_ratio: f64,
     /// SMO+LPF: lowest low-pass cut-off (rad/s).
@@ -232,6 +264,8 @@ impl Default for ObserverParams {
             gamma: 0.6,
             delta: 50.0,
             fsmo_switch: FsmoSwitch::Saturation,
+            ifsmo_switch: IfsmoSwitch::BoundaryLayer,
+            ifsmo_surface: IfsmoSurface::Power,
             lpf_ratio: 2.0,
             lpf_min: 2000.0,
         }
@@ -282,6 +316,8 @@ pub struct PllParams {
     /// Phase detector at the middle of the sample interval, θ̂ + ω̂·T_s/2 (removes the ω_e·T_s/2
     /// angle offset of the forward-Euler observer; see `pll.rs`).
     pub midpoint: bool,
+    /// Phase detector: by observer kind, or normalised / fixed for any full-order observer.
+    pub select: PllSelect,
 }
 
 impl Default for PllParams {
@@ -295,6 +331,7 @@ impl Default for PllParams {
             omega_design: 1000.0 * core::f64::consts::TAU / 60.0 * 4.0,
             lambda_atan: 2000.0,
             midpoint: false,
+            select: PllSelect::ByObserver,
         }
     }
 }

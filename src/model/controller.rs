@@ -3,8 +3,9 @@
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::core::{
-    Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, LossOfLockAction,
-    ObserverKind, PllShaping, SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
+    Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, IfsmoSurface,
+    IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping, SpeedErrorUnit,
+    StartupMode, StartupPhase, TuningMode,
 };
 
 pub static TUNING_MODE: EnumType = EnumType {
@@ -324,6 +325,79 @@ macro_rules! tuned {
 use VarType::{Boolean as BOOL, Integer as INT, Real as REAL};
 
 /// The variables of IfsmoController, in value-reference order.
+// The ablation of the IFSMO (switching function, surface) and the PLL chosen apart from the
+// observer kind.
+pub static IFSMO_SWITCH: EnumType = EnumType {
+    name: "IfsmoSwitch",
+    description: "IFSMO switching function",
+    items: &[
+        (
+            "boundary_layer",
+            1,
+            "sgn(s) outside the layer, tanh(pi s/Delta) inside, eq. (6)",
+        ),
+        (
+            "sign",
+            2,
+            "sgn(s) everywhere (the surface without its boundary layer)",
+        ),
+    ],
+};
+pub static IFSMO_SURFACE: EnumType = EnumType {
+    name: "IfsmoSurface",
+    description: "IFSMO sliding surface",
+    items: &[
+        (
+            "power",
+            1,
+            "s = i_err + chi |i_err|^gamma sgn(i_err), eq. (7)",
+        ),
+        ("linear", 2, "s = i_err (chi = 0: the boundary layer alone)"),
+    ],
+};
+pub static PLL_SELECT: EnumType = EnumType {
+    name: "PllSelect",
+    description: "PLL phase detector",
+    items: &[
+        (
+            "by_observer",
+            1,
+            "normalised for IFSMO, fixed-gain for FSMO, atan2 tracker for SMO_LPF",
+        ),
+        (
+            "normalised",
+            2,
+            "normalised, speed-scheduled PLL with either full-order observer",
+        ),
+        (
+            "fixed",
+            3,
+            "fixed-gain PLL designed at pll.omega_design with either full-order observer",
+        ),
+    ],
+};
+fn ifsmo_switch(v: f64) -> IfsmoSwitch {
+    if v as i32 == 2 {
+        IfsmoSwitch::Sign
+    } else {
+        IfsmoSwitch::BoundaryLayer
+    }
+}
+fn ifsmo_surface(v: f64) -> IfsmoSurface {
+    if v as i32 == 2 {
+        IfsmoSurface::Linear
+    } else {
+        IfsmoSurface::Power
+    }
+}
+fn pll_select(v: f64) -> PllSelect {
+    match v as i32 {
+        2 => PllSelect::Normalised,
+        3 => PllSelect::Fixed,
+        _ => PllSelect::ByObserver,
+    }
+}
+
 pub static VARS: &[Var<Controller>] = &[
     // ---- inputs ----
     input!(1, "i_a", REAL, Continuous, Some("A"), None, Some(-1e5), Some(1e5),
@@ -593,6 +667,16 @@ pub static VARS: &[Var<Controller>] = &[
     param!(175, "startup.max_restarts", INT, Tunable, None, None, Some(0.0), Some(1000.0),
         "on_loss_of_lock = restart: stop after this many restarts (counted from enable)",
         |p| p.startup.max_restarts as f64, |p, v| p.startup.max_restarts = v as u32),
+    // ablation of the IFSMO's mechanisms and the PLL apart from the observer (docs/observers.md)
+    param!(190, "observer.ifsmo_switch", VarType::Enumeration(&IFSMO_SWITCH), Tunable, None, None, None, None,
+        "IFSMO switching function: boundary_layer (eq. 6) or sign (the surface alone, which is then the FSMO's sign function)",
+        |p| p.observer.ifsmo_switch as i32 as f64, |p, v| p.observer.ifsmo_switch = ifsmo_switch(v)),
+    param!(191, "observer.ifsmo_surface", VarType::Enumeration(&IFSMO_SURFACE), Tunable, None, None, None, None,
+        "IFSMO sliding surface: power (eq. 7) or linear (s = i_err, the boundary layer alone, as chi = 0 also in auto tuning)",
+        |p| p.observer.ifsmo_surface as i32 as f64, |p, v| p.observer.ifsmo_surface = ifsmo_surface(v)),
+    param!(192, "pll.select", VarType::Enumeration(&PLL_SELECT), Tunable, None, None, None, None,
+        "PLL phase detector: by_observer, or normalised / fixed with either full-order observer (SMO_LPF keeps its atan2 tracker)",
+        |p| p.pll.select as i32 as f64, |p, v| p.pll.select = pll_select(v)),
 ];
 
 impl Controller {

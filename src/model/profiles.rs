@@ -7,7 +7,10 @@ use super::controller::Controller;
 use super::plant::PlantModel;
 use super::var::{Causality, Var, VarType};
 use super::Model;
-use crate::core::{DriveInputs, DriveParams, PlantParams};
+use crate::core::params::{LossOfLockAction, StartupMode, TuningMode};
+use crate::core::{
+    DriveInputs, DriveParams, InverterModel, InverterParams, PlantParams, SensorParams,
+};
 
 /// A named set of start values for the controller (parameters and inputs) and the plant
 /// parameters it is meant for.
@@ -43,6 +46,55 @@ pub fn digital_10k_plant() -> PlantParams {
     }
 }
 
+/// `realistic-10k`: the paper's motor as a drive engineer meets it: nameplate with J, auto
+/// tuning, T_s = 100 µs = one period of the 10 kHz carrier, 1 µs blanking time compensated, I/f
+/// start from an unknown rotor angle with restart on loss of lock.
+pub fn realistic_10k() -> DriveParams {
+    let mut p = DriveParams::default();
+    p.tuning.mode = TuningMode::Auto;
+    p.motor.j = 0.0015;
+    p.control.t_s = 100e-6;
+    p.control.dead_time = REALISTIC_DEAD_TIME;
+    p.control.dead_time_comp = true;
+    p.startup.mode = StartupMode::IfRamp;
+    p.startup.on_loss_of_lock = LossOfLockAction::Restart;
+    p
+}
+
+/// Blanking time of `realistic-10k` (s): 1 % of the 10 kHz carrier period.
+pub const REALISTIC_DEAD_TIME: f64 = 1e-6;
+
+/// ADC step of `realistic-10k` (A): 12 bits over ±2·i_max, i_max = 1.35·i_rated the auto-tuned
+/// current limit, so lsb = 4·i_max/4096.
+pub fn realistic_lsb(p: &DriveParams) -> f64 {
+    4.0 * 1.35 * p.motor.i_rated / 4096.0
+}
+
+/// The plant of `realistic-10k`: switched inverter at 10 kHz with 1 µs blanking, currents
+/// quantised by the 12-bit ADC with 1 LSB rms of Gaussian noise (seed 1), the rotor at rest at
+/// 2.5 rad electrical (unknown to the controller), 10 µs sub-steps.
+pub fn realistic_10k_plant() -> (PlantParams, InverterParams, SensorParams) {
+    let lsb = realistic_lsb(&realistic_10k());
+    (
+        PlantParams {
+            h_int: 10e-6,
+            theta0: 2.5,
+            ..Default::default()
+        },
+        InverterParams {
+            model: InverterModel::Switched,
+            dead_time: REALISTIC_DEAD_TIME,
+            ..Default::default()
+        },
+        SensorParams {
+            noise_rms: lsb,
+            lsb,
+            seed: 1,
+            ..Default::default()
+        },
+    )
+}
+
 /// The profiles of SPEC §6.
 pub fn all() -> Vec<Profile> {
     let with = |params: DriveParams, inputs: DriveInputs| Controller {
@@ -68,6 +120,20 @@ pub fn all() -> Vec<Profile> {
             plant: PlantModel {
                 params: digital_10k_plant(),
                 ..Default::default()
+            },
+        },
+        Profile {
+            name: "realistic-10k",
+            description: "what a drive meets: auto tuning from the nameplate (J known), T_s = 100 us = the 10 kHz carrier period, 1 us blanking time compensated, if_ramp start with restart; plant: switched inverter with 1 us blanking, 12-bit ADC over +-2 i_max with 1 LSB rms noise, rotor at 2.5 rad",
+            controller: with(realistic_10k(), DriveInputs::default()),
+            plant: {
+                let (params, inverter, sensor) = realistic_10k_plant();
+                PlantModel {
+                    params,
+                    inverter,
+                    sensor,
+                    ..Default::default()
+                }
             },
         },
         Profile {
