@@ -592,6 +592,12 @@ def realistic_section(L, res, quick, failures):
                         cells.append("n/a")
                 L.append(f"| {name} | {seg['n_ref']:.0f} | {load:g} | {label} | " + " | ".join(cells) + " |")
     L.append("")
+    L.append("A column with supervision events > 0 in the first segment did not start: the I/f start's "
+             "convergence check did not pass within `startup.check_timeout` and the drive re-entered "
+             "the start-up sequence (fmi2Warning), so its figures describe align/I/f cycles, not the "
+             "observer in closed loop. Below 150 r/min (the auto-tuned handover speed) the realistic "
+             "runs start to 150 r/min and step to the scenario's speed at the end of the allowance.")
+    L.append("")
     # the targets of the realistic profile for the IFSMO, compensated
     L.append("Targets for the IFSMO (compensated), measured:")
     L.append("")
