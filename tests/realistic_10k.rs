@@ -2,8 +2,7 @@
 //! Figures: `cargo test --release --test realistic_10k -- --ignored --nocapture`.
 
 use ifsmo_fmu::core::frames::wrap_pi;
-use ifsmo_fmu::core::params::TuningMode;
-use ifsmo_fmu::core::{tuning, DriveParams, InverterParams, PlantParams, SensorParams};
+use ifsmo_fmu::core::{DriveParams, InverterParams, PlantParams, SensorParams};
 use ifsmo_fmu::model::profiles::{realistic_10k, realistic_10k_plant};
 
 mod inverter_loop;
@@ -53,19 +52,56 @@ fn run(
     )
 }
 
+/// The profile's 1000 r/min targets in process (the report measures the same through FMPy): I/f
+/// start from the unknown angle, 2 N·m from 0.4 s; over the last 0.1 s of 0.8 s the mean speed
+/// within 1 %, the angle error ≤ 0.4°, locked throughout.
+#[test]
+fn realistic_10k_meets_the_1000_rpm_targets_with_load() {
+    let (mean, fluct, angle, locked) = run(realistic_10k(), realistic_10k_plant(), 1000.0, 2.0);
+    eprintln!("mean {mean:.2} r/min, fluctuation {fluct:.3} r/min, angle {angle:.3} deg, locked {locked:.2}");
+    assert!((mean - 1000.0).abs() < 10.0, "mean {mean}");
+    assert!(angle <= 0.4, "angle {angle} deg");
+    assert!(locked == 1.0, "locked {locked}");
+}
+
+/// Why low speed fails under realistic-10k (docs/observers.md): the drive at 150 r/min with 2 N·m,
+/// with the noise and with the compensated blanking time, each alone. Figures, not assertions.
 #[test]
 #[ignore = "figures"]
-fn dead_time_band_experiment() {
-    let (q, _) = tuning::derive(&realistic_10k());
-    let plant = realistic_10k_plant();
-    let quiet = (plant.0, plant.1, SensorParams::default());
-    for band in [1e-3, 0.1, 0.3, 1.5, 5.0] {
-        let mut m = q;
-        m.tuning.mode = TuningMode::Manual;
-        m.control.dead_time_band = band;
-        for (rpm, load) in [(100.0, 0.0), (100.0, 2.0), (1000.0, 2.0)] {
-            let f = run(m, quiet, rpm, load);
-            eprintln!("band {band}: {rpm} r/min {load} N.m: {f:.3?}");
-        }
+fn low_speed_blanking_against_noise() {
+    let p = realistic_10k();
+    let (plant, inv, sensor) = realistic_10k_plant();
+    let no_blanking = InverterParams {
+        dead_time: 0.0,
+        ..inv
+    };
+    let mut told_none = p;
+    told_none.control.dead_time = 0.0;
+    told_none.control.dead_time_comp = false;
+    let cases = [
+        (
+            "no blanking, ideal sensors",
+            told_none,
+            no_blanking,
+            SensorParams::default(),
+        ),
+        (
+            "no blanking, ADC + 1 LSB noise",
+            told_none,
+            no_blanking,
+            sensor,
+        ),
+        (
+            "blanking compensated, ideal sensors",
+            p,
+            inv,
+            SensorParams::default(),
+        ),
+        ("blanking compensated, ADC + 1 LSB noise", p, inv, sensor),
+    ];
+    for (name, d, i, s) in cases {
+        // at the handover speed (150 r/min), where the start hands over to the closed loop
+        let f = run(d, (plant, i, s), 150.0, 2.0);
+        eprintln!("{name}: 150 r/min, 2 N.m: {f:.3?}");
     }
 }
