@@ -903,8 +903,9 @@ DEVIATIONS = [
     "docs/tuning.md (paper-notes 13, 25).",
     "The transient speed error is the PLL's lag under the start's acceleration (≈ 2α/λ); the paper's 2 r/min "
     "would need λ ≈ 2·10⁵ rad/s, so it is reported as measured, not tuned for (paper-notes 20).",
-    "The FSMO baseline has a saturation boundary layer of the same Δ and a fixed-gain PLL designed at 1000 r/min "
-    "(the paper's baseline is not fully specified); its deficit at low speed comes from the PLL, not the observer.",
+    "The FSMO baseline's PLL is not specified by the paper: ours is a fixed-gain PLL designed at 1000 r/min. "
+    "The ablation shows its share: at 100 r/min the normalised PLL alone takes the sign FSMO's fluctuation "
+    "down by a factor ≈ 20; the saturated FSMO (the same Δ as the IFSMO) is shown beside the paper's sign FSMO.",
     "Start-up is the paper's \"direct\" mode with the rotor at θ = 0 (paper-notes 21).",
 ]
 
