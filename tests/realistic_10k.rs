@@ -1,6 +1,7 @@
 //! The `realistic-10k` profile in process (drive + switched plant, `inverter_loop`).
 //! Figures: `cargo test --release --test realistic_10k -- --ignored --nocapture`.
 
+use ifsmo_fmu::core::control::blanking_fraction;
 use ifsmo_fmu::core::frames::wrap_pi;
 use ifsmo_fmu::core::{DriveParams, InverterParams, PlantParams, SensorParams};
 use ifsmo_fmu::model::profiles::{realistic_10k, realistic_10k_plant};
@@ -104,4 +105,104 @@ fn low_speed_blanking_against_noise() {
         let f = run(d, (plant, i, s), 150.0, 2.0);
         eprintln!("{name}: 150 r/min, 2 N.m: {f:.3?}");
     }
+}
+
+/// The blanking error the switched inverter really makes, against the phase current: mean leg
+/// voltage over a period minus duty·u_dc, binned by the period's mean true current. Figures.
+#[test]
+#[ignore = "figures"]
+fn blanking_error_against_current() {
+    for rpm in [150.0, 1000.0] {
+        let p = realistic_10k();
+        let (plant, inv, _) = realistic_10k_plant();
+        let t_s = p.control.t_s;
+        let n = (0.8 / t_s).round() as usize;
+        let mut bins = [(0.0f64, 0usize, 0.0f64, 0.0f64); 41]; // -10 A .. +10 A in 0.5 A
+        let (mut prev_duty, mut i0) = ([0.5; 3], [0.0; 3]);
+        inverter_loop::run(
+            p,
+            plant,
+            inv,
+            SensorParams::default(),
+            n,
+            rpm / RPM,
+            |t| if t > 0.4 { 2.0 } else { 0.0 },
+            |k, out, sys| {
+                let vs = sys.inverter.volt_seconds();
+                let i1 = sys.i_true();
+                if k > n / 2 {
+                    let gain = inv.u_dc * t_s / (2.0 * p.motor.l_s);
+                    let f = blanking_fraction(prev_duty, i0, 1e-3, gain);
+                    for x in 0..3 {
+                        let pred = -f[x] * inv.u_dc * inv.dead_time / t_s;
+                        let err = vs[x] / t_s - prev_duty[x] * inv.u_dc;
+                        let i = 0.5 * (i0[x] + i1[x]);
+                        let b = ((i / 0.5).round() + 20.0).clamp(0.0, 40.0) as usize;
+                        bins[b].0 += err;
+                        bins[b].1 += 1;
+                        bins[b].2 += (err - pred).powi(2);
+                        bins[b].3 += (err + i0[x].signum() * 3.0).powi(2);
+                    }
+                }
+                prev_duty = out.duty;
+                i0 = i1;
+            },
+        );
+        for (j, (s, c, e, e0)) in bins.iter().enumerate() {
+            if *c > 0 {
+                let c = *c as f64;
+                eprintln!(
+                    "{rpm} r/min: i = {:5.1} A: mean error {:6.2} V, rms vs ripple model {:5.2} V, vs sgn(i) {:5.2} V ({c})",
+                    (j as f64 - 20.0) * 0.5,
+                    s / c,
+                    (e / c).sqrt(),
+                    (e0 / c).sqrt()
+                );
+            }
+        }
+    }
+}
+
+/// Time history of a low-speed run (figures): phase, speeds, angle error every 20 ms.
+#[test]
+#[ignore = "figures"]
+fn low_speed_history() {
+    let env = |k: &str, d: f64| {
+        std::env::var(k)
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(d)
+    };
+    let (rpm, load) = (env("RPM", 150.0), env("LOAD", 2.0));
+    let mut p = realistic_10k();
+    p.control.dead_time_comp = env("COMP", 1.0) != 0.0;
+    p.control.dead_time *= env("TOLD", 1.0);
+    let (plant, inv, _) = realistic_10k_plant();
+    let t_s = p.control.t_s;
+    let n = (0.8 / t_s).round() as usize;
+    inverter_loop::run(
+        p,
+        plant,
+        inv,
+        SensorParams::default(),
+        n,
+        rpm / RPM,
+        |t| if t > 0.4 { load } else { 0.0 },
+        |k, out, sys| {
+            if k % 200 == 0 {
+                eprintln!(
+                    "t {:.3} {:?} n {:7.2} n^ {:7.2} err {:7.2} deg i_dq {:6.2} {:6.2} ref {:6.2} {:6.2}",
+                    k as f64 * t_s,
+                    out.startup_phase,
+                    sys.plant.state().omega_m * RPM,
+                    out.speed_est * RPM,
+                    wrap_pi(out.theta_est - sys.plant.theta_e()).to_degrees(),
+                    out.i_dq.d,
+                    out.i_dq.q,
+                    out.i_dq_ref.d,
+                    out.i_dq_ref.q
+                );
+            }
+        },
+    );
 }

@@ -119,10 +119,92 @@ pub fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
     (u_abc, d)
 }
 
+/// The blanking error of each leg as a fraction s_x ∈ [−1, 1] of u_dc·t_d/T (the leg loses
+/// s_x·u_dc·t_d/T on average), for the duty cycles `duty` of a centre-aligned period T and the
+/// phase currents `i` at its boundary (A).
+///
+/// The error of an edge follows the sign of the current at that edge: a rising edge loses t_d
+/// for i > 0, a falling edge gains t_d for i < 0, so the period's error is
+/// ½·[sgn(i(τ_r)) + sgn(i(τ_f))]. The current at the edges is the boundary sample plus the PWM
+/// ripple, which is antisymmetric about the period's centre: i(τ_r,f) = i ∓ r_x, with (leg
+/// voltages to the negative rail integrated over [0, τ_r = T(1 − d_x)/2], star point isolated)
+///
+/// ```text
+/// r_x = (u_dc·T/(2·L_s))·[⅓·Σ_y max(0, d_y − d_x) + (d_x − d̄)·(1 − d_x)]
+/// ```
+///
+/// `ripple_gain` = u_dc·T/(2·L_s). Where |i| < |r_x| the two edges cancel; with r_x = 0 this is
+/// the textbook sgn(i). Each sign is softened linearly over ±`band`.
+#[inline]
+pub fn blanking_fraction(duty: [f64; 3], i: [f64; 3], band: f64, ripple_gain: f64) -> [f64; 3] {
+    let mean = (duty[0] + duty[1] + duty[2]) / 3.0;
+    core::array::from_fn(|x| {
+        let d = duty[x];
+        let ahead = duty.iter().map(|&y| (y - d).max(0.0)).sum::<f64>();
+        let r = ripple_gain * (ahead / 3.0 + (d - mean) * (1.0 - d));
+        let s = |v: f64| (v / band).clamp(-1.0, 1.0);
+        0.5 * (s(i[x] + r) + s(i[x] - r))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::core::frames::clarke;
+
+    /// The ripple at each leg's rising edge against a numerical integral of its star voltage's
+    /// deviation from the period mean (centre-aligned legs, isolated star point), and the
+    /// fraction's limits: the textbook sgn(i) without ripple, zero inside the ripple.
+    #[test]
+    fn blanking_fraction_follows_the_ripple_at_the_edges() {
+        let (u_dc, t, l) = (300.0, 1e-4, 1e-4);
+        let gain = u_dc * t / (2.0 * l);
+        for duty in [
+            [0.5, 0.5, 0.5],
+            [0.9, 0.3, 0.4],
+            [0.55, 0.47, 0.48],
+            [1.0, 0.0, 0.5],
+        ] {
+            let mean = duty.iter().sum::<f64>() / 3.0;
+            let n = 200_000;
+            for x in 0..3 {
+                let tau_r = t * (1.0 - duty[x]) / 2.0;
+                let mut r = 0.0;
+                for j in 0..n {
+                    let tau = (j as f64 + 0.5) * tau_r / n as f64;
+                    let high = |y: usize| {
+                        (tau >= t * (1.0 - duty[y]) / 2.0 && tau <= t * (1.0 + duty[y]) / 2.0) as u8
+                            as f64
+                    };
+                    let u_xn = u_dc * (high(x) - (high(0) + high(1) + high(2)) / 3.0);
+                    r += (u_xn - u_dc * (duty[x] - mean)) * tau_r / n as f64 / l;
+                }
+                // the fraction is zero exactly inside |i| < |r| (tiny band), full outside
+                let f_in = blanking_fraction(duty, [0.0; 3], 1e-9, gain)[x];
+                assert_eq!(f_in, 0.0);
+                for sign in [-1.0, 1.0] {
+                    let outside = [sign * (r.abs() * 1.001 + 1e-6); 3];
+                    if r.abs() < 1e-6 {
+                        continue; // no ripple at this leg's edge (duty 0 or 1)
+                    }
+                    let inside = [sign * r.abs() * 0.999; 3];
+                    assert_eq!(
+                        blanking_fraction(duty, outside, 1e-9, gain)[x],
+                        sign,
+                        "{duty:?} {x} r = {r}"
+                    );
+                    assert_eq!(
+                        blanking_fraction(duty, inside, 1e-9, gain)[x],
+                        0.0,
+                        "{duty:?} {x} r = {r}"
+                    );
+                }
+            }
+            // no ripple: the textbook sign, softened over the band
+            let f = blanking_fraction(duty, [2.0, -0.5, 0.0], 1.0, 0.0);
+            assert_eq!(f, [1.0, -0.5, 0.0]);
+        }
+    }
 
     #[test]
     fn speed_pi_does_not_wind_up_on_a_large_step() {
