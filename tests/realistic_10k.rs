@@ -206,3 +206,75 @@ fn low_speed_history() {
         },
     );
 }
+
+/// What each imperfection adds to the 1000 r/min, 2 N·m speed fluctuation (figures): the
+/// realistic-10k drive with the plant's pieces switched on one after the other; mean, max − min
+/// of the speed and the largest angle error over the last 20 ms of 0.8 s.
+#[test]
+#[ignore = "figures"]
+fn fluctuation_budget_at_1000_rpm() {
+    let (plant, inv, sensor) = realistic_10k_plant();
+    let mut untold = realistic_10k();
+    untold.control.dead_time = 0.0;
+    untold.control.dead_time_comp = false;
+    let averaged = InverterParams {
+        model: ifsmo_fmu::core::InverterModel::Averaged,
+        dead_time: 0.0,
+        ..inv
+    };
+    let pwm = InverterParams {
+        dead_time: 0.0,
+        ..inv
+    };
+    let adc = SensorParams {
+        noise_rms: 0.0,
+        ..sensor
+    };
+    let ideal = SensorParams::default();
+    let cases = [
+        ("averaged inverter, ideal sensors", untold, averaged, ideal),
+        ("PWM", untold, pwm, ideal),
+        ("PWM + compensated blanking", realistic_10k(), inv, ideal),
+        ("+ 12-bit ADC", realistic_10k(), inv, adc),
+        (
+            "+ 1 LSB noise (realistic-10k)",
+            realistic_10k(),
+            inv,
+            sensor,
+        ),
+    ];
+    for (name, p, i, s) in cases {
+        let t_s = p.control.t_s;
+        let n = (0.8 / t_s).round() as usize;
+        let w = (0.02 / t_s).round() as usize;
+        let (mut sum, mut lo, mut hi, mut amax) = (0.0, f64::MAX, f64::MIN, 0.0f64);
+        inverter_loop::run(
+            p,
+            plant,
+            i,
+            s,
+            n,
+            1000.0 / RPM,
+            |t| if t > 0.4 { 2.0 } else { 0.0 },
+            |k, out, sys| {
+                if k >= n - w {
+                    let v = sys.plant.state().omega_m * RPM;
+                    sum += v;
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                    amax = amax.max(
+                        wrap_pi(out.theta_est - sys.plant.theta_e())
+                            .abs()
+                            .to_degrees(),
+                    );
+                }
+            },
+        );
+        eprintln!(
+            "{name}: mean {:.2} r/min, fluctuation {:.3} r/min, angle {:.3} deg",
+            sum / w as f64,
+            hi - lo,
+            amax
+        );
+    }
+}

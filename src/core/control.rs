@@ -135,6 +135,10 @@ pub fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
 ///
 /// `ripple_gain` = u_dc·T/(2·L_s). Where |i| < |r_x| the two edges cancel; with r_x = 0 this is
 /// the textbook sgn(i). Each sign is softened linearly over ±`band`.
+///
+/// A model of the inverter, measured against the switched plant (tests/realistic_10k.rs,
+/// `blanking_error_against_current`), not the drive's compensation: fed from the current
+/// reference it matched the inverter better but made the closed loop worse (docs/observers.md).
 #[inline]
 pub fn blanking_fraction(duty: [f64; 3], i: [f64; 3], band: f64, ripple_gain: f64) -> [f64; 3] {
     let mean = (duty[0] + duty[1] + duty[2]) / 3.0;

@@ -13,9 +13,7 @@
 //! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
 //! validates a new configuration and replaces the coefficients, never the state.
 
-use super::control::{
-    blanking_fraction, current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState,
-};
+use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{
@@ -538,18 +536,15 @@ impl Drive {
         let u_cmd = inv_park(u_dq, cs_inv);
         let (u_abc, mut duty) = svpwm(u_cmd, inp.u_dc);
         // Blanking time: while both switches of a leg are off, the current's sign sets the leg
-        // voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s (carrier period = T_s) where
-        // the current keeps its sign over the period, less where the PWM ripple crosses zero at
-        // the leg's edges (control::blanking_fraction). The current is the reference in the
-        // interval the command is applied in (noise-free, and already one sample ahead), its
-        // signs softened over ±dead_time_band.
+        // voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s (carrier period = T_s). The
+        // sign is that of the current reference in the interval the command is applied in
+        // (noise-free, and already one sample ahead), softened over ±dead_time_band.
         let mut u_obs = u_cmd;
         if prm.control.dead_time > 0.0 {
             let d = prm.control.dead_time / t_s;
             let i_next = inv_clarke(inv_park(i_ref, cs_inv));
             let band = prm.control.dead_time_band;
-            let ripple_gain = inp.u_dc * t_s / (2.0 * prm.motor.l_s);
-            let sign = blanking_fraction(duty, i_next, band, ripple_gain);
+            let sign = i_next.map(|i| (i / band).clamp(-1.0, 1.0));
             if prm.control.dead_time_comp {
                 for (x, s) in duty.iter_mut().zip(sign) {
                     *x = (*x + s * d).clamp(0.0, 1.0);
