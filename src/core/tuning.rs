@@ -17,7 +17,10 @@
 //! | start-up | align/I-f current 0.5·i_rated, times from the rotor's pendulum frequency and J |
 //! | lock | ω_lock = 0.05·p·n_rated, lock time max(1 ms, 5/M), supervision time from a zero crossing |
 
-use super::params::{DriveParams, MotorParams, ParamError, PllShaping, StartupParams, TuningMode};
+use super::params::{
+    DriveParams, FsmoSwitch, MotorParams, ObserverKind, ParamError, PllShaping, StartupParams,
+    TuningMode,
+};
 use core::f64::consts::{PI, TAU};
 
 /// Design top speed as a multiple of the rated speed (field weakening is not used, so this is
@@ -150,6 +153,14 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
     q.observer.k = k;
     q.observer.m = m_bw * k * m.l_s;
     q.observer.delta = PI * k / (2.0 * m_bw * m.l_s);
+    // sat(ĩ/Δ) (saturated FSMO, SMO+LPF) has the slope 1/Δ where tanh(π·s/Δ) has π/Δ: the same
+    // current-error gain a' = 2M needs a layer π times thinner
+    if p.observer.kind == ObserverKind::SmoLpf
+        || (p.observer.kind == ObserverKind::Fsmo
+            && p.observer.fsmo_switch == FsmoSwitch::Saturation)
+    {
+        q.observer.delta /= PI;
+    }
     q.observer.gamma = 0.6;
     q.observer.chi = surface_chi(
         q.observer.gamma,
@@ -324,6 +335,27 @@ mod tests {
             "{}",
             q.observer.delta
         );
+        // the saturated FSMO and SMO+LPF: the same slope 2M/k·L_s with sat(ĩ/Δ), Δ/π = 78.13 A;
+        // the sign FSMO keeps the IFSMO's (unused) Δ
+        for (kind, switch, delta) in [
+            (ObserverKind::Fsmo, FsmoSwitch::Saturation, 245.437 / PI),
+            (ObserverKind::SmoLpf, FsmoSwitch::Saturation, 245.437 / PI),
+            (ObserverKind::Fsmo, FsmoSwitch::Sign, 245.437),
+        ] {
+            let mut p = DriveParams {
+                motor,
+                ..Default::default()
+            };
+            p.control.t_s = 1e-6;
+            p.observer.kind = kind;
+            p.observer.fsmo_switch = switch;
+            let (qk, _) = derive(&p);
+            assert!(
+                close(qk.observer.delta, delta, 1e-4),
+                "{kind:?}: {}",
+                qk.observer.delta
+            );
+        }
         // a = 2·M·T_s = 0.025: the sampled limit cycle is negligible, the knee is i_rated/5 = 6 A
         assert!(close(q.observer.chi, 6f64.powf(0.4), 1e-12));
         // λ0 = 6283.2, α_s = min(2618, 6283.2)/5 = 523.6; K_t = 1.5
