@@ -265,7 +265,8 @@ OBSERVERS = {"IFSMO": {"observer.kind": 1}, "FSMO_sign": {"observer.kind": 2, "o
 # The ablation: the IFSMO with its surface alone (linear surface = chi 0, or sign switching) and
 # the sign IFSMO, which is the sign FSMO with the normalised PLL.
 ABLATION = {"IFSMO": {}, "IFSMO_chi0": {"observer.ifsmo_surface": 2},
-            "IFSMO_sign": {"observer.ifsmo_switch": 2}, "FSMO_sign": None, "FSMO": None, "SMO_LPF": None}
+            "IFSMO_sign": {"observer.ifsmo_switch": 2}, "FSMO_sign": None, "FSMO": None,
+            "FSMO_npll": {"observer.kind": 2, "pll.select": 2}, "SMO_LPF": None}
 ABLATION_TEXT = {
     "IFSMO": "IFSMO: power surface eq. 7 and boundary layer eq. 6 (the paper's observer)",
     "IFSMO_chi0": "IFSMO, χ = 0 (`observer.ifsmo_surface = linear`): the boundary layer alone",
@@ -273,6 +274,7 @@ ABLATION_TEXT = {
                   "so this is the sign FSMO with the normalised PLL",
     "FSMO_sign": "FSMO, sign function, fixed-gain PLL (the paper's baseline)",
     "FSMO": "FSMO, saturation sat(ĩ/Δ), fixed-gain PLL",
+    "FSMO_npll": "FSMO, saturation, normalised PLL (`pll.select = normalised`)",
     "SMO_LPF": "SMO + low-pass + atan2",
 }
 # The auto-tuned start hands over at 0.15·n_rated (src/core/tuning.rs).
@@ -363,6 +365,8 @@ def job(args):
     except RuntimeError as e:  # reported as a failed run, not a failed report
         return run["name"], run["observer"], [], {"error": str(e)}, time.time() - t0
     segs = metrics(run, tr, scale)
+    for s in segs:  # supervision events anywhere in the run (a failed start shows here)
+        s["run_events"] = int(np.sum(tr["warnings"]))
     if run.get("drop_first"):  # the start to the handover speed, not a segment of the scenario
         segs = segs[1:]
     # CSV trace, decimated to 10 µs (every sample for coarser T_s)
@@ -518,19 +522,33 @@ def ablation_section(L, res):
             return None
         x = segs[0][key]
         return math.degrees(x) if key == "angle_err_max" else x
+
+    def started(name, obs):
+        segs = res.get((name, obs))
+        return bool(segs) and segs[0].get("run_events", 0) == 0
     for obs in ABLATION:
         cells = []
         for name in ("S2", "S1", "S2_r10k", "S1_r10k"):
             for key, nd in (("fluctuation", 3), ("angle_err_max", 3)):
                 x = v(name, obs, key)
-                cells.append("n/a" if x is None else fmt(x, nd))
+                cells.append("n/a" if x is None else fmt(x, nd) + ("" if started(name, obs) else " (no start)"))
         L.append(f"| {ABLATION_TEXT[obs]} | " + " | ".join(cells) + " |")
+    L.append("")
+    L.append("\"(no start)\": the drive restarted its start-up at least once in that run (the I/f start's "
+             "convergence check failed), so the figure is not the observer's steady state.")
     L.append("")
     for name, cond in (("S1", "1000 r/min, ideal"), ("S2", "100 r/min, ideal"),
                        ("S1_r10k", "1000 r/min, realistic"), ("S2_r10k", "100 r/min, realistic")):
         f = {o: v(name, o, "fluctuation") for o in ABLATION}
         a = {o: v(name, o, "angle_err_max") for o in ABLATION}
         if any(x is None for x in list(f.values()) + list(a.values())):
+            continue
+        if not all(started(name, o) for o in ABLATION):
+            ok = [o for o in ABLATION if started(name, o)]
+            L.append(f"- {cond}: " + "; ".join(o for o in ABLATION if not started(name, o))
+                     + " did not start (above)"
+                     + ("; of those that did: " + "; ".join(f"{o} {f[o]:.3g} r/min, {a[o]:.3g}°" for o in ok)
+                        if ok else "") + ".")
             continue
         L.append(f"- {cond}: the normalised PLL alone (sign FSMO → sign IFSMO) takes the fluctuation "
                  f"{f['FSMO_sign']:.3g} → {f['IFSMO_sign']:.3g} r/min and the angle error "
@@ -539,7 +557,8 @@ def ablation_section(L, res):
                  f"{a['IFSMO_sign']:.3g}° → {a['IFSMO']:.3g}°; the power surface on top of the layer "
                  f"(χ = 0 → IFSMO) {f['IFSMO_chi0']:.3g} → {f['IFSMO']:.3g} r/min, "
                  f"{a['IFSMO_chi0']:.3g}° → {a['IFSMO']:.3g}°; the saturated FSMO (a boundary layer and "
-                 f"the fixed PLL) {f['FSMO']:.3g} r/min, {a['FSMO']:.3g}°.")
+                 f"the fixed PLL) {f['FSMO']:.3g} r/min, {a['FSMO']:.3g}°, with the normalised PLL "
+                 f"{f['FSMO_npll']:.3g} r/min, {a['FSMO_npll']:.3g}°.")
     L.append("")
     for f in ("steady_S1.png", "steady_S2.png"):
         L.append(f"![{f}]({f})")
