@@ -653,6 +653,11 @@ def realistic_section(L, res, quick, failures):
     for t, m, ok in checks:
         L.append(f"| {t} | {m} | {'yes' if ok else '**no**'} |")
     L.append("")
+    L.append("Why targets are missed, measured (docs/observers.md): at 1000 r/min the fluctuation comes "
+             "mostly from the blanking time's residual after the textbook compensation and from the noise; "
+             "at low speed under load the compensated blanking time destabilises the loop with or without "
+             "noise (without blanking the same drive holds 100-150 r/min with 2 N·m locked within 0.2°).")
+    L.append("")
     L.append("Noise curve: the IFSMO (compensated) at 1000 and 100 r/min with 2 N·m (S3, S2L under "
              "realistic-10k, second segment) as the current noise grows; ADC step fixed at 1 LSB.")
     L.append("")
