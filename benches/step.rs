@@ -18,88 +18,16 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2FMUstate, fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::core::frames::AlphaBeta;
-use ifsmo_fmu::core::{
-    Drive, DriveInputs, DriveParams, DriveState, IntegrationMethod, ObserverKind, Plant,
-    PlantParams, PlantState,
-};
+use ifsmo_fmu::core::{Drive, DriveParams, IntegrationMethod, ObserverKind, Plant, PlantParams};
 use ifsmo_fmu::model::profiles::digital_10k_plant;
 use std::path::Path;
 use std::sync::Arc;
 
-/// Samples replayed per row before the state is restored.
-const RING: usize = 4096;
-/// 1000 r/min (mechanical rad/s).
-const SPEED_REF: f64 = 104.72;
+mod common;
 
-/// A recorded closed loop: the controller inputs of `warm` samples from standstill to the locked
-/// state, followed by `RING` samples in it, and the drive's state at the start of the ring.
-struct Trace {
-    params: DriveParams,
-    warm: usize,
-    inputs: Vec<DriveInputs>,
-    start: DriveState,
-    /// The plant: its parameters, the voltage it was given at every sample, its state at the
-    /// start of the ring.
-    plant: PlantParams,
-    u_ab: Vec<AlphaBeta>,
-    plant_start: PlantState,
-    /// Locked at both ends of the ring.
-    locked: bool,
-}
+use common::{plain_sample, RawFmu, Trace, INPUTS, RING, SPEED_REF};
 
-impl Trace {
-    /// Drive and plant at 1000 r/min; `warm` samples must reach the locked state.
-    fn record(params: DriveParams, plant_params: PlantParams, warm: usize) -> Self {
-        let t_s = params.control.t_s;
-        let mut d = Drive::new(params).unwrap();
-        let mut plant = Plant::new(plant_params).unwrap();
-        let mut inputs = Vec::with_capacity(warm + RING);
-        let mut u_ab = Vec::with_capacity(warm + RING);
-        let mut start = *d.state();
-        let mut plant_start = *plant.state();
-        let mut u = AlphaBeta::ZERO;
-        for k in 0..warm + RING {
-            if k == warm {
-                start = *d.state();
-                plant_start = *plant.state();
-            }
-            let inp = DriveInputs {
-                i_abc: plant.i_abc(),
-                speed_ref: SPEED_REF,
-                ..Default::default()
-            };
-            inputs.push(inp);
-            let o = *d.step(&inp).unwrap();
-            plant.step_ab(u, 0.0, t_s);
-            u_ab.push(u);
-            u = o.u_ab;
-        }
-        Trace {
-            params,
-            warm,
-            inputs,
-            start,
-            plant: plant_params,
-            u_ab,
-            plant_start,
-            locked: d.outputs().observer_locked && start.out.observer_locked,
-        }
-    }
-
-    fn ring(&self) -> &[DriveInputs] {
-        &self.inputs[self.warm..]
-    }
-
-    /// The FMU's input values of sample k (the order of `INPUTS`).
-    fn fmu_values(&self, k: usize) -> [f64; 5] {
-        let i = &self.inputs[k];
-        [i.i_abc[0], i.i_abc[1], i.i_abc[2], i.u_dc, i.speed_ref]
-    }
-}
-
-/// The FMU inputs a master sets and the outputs it reads every sample.
-const INPUTS: [&str; 5] = ["i_a", "i_b", "i_c", "u_dc", "speed_ref"];
+/// The outputs a master reads every sample.
 const OUTPUTS: [&str; 7] = [
     "u_a",
     "u_b",
@@ -110,83 +38,11 @@ const OUTPUTS: [&str; 7] = [
     "e_beta_est",
 ];
 
-/// The baseline the ratios refer to (issue 7): one IFSMO controller sample written as plainly as
-/// possible — the same arithmetic as `Drive::step` in the locked steady state (Clarke, Park,
-/// speed and current PI, inverse Park, SVPWM, IFSMO current/EMF update with powf and tanh, EMF
-/// rotation, normalised PLL with asin), no structs, no checks, no supervision.
-#[inline(never)]
-fn plain_sample(x: &mut [f64; 12], i_abc: [f64; 3], speed_ref: f64) -> [f64; 3] {
-    let (r, l, psi, p, ts) = (0.205, 1e-4, 0.25, 4.0, 1e-6);
-    let (k, m, chi, gam, delta) = (200.0, 125.0, 2.0, 0.6, 50.0);
-    let (lam, wcrit) = (6000.0, 10.0);
-    // x: i_hat a/b, e_hat a/b, theta, omega, int_speed, int_d, int_q, u_prev a/b, unused
-    let ia = (2.0 / 3.0) * (i_abc[0] - 0.5 * i_abc[1] - 0.5 * i_abc[2]);
-    let ib = (i_abc[1] - i_abc[2]) * 0.577_350_269_189_625_8;
-    let (sn, cs) = x[4].sin_cos();
-    let id = cs * ia + sn * ib;
-    let iq = -sn * ia + cs * ib;
-    let err_w = speed_ref - x[5] / p;
-    x[6] += 62.5 * ts * err_w;
-    let iq_ref = (0.5 * err_w + x[6]).clamp(-100.0, 100.0);
-    let ed = cs * x[2] + sn * x[3];
-    let eq = -sn * x[2] + cs * x[3];
-    x[7] += 400.0 * ts * (0.0 - id);
-    x[8] += 400.0 * ts * (iq_ref - iq);
-    let ud = 0.3 * (0.0 - id) + x[7] + ed - x[5] * l * iq;
-    let uq = 0.3 * (iq_ref - iq) + x[8] + eq + x[5] * l * id;
-    let ua = cs * ud - sn * uq;
-    let ub = sn * ud + cs * uq;
-    let pa = ua;
-    let pb = -0.5 * ua + 0.866_025_403_784_438_6 * ub;
-    let pc = -0.5 * ua - 0.866_025_403_784_438_6 * ub;
-    let u0 = -0.5 * (pa.max(pb).max(pc) + pa.min(pb).min(pc));
-    let duty = [
-        0.5 + (pa + u0) / 300.0,
-        0.5 + (pb + u0) / 300.0,
-        0.5 + (pc + u0) / 300.0,
-    ];
-    let gamma = |e: f64| {
-        let s = e + chi * e.abs().powf(gam) * e.signum();
-        if s.abs() >= delta {
-            s.signum()
-        } else {
-            (std::f64::consts::PI * s / delta).tanh()
-        }
-    };
-    let (ga, gb) = (gamma(x[0] - ia), gamma(x[1] - ib));
-    let (ea, eb) = (x[2], x[3]);
-    x[0] += ts / l * (-r * x[0] + x[9] - ea - k * ga);
-    x[1] += ts / l * (-r * x[1] + x[10] - eb - k * gb);
-    let (rs, rc) = (x[5] * ts).sin_cos();
-    x[2] = rc * ea - rs * eb + m * ts / l * ga;
-    x[3] = rs * ea + rc * eb + m * ts / l * gb;
-    let eps = (-ea * cs - eb * sn) / (psi * x[5].abs().max(wcrit) * x[5].signum());
-    let dth = eps.clamp(-1.0, 1.0).asin();
-    let w = x[5];
-    x[5] += ts * lam * lam * dth;
-    x[4] = (x[4] + ts * (w + 2.0 * lam * dth)).rem_euclid(std::f64::consts::TAU);
-    x[9] = ua;
-    x[10] = ub;
-    duty
-}
-
 fn reference(c: &mut Criterion) {
     // The plain loop replays the paper-profile ring from the drive's state at its start.
     let tr = Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     assert!(tr.locked, "the paper-profile loop must be locked");
-    let st = &tr.start;
-    let mut x0 = [0.0; 12];
-    x0[0] = st.observer.i_hat.alpha;
-    x0[1] = st.observer.i_hat.beta;
-    x0[2] = st.observer.e_hat.alpha;
-    x0[3] = st.observer.e_hat.beta;
-    x0[4] = st.pll.theta;
-    x0[5] = st.pll.omega;
-    x0[6] = st.speed_pi.integral;
-    x0[7] = st.current_pi.integral.d;
-    x0[8] = st.current_pi.integral.q;
-    x0[9] = st.u_applied.alpha;
-    x0[10] = st.u_applied.beta;
+    let x0 = tr.plain_start();
     let mut x = x0;
     let ring = tr.ring();
     let mut i = 0;
@@ -408,128 +264,46 @@ fn abi(c: &mut Criterion) {
 /// The same sample through the raw C symbols (dlopen + function pointers, as a C host calls
 /// them), without an importer crate's wrappers.
 fn abi_raw(c: &mut Criterion) {
-    use std::ffi::{c_char, c_int, c_void};
-    type Comp = *mut c_void;
-    #[repr(C)]
-    struct Callbacks {
-        // Declared with the one string argument our FMU passes ("%s", message): a Rust function
-        // cannot be variadic; on x86-64 SysV the call through the variadic pointer is the same.
-        logger: unsafe extern "C" fn(
-            *mut c_void,
-            *const c_char,
-            c_int,
-            *const c_char,
-            *const c_char,
-            *const c_char,
-        ),
-        alloc: *const c_void,
-        free: *const c_void,
-        step_finished: *const c_void,
-        env: *mut c_void,
-    }
-    unsafe extern "C" fn quiet(
-        _: *mut c_void,
-        _: *const c_char,
-        _: c_int,
-        _: *const c_char,
-        _: *const c_char,
-        _: *const c_char,
-    ) {
-    }
     let Some((dir, md, inputs, outputs)) = extracted_controller("raw") else {
         return;
     };
     let tr = Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     assert!(tr.locked, "the paper-profile loop must be locked");
-    // SAFETY: the library is our FMU; the signatures are those of FMI 2.0.
+    let fmu = RawFmu::load(&dir.join("binaries/linux64/IfsmoController.so"), &md.guid);
+    fmu.exit_init();
+    let comp = fmu.comp;
+    let t_s = tr.params.control.t_s;
+    // SAFETY: the instance of this library; 5 input and 7 output references and values.
     unsafe {
-        let lib =
-            libloading::Library::new(dir.join("binaries/linux64/IfsmoController.so")).unwrap();
-        let inst: libloading::Symbol<
-            unsafe extern "C" fn(
-                *const c_char,
-                c_int,
-                *const c_char,
-                *const c_char,
-                *const Callbacks,
-                c_int,
-                c_int,
-            ) -> Comp,
-        > = lib.get(b"fmi2Instantiate").unwrap();
-        let setup: libloading::Symbol<
-            unsafe extern "C" fn(Comp, c_int, f64, f64, c_int, f64) -> c_int,
-        > = lib.get(b"fmi2SetupExperiment").unwrap();
-        let enter: libloading::Symbol<unsafe extern "C" fn(Comp) -> c_int> =
-            lib.get(b"fmi2EnterInitializationMode").unwrap();
-        let exit: libloading::Symbol<unsafe extern "C" fn(Comp) -> c_int> =
-            lib.get(b"fmi2ExitInitializationMode").unwrap();
-        let set_real: libloading::Symbol<
-            unsafe extern "C" fn(Comp, *const u32, usize, *const f64) -> c_int,
-        > = lib.get(b"fmi2SetReal").unwrap();
-        let get_real: libloading::Symbol<
-            unsafe extern "C" fn(Comp, *const u32, usize, *mut f64) -> c_int,
-        > = lib.get(b"fmi2GetReal").unwrap();
-        let do_step: libloading::Symbol<unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int> =
-            lib.get(b"fmi2DoStep").unwrap();
-        let get_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int> =
-            lib.get(b"fmi2GetFMUstate").unwrap();
-        let set_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut c_void) -> c_int> =
-            lib.get(b"fmi2SetFMUstate").unwrap();
-        let free_state: libloading::Symbol<unsafe extern "C" fn(Comp, *mut *mut c_void) -> c_int> =
-            lib.get(b"fmi2FreeFMUstate").unwrap();
-        let free: libloading::Symbol<unsafe extern "C" fn(Comp)> =
-            lib.get(b"fmi2FreeInstance").unwrap();
-        let cb = Callbacks {
-            logger: quiet,
-            alloc: std::ptr::null(),
-            free: std::ptr::null(),
-            step_finished: std::ptr::null(),
-            env: std::ptr::null_mut(),
-        };
-        let guid = std::ffi::CString::new(md.guid.clone()).unwrap();
-        let comp = inst(
-            c"raw".as_ptr(),
-            1,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &cb,
-            0,
-            0,
-        );
-        assert!(!comp.is_null());
-        assert_eq!(setup(comp, 0, 0.0, 0.0, 0, 0.0), 0);
-        assert_eq!(enter(comp), 0);
-        assert_eq!(exit(comp), 0);
-        let t_s = tr.params.control.t_s;
         for k in 0..tr.warm {
             let v = tr.fmu_values(k);
-            set_real(comp, inputs.as_ptr(), 5, v.as_ptr());
-            assert_eq!(do_step(comp, k as f64 * t_s, t_s, 1), 0);
+            (fmu.set_real)(comp, inputs.as_ptr(), 5, v.as_ptr());
+            assert_eq!((fmu.do_step)(comp, k as f64 * t_s, t_s, 1), 0);
         }
-        let mut snap: *mut c_void = std::ptr::null_mut();
-        assert_eq!(get_state(comp, &mut snap), 0);
+        let mut snap = std::ptr::null_mut();
+        assert_eq!((fmu.get_state)(comp, &mut snap), 0);
         let mut out = [0.0f64; 7];
         let mut i = 0;
         let mut failed = false;
         c.bench_function("abi_raw/sample_h_eq_Ts", |b| {
             b.iter(|| {
                 if i == RING {
-                    set_state(comp, snap);
+                    (fmu.set_state)(comp, snap);
                     i = 0;
                 }
                 let k = tr.warm + i;
                 let v = tr.fmu_values(k);
-                set_real(comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
-                failed |= do_step(comp, k as f64 * t_s, t_s, 1) != 0;
-                get_real(comp, outputs.as_ptr(), 7, out.as_mut_ptr());
+                (fmu.set_real)(comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
+                failed |= (fmu.do_step)(comp, k as f64 * t_s, t_s, 1) != 0;
+                (fmu.get_real)(comp, outputs.as_ptr(), 7, out.as_mut_ptr());
                 i += 1;
                 black_box(out[0]);
             })
         });
         assert!(!failed, "an fmi2DoStep of the raw ABI row failed");
-        free_state(comp, &mut snap);
-        free(comp);
+        (fmu.free_state)(comp, &mut snap);
     }
+    drop(fmu);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

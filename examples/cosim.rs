@@ -94,6 +94,42 @@ impl Drop for Unit {
     }
 }
 
+/// The value references the master exchanges every step, and the speed reference.
+struct Io<'a> {
+    c_in: &'a [u32],
+    c_out: &'a [u32],
+    p_in: &'a [u32],
+    p_out: &'a [u32],
+    speed_ref: f64,
+}
+
+/// `n` Jacobi steps of both units at h = `t_s`; `y` holds the plant's outputs (i_a, i_b, i_c,
+/// theta_e, omega_m), `o` the controller's (u_a, u_b, u_c, speed_est, theta_est). Not inlined:
+/// `packaging/perf-count` counts its instructions under callgrind (`--toggle-collect=cosim_loop`).
+#[no_mangle]
+#[inline(never)]
+fn cosim_loop(
+    ctrl: &Unit,
+    plant: &Unit,
+    io: &Io,
+    n: u64,
+    t_s: f64,
+    y: &mut [f64; 5],
+    o: &mut [f64; 5],
+) -> Result<(), String> {
+    for k in 0..n {
+        let t = k as f64 * t_s;
+        ctrl.fmu
+            .setReal(io.c_in, &[y[0], y[1], y[2], 300.0, io.speed_ref]);
+        Unit::ok(ctrl.fmu.doStep(t, t_s, fmi2True), "controller doStep")?;
+        plant.fmu.setReal(io.p_in, &[o[0], o[1], o[2], 0.0]);
+        Unit::ok(plant.fmu.doStep(t, t_s, fmi2True), "plant doStep")?;
+        ctrl.fmu.getReal(io.c_out, o);
+        plant.fmu.getReal(io.p_out, y);
+    }
+    Ok(())
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut profile = "paper".to_string();
     let mut duration = 0.1;
@@ -140,16 +176,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut y, mut o) = ([0.0; 5], [0.0; 5]);
     let speed_ref = rpm * std::f64::consts::TAU / 60.0;
     let start = Instant::now();
-    for k in 0..n {
-        let t = k as f64 * t_s;
-        ctrl.fmu
-            .setReal(&c_in, &[y[0], y[1], y[2], 300.0, speed_ref]);
-        Unit::ok(ctrl.fmu.doStep(t, t_s, fmi2True), "controller doStep")?;
-        plant.fmu.setReal(&p_in, &[o[0], o[1], o[2], 0.0]);
-        Unit::ok(plant.fmu.doStep(t, t_s, fmi2True), "plant doStep")?;
-        ctrl.fmu.getReal(&c_out, &mut o);
-        plant.fmu.getReal(&p_out, &mut y);
-    }
+    let io = Io {
+        c_in: &c_in,
+        c_out: &c_out,
+        p_in: &p_in,
+        p_out: &p_out,
+        speed_ref,
+    };
+    cosim_loop(&ctrl, &plant, &io, n, t_s, &mut y, &mut o)?;
     let wall = start.elapsed().as_secs_f64();
     let err = ifsmo_fmu::core::frames::wrap_pi(o[4] - y[3]);
     println!(
