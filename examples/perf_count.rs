@@ -51,7 +51,11 @@ fn vrs(names: &[&str]) -> Vec<u32> {
 /// The controller FMU binary at the paper profile (tuning.mode = manual), stepped through the
 /// C ABI for the trace's `warm` samples, so that it is in the locked state of the ring's start.
 fn locked_controller(tr: &Trace) -> RawFmu {
-    let so = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/release/libIfsmoController.so");
+    // PERF_COUNT_LIB_DIR: another build of the binary (e.g. one with debug info, for
+    // callgrind_annotate of the source lines)
+    let dir = std::env::var("PERF_COUNT_LIB_DIR")
+        .unwrap_or_else(|_| concat!(env!("CARGO_MANIFEST_DIR"), "/target/release").into());
+    let so = Path::new(&dir).join("libIfsmoController.so");
     assert!(
         so.exists(),
         "{} missing: run packaging/build-fmu first",

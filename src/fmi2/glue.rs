@@ -122,33 +122,62 @@ pub struct Instance<M> {
     sim: Sim<M>,
     /// The variable table resolved by value reference.
     by_vr: Vec<Option<Slot>>,
-    /// Read accessors by table row.
-    getters: Vec<Getter<M>>,
-    /// The plain inputs (see [`Slot::input`]).
-    inputs: Vec<InputSlot<M>>,
+    /// The per-sample tables of each Get/Set family, indexed by `AccessType as usize`.
+    fast: [Family<M>; 4],
 }
 
-/// A value reference resolved at instantiation: its row in the variable table, the Get/Set
-/// family that serves it, and for a plain input (settable in every state where Set is allowed,
-/// checked against its declared range only) its index in [`Instance::inputs`], so that the
-/// per-sample fmi2Set/GetXXX resolve a reference with one bounds-checked load and one compare
-/// (4 bytes per reference) and then touch only small dense tables, not the variable table.
+/// A value reference resolved at instantiation: its row in the variable table and the Get/Set
+/// family that serves it (what the error paths and the non-plain writes use).
 #[derive(Clone, Copy, Debug)]
 struct Slot {
     row: u16,
     access: AccessType,
-    /// Index into `Instance::inputs`, or `NOT_PLAIN`.
-    input: u8,
 }
 
-const NOT_PLAIN: u8 = u8::MAX;
+/// What the per-sample fmi2Get/SetXXX of one family read: dense tables indexed by value
+/// reference, each one entry longer than the largest reference. A reference is clamped to that
+/// last entry, the sentinel (no getter, an empty range), so an unknown or foreign reference
+/// costs no branch of its own: it fails the one check of its value and the call takes the slow
+/// path, which names it.
+struct Family<M> {
+    /// The read accessor of every variable of this family.
+    get: Vec<Option<Getter<M>>>,
+    /// Every plain input of this family (settable in every state where Set is allowed,
+    /// checked against its declared range only): the accepted range, ±f64::MAX where none is
+    /// declared so that ±Inf and NaN fall outside. Everything else has the sentinel's empty
+    /// range (+Inf, −Inf), which no value passes.
+    set: Vec<InputSlot<M>>,
+}
 
-/// What SetXXX of a plain input needs: the accepted range (±f64::MAX where none is declared, so
-/// that ±Inf and NaN fall outside) and the write accessor.
+impl<M> Family<M> {
+    /// Tables of `len` (≥ 1) entries, every one the sentinel.
+    fn new(len: usize) -> Self {
+        let closed = InputSlot {
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+            set: no_set::<M>,
+        };
+        Family {
+            get: vec![None; len.max(1)],
+            set: vec![closed; len.max(1)],
+        }
+    }
+
+    /// The entry of `vr` in `table` (one of this family's tables): `vr`'s own, or the sentinel
+    /// for a reference past the table.
+    #[inline(always)]
+    fn entry<T>(table: &[T], vr: u32) -> &T {
+        let i = (vr as usize).min(table.len() - 1);
+        // SAFETY: `resolve` makes every table at least one entry long, so i < table.len().
+        unsafe { table.get_unchecked(i) }
+    }
+}
+
+/// What SetXXX of a plain input needs: the accepted range and the write accessor.
 struct InputSlot<M> {
     lo: f64,
     hi: f64,
-    set: fn(&mut M, f64),
+    set: Setter<M>,
 }
 
 impl<M> Clone for InputSlot<M> {
@@ -158,37 +187,37 @@ impl<M> Clone for InputSlot<M> {
 }
 impl<M> Copy for InputSlot<M> {}
 
-/// Resolve the variable table for an instance: slots by value reference, read accessors by
-/// row, plain inputs densely (a few hundred bytes for our models).
+/// The sentinel's write accessor: never called (no value passes its range).
+fn no_set<M>(_: &mut M, _: f64) {}
+
+/// Resolve the variable table for an instance: slots by value reference and each family's
+/// dense tables (a few kilobytes for our models).
 fn resolve<M: Model>(inst: &mut Instance<M>) {
     let vars = M::vars();
-    let max_vr = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize;
-    let mut by_vr = vec![None; max_vr + 1];
-    let mut inputs = Vec::new();
+    let len = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize + 2;
+    let mut by_vr = vec![None; len - 1];
+    let mut fast = [(); 4].map(|_| Family::new(len));
     for (row, v) in vars.iter().enumerate() {
+        let access = v.ty.access_type();
+        let fam = &mut fast[access as usize];
+        let vr = v.vr as usize;
+        fam.get[vr] = Some(v.get);
         let plain = v.causality == Causality::Input
-            && !matches!(v.ty, crate::model::VarType::Enumeration(_))
-            && inputs.len() < NOT_PLAIN as usize;
-        let input = match (plain, v.set) {
-            (true, Some(set)) => {
-                inputs.push(InputSlot {
-                    lo: v.min.unwrap_or(-f64::MAX),
-                    hi: v.max.unwrap_or(f64::MAX),
-                    set,
-                });
-                (inputs.len() - 1) as u8
-            }
-            _ => NOT_PLAIN,
-        };
-        by_vr[v.vr as usize] = Some(Slot {
+            && !matches!(v.ty, crate::model::VarType::Enumeration(_));
+        if let (true, Some(set)) = (plain, v.set) {
+            fam.set[vr] = InputSlot {
+                lo: v.min.unwrap_or(-f64::MAX),
+                hi: v.max.unwrap_or(f64::MAX),
+                set,
+            };
+        }
+        by_vr[vr] = Some(Slot {
             row: row as u16,
-            access: v.ty.access_type(),
-            input,
+            access,
         });
     }
-    inst.getters = vars.iter().map(|v| v.get).collect();
     inst.by_vr = by_vr;
-    inst.inputs = inputs;
+    inst.fast = fast;
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -319,7 +348,7 @@ unsafe fn call<M: Model>(
     let inst = unsafe { &mut *(c as *mut Instance<M>) };
     let result = catch_unwind(AssertUnwindSafe(|| {
         if !allowed(func, inst.sim.state) {
-            return err(format!("illegal call in state {}", inst.sim.state.name()));
+            return illegal(inst.sim.state);
         }
         body(&mut *inst)
     }));
@@ -344,23 +373,39 @@ unsafe fn call<M: Model>(
     }
 }
 
+/// The refusal of a call the state machine does not allow (out of line).
+#[cold]
+#[inline(never)]
+fn illegal(state: State) -> R {
+    err(format!("illegal call in state {}", state.name()))
+}
+
+/// The refusal of a NULL array with a count above 0 (out of line).
+#[cold]
+#[inline(never)]
+fn null_array<T>(what: &str, n: usize) -> Result<T, Fail> {
+    err(format!("{what} is NULL but nvr = {n}"))
+}
+
 /// Check a (pointer, count) pair: NULL is fine only for a count of 0.
+#[inline]
 fn slice<'a, T>(p: *const T, n: usize, what: &str) -> Result<&'a [T], Fail> {
     if n == 0 {
         Ok(&[])
     } else if p.is_null() {
-        err(format!("{what} is NULL but nvr = {n}"))
+        null_array(what, n)
     } else {
         // SAFETY: non-NULL, and the FMI contract says it points to n elements.
         Ok(unsafe { core::slice::from_raw_parts(p, n) })
     }
 }
 
+#[inline]
 fn slice_mut<'a, T>(p: *mut T, n: usize, what: &str) -> Result<&'a mut [T], Fail> {
     if n == 0 {
         Ok(&mut [])
     } else if p.is_null() {
-        err(format!("{what} is NULL but nvr = {n}"))
+        null_array(what, n)
     } else {
         // SAFETY: non-NULL, and the FMI contract says it points to n writable elements.
         Ok(unsafe { core::slice::from_raw_parts_mut(p, n) })
@@ -415,8 +460,7 @@ pub unsafe fn instantiate<M: Model>(
             categories: all_categories,
             sim: Sim::new(),
             by_vr: Vec::new(),
-            getters: Vec::new(),
-            inputs: Vec::new(),
+            fast: [(); 4].map(|_| Family::new(1)),
         };
         let refuse = |msg: String| {
             inst.log(
@@ -666,21 +710,41 @@ unsafe fn get<M: Model, T>(
         call::<M>(c, Func::Get, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let out = slice_mut(value, n, "value")?;
-            // Resolve every reference before writing anything.
-            for &r in vrs {
-                slot_only::<M>(&inst.by_vr, r, ty)?;
+            // Resolve every reference before writing anything: one check per reference, one
+            // branch per call.
+            let get = inst.fast[ty as usize].get.as_slice();
+            let known = vrs
+                .iter()
+                .fold(true, |ok, &r| ok & Family::<M>::entry(get, r).is_some());
+            if !known {
+                return unknown_reference(inst, vrs, ty);
             }
             if inst.sim.state == State::InitializationMode {
                 return get_preview(inst, vrs, out, ty, conv);
             }
             let model = &inst.sim.model;
             for (o, &r) in out.iter_mut().zip(vrs) {
-                let row = slot_only::<M>(&inst.by_vr, r, ty)?.row as usize;
-                *o = conv((inst.getters[row])(model));
+                if let Some(g) = Family::<M>::entry(get, r) {
+                    *o = conv(g(model));
+                }
             }
             Ok(Status::Ok)
         })
     }
+}
+
+/// The error of the first reference in `vrs` that `ty` does not serve (out of line).
+#[cold]
+#[inline(never)]
+fn unknown_reference<M: Model>(
+    inst: &Instance<M>,
+    vrs: &[fmi2ValueReference],
+    ty: AccessType,
+) -> R {
+    for &r in vrs {
+        slot_only::<M>(&inst.by_vr, r, ty)?;
+    }
+    err("a value reference does not resolve")
 }
 
 /// In Initialization Mode the outputs are the initial values the parameters set so far imply
@@ -734,37 +798,21 @@ unsafe fn set<M: Model, T: Copy>(
         call::<M>(c, Func::Set, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let vals = slice(value, n, "value")?;
-            // The per-sample case: up to PLAIN_MAX inputs, every value inside its range; the
-            // setters are resolved while checking, then called.
-            const PLAIN_MAX: usize = 16;
-            if n <= PLAIN_MAX {
-                let mut sets: [Option<Setter<M>>; PLAIN_MAX] = [None; PLAIN_MAX];
-                let mut xs = [0.0; PLAIN_MAX];
-                let inputs = &inst.inputs;
-                let plain = vrs.iter().zip(vals).enumerate().all(|(i, (&r, &x))| {
-                    let v = conv(x);
-                    let input = match slot_only::<M>(&inst.by_vr, r, ty) {
-                        Ok(s) => inputs.get(s.input as usize),
-                        Err(_) => None,
-                    };
-                    match input {
-                        Some(p) if v >= p.lo && v <= p.hi => {
-                            sets[i] = Some(p.set);
-                            xs[i] = v;
-                            true
-                        }
-                        _ => false,
-                    }
-                });
-                if plain {
-                    let m = &mut inst.sim.model;
-                    for (set, &v) in sets.iter().zip(&xs).take(n) {
-                        if let Some(set) = set {
-                            set(m, v);
-                        }
-                    }
-                    return Ok(Status::Ok);
+            // The per-sample case: plain inputs, every value inside its range. One check per
+            // value (the sentinel's empty range refuses unknown and non-plain references), one
+            // branch per call, then the writes.
+            let set = inst.fast[ty as usize].set.as_slice();
+            let plain = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
+                let p = Family::<M>::entry(set, r);
+                let v = conv(x);
+                ok & (v >= p.lo) & (v <= p.hi)
+            });
+            if plain {
+                let m = &mut inst.sim.model;
+                for (&r, &x) in vrs.iter().zip(vals) {
+                    (Family::<M>::entry(set, r).set)(m, conv(x));
                 }
+                return Ok(Status::Ok);
             }
             set_checked(inst, name, ty, vrs, vals, conv)
         })
@@ -955,59 +1003,86 @@ pub unsafe fn do_step<M: Model>(
     unsafe {
         call::<M>(c, Func::DoStep, "fmi2DoStep", |inst| {
             let sim = &mut inst.sim;
-            if !(h.is_finite() && h > 0.0) {
-                return err(format!(
-                    "communicationStepSize = {h} must be > 0 and finite"
-                ));
-            }
-            let res = sim.model.time_resolution();
-            let tol = 1e-4 * res + 1e-12 * sim.time.abs();
-            if !t.is_finite() || (t - sim.time).abs() > tol {
-                return err(format!(
-                    "currentCommunicationPoint = {t} does not match the FMU's time {} (tolerance {tol:e} s)",
-                    sim.time
-                ));
-            }
-            if let Some(stop) = sim.stop_time {
-                if t + h > stop + tol {
-                    return err(format!("the step to {} passes the stop time {stop}", t + h));
-                }
+            let tol = 1e-4 * sim.model.time_resolution() + 1e-12 * sim.time.abs();
+            // Every argument check in one branch (NaN fails each comparison); the refusals,
+            // which name the argument and the limit, are out of line.
+            let stop = sim.stop_time.unwrap_or(f64::INFINITY);
+            let valid = (h > 0.0) & (h < f64::INFINITY) & ((t - sim.time).abs() <= tol);
+            if !(valid && t + h <= stop + tol) {
+                return step_refused(sim, t, h, tol);
             }
             let result = sim.model.do_step(sim.time, h);
-            // Events are rare: no allocation and no call unless there is one.
-            let mut events = Vec::new();
-            if sim.model.has_events() {
-                sim.model.drain_events(&mut |e| events.push(e));
+            if result.is_ok() && !sim.model.has_events() {
+                sim.time = t + h;
+                return Ok(Status::Ok);
             }
-            for e in &events {
-                let status = if e.warning {
-                    Status::Warning
-                } else {
-                    Status::Ok
-                };
-                inst.log(status, e.category, &format!("t = {}: {}", t + h, e.text));
-            }
-            let sim = &mut inst.sim;
-            match result {
-                Ok(()) => {
-                    sim.time = t + h;
-                    // A warning raised during the step (e.g. loss of lock) is also the status.
-                    Ok(if events.iter().any(|e| e.warning) {
-                        Status::Warning
-                    } else {
-                        Status::Ok
-                    })
-                }
-                Err(StepError::Error(m)) => err(m),
-                Err(StepError::Terminate(m)) => {
-                    sim.state = State::StepFailed;
-                    sim.terminated = true;
-                    Err(Fail::Discard(format!(
-                        "{m}; the simulation cannot go on (Terminated = true)"
-                    )))
-                }
-            }
+            step_finished(inst, t, h, result)
         })
+    }
+}
+
+/// Why fmi2DoStep(t, h) is refused (out of line).
+#[cold]
+#[inline(never)]
+fn step_refused<M: Model>(sim: &Sim<M>, t: f64, h: f64, tol: f64) -> R {
+    if !(h.is_finite() && h > 0.0) {
+        return err(format!(
+            "communicationStepSize = {h} must be > 0 and finite"
+        ));
+    }
+    if !t.is_finite() || (t - sim.time).abs() > tol {
+        return err(format!(
+            "currentCommunicationPoint = {t} does not match the FMU's time {} (tolerance {tol:e} s)",
+            sim.time
+        ));
+    }
+    match sim.stop_time {
+        Some(stop) => err(format!("the step to {} passes the stop time {stop}", t + h)),
+        None => err(format!("fmi2DoStep({t}, {h}) refused")),
+    }
+}
+
+/// The end of a step that raised events or failed: log the events, set the time or the state
+/// (out of line: the per-sample step has neither).
+#[cold]
+#[inline(never)]
+fn step_finished<M: Model>(
+    inst: &mut Instance<M>,
+    t: f64,
+    h: f64,
+    result: Result<(), StepError>,
+) -> R {
+    let mut events = Vec::new();
+    if inst.sim.model.has_events() {
+        inst.sim.model.drain_events(&mut |e| events.push(e));
+    }
+    for e in &events {
+        let status = if e.warning {
+            Status::Warning
+        } else {
+            Status::Ok
+        };
+        inst.log(status, e.category, &format!("t = {}: {}", t + h, e.text));
+    }
+    let sim = &mut inst.sim;
+    match result {
+        Ok(()) => {
+            sim.time = t + h;
+            // A warning raised during the step (e.g. loss of lock) is also the status.
+            Ok(if events.iter().any(|e| e.warning) {
+                Status::Warning
+            } else {
+                Status::Ok
+            })
+        }
+        Err(StepError::Error(m)) => err(m),
+        Err(StepError::Terminate(m)) => {
+            sim.state = State::StepFailed;
+            sim.terminated = true;
+            Err(Fail::Discard(format!(
+                "{m}; the simulation cannot go on (Terminated = true)"
+            )))
+        }
     }
 }
 

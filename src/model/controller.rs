@@ -719,7 +719,10 @@ impl Model for Controller {
         let t_s = self.t_s();
         let x = (t + h - self.t_start) / t_s;
         // Sample instants strictly before t+h; a relative 1e-6 of T_s absorbs rounding of t+h.
-        let target = (x - 1e-6).ceil().max(0.0) as u64;
+        // (ceil without the libm call: y as u64 truncates, one more when y has a fraction)
+        let y = (x - 1e-6).max(0.0);
+        let whole = y as u64;
+        let target = whole + u64::from((whole as f64) < y);
         // Inputs are held over the communication step: checked once, before any sample.
         let inputs = self
             .inputs
