@@ -154,13 +154,16 @@ fn core_step(c: &mut Criterion) {
     };
     plant_row(&mut g, "plant_rk4_1us", paper, rk4);
     plant_row(&mut g, "plant_exp_1us", paper, paper.plant);
-    // digital-10k: its integration_step of 10 µs, and one 100 µs sub-step for comparison
-    plant_row(&mut g, "plant_exp_100us", digital, digital.plant);
-    let one_sub = PlantParams {
-        h_int: 100e-6,
+    // digital-10k: its one extrapolated 100 µs sub-step, and for comparison ten exponential
+    // sub-steps of 10 µs (the profile's plant before) and one exponential 100 µs sub-step
+    plant_row(&mut g, "plant_extrap_100us", digital, digital.plant);
+    let exp = |h_int| PlantParams {
+        h_int,
+        method: IntegrationMethod::Exponential,
         ..digital.plant
     };
-    plant_row(&mut g, "plant_exp_100us_1sub", digital, one_sub);
+    plant_row(&mut g, "plant_exp_100us", digital, exp(10e-6));
+    plant_row(&mut g, "plant_exp_100us_1sub", digital, exp(100e-6));
     g.finish();
 }
 

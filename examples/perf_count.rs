@@ -12,7 +12,7 @@
 //! Modes: `empty` (the region's own loop, subtracted from the in-process rows), `plain` (the
 //! plain reference loop), `core_1us`, `core_100us` (`Drive::step`, IFSMO, paper and digital-10k
 //! profiles), `plant_1us`, `plant_100us` (`Plant::step_ab` per communication step of each
-//! profile's plant), `plant_100us_10us` (the same with 10 µs sub-steps), `abi` (fmi2SetReal of 5
+//! profile's plant), `plant_100us_10us` (the same with ten exponential 10 µs sub-steps), `abi` (fmi2SetReal of 5
 //! inputs, fmi2DoStep with h = T_s, fmi2GetReal of 5 outputs through the C ABI of
 //! target/release/libIfsmoController.so, paper profile), `dostep_1000` (one fmi2DoStep over
 //! 1000 samples after restoring the locked state). The first line printed is `n = N`, the
@@ -22,7 +22,7 @@
 mod common;
 
 use common::{plain_sample, RawFmu, Trace, INPUTS, RING, SPEED_REF};
-use ifsmo_fmu::core::{Drive, DriveParams, Plant, PlantParams};
+use ifsmo_fmu::core::{Drive, DriveParams, IntegrationMethod, Plant, PlantParams};
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::profiles::digital_10k_plant;
 use ifsmo_fmu::model::{var_by_name, Model, VarType};
@@ -139,8 +139,10 @@ fn main() {
         }
         "plant_100us_10us" => {
             let tr = digital();
+            // the profile's plant before the extrapolated method: ten exponential sub-steps
             let p = PlantParams {
                 h_int: 10e-6,
+                method: IntegrationMethod::Exponential,
                 ..tr.plant
             };
             plant_row(tr, p)

@@ -70,6 +70,10 @@ pub enum IntegrationMethod {
     /// through the speed (see the module documentation).
     #[default]
     Exponential = 2,
+    /// An exponential step of the whole sub-step and two of its halves, combined by Richardson
+    /// extrapolation: fourth order (see the module documentation). Three times the cost of one
+    /// exponential sub-step, and accurate over one controller sample of 100 µs.
+    Extrapolated = 3,
 }
 
 impl IntegrationMethod {
@@ -78,6 +82,7 @@ impl IntegrationMethod {
     pub fn from_value(v: f64) -> Self {
         match v as i32 {
             1 => Self::Rk4,
+            3 => Self::Extrapolated,
             _ => Self::Exponential,
         }
     }
@@ -307,8 +312,11 @@ impl ExpCoef {
 pub struct Plant {
     params: PlantParams,
     state: PlantState,
-    /// Constants of the exponential method for the last sub-step length.
+    /// Constants of the exponential method for the last sub-step length (for the extrapolated
+    /// method: its half).
     coef: ExpCoef,
+    /// The extrapolated method's constants for the whole sub-step.
+    coef_whole: ExpCoef,
     /// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `cs_theta` (bit-exact key), so
     /// that a sub-step reuses the previous one's end angle and `torque()` costs no `sin_cos`.
     cs_theta: f64,
@@ -344,6 +352,7 @@ impl Plant {
             },
             params,
             coef: ExpCoef::NONE,
+            coef_whole: ExpCoef::NONE,
             // the memo starts valid (finite, so that it serialises like any other number)
             cs_theta: params.theta0,
             cs: {
@@ -363,6 +372,7 @@ impl Plant {
         params.validate()?;
         self.params = params;
         self.coef = ExpCoef::NONE;
+        self.coef_whole = ExpCoef::NONE;
         Ok(())
     }
 
@@ -493,7 +503,16 @@ impl Plant {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
                 for _ in 0..n as u64 {
-                    self.exponential(Cx::of(u), t_load);
+                    self.exponential(self.coef, Cx::of(u), t_load);
+                }
+            }
+            IntegrationMethod::Extrapolated => {
+                if dt.to_bits() != self.coef_whole.dt.to_bits() {
+                    self.coef_whole = ExpCoef::new(&self.params, dt);
+                    self.coef = ExpCoef::new(&self.params, 0.5 * dt);
+                }
+                for _ in 0..n as u64 {
+                    self.extrapolated(Cx::of(u), t_load);
                 }
             }
         }
@@ -518,12 +537,35 @@ impl Plant {
         };
     }
 
-    /// One exponential sub-step of the length `self.coef.dt` (s) with the α-β voltage `u` (V,
+    /// One extrapolated sub-step of the length `self.coef_whole.dt`: the exponential step over
+    /// it (A) and two over its halves (B) from the same start, the memo of e^{jθ} put back in
+    /// between; the exponential method's global error is third order, so B + (B − A)/7 cancels
+    /// its leading term. e^{jθ} of the extrapolated angle is B's rotated through the (small)
+    /// difference.
+    fn extrapolated(&mut self, u: Cx, t_load: f64) {
+        let (s0, m0) = (self.state, self.memo());
+        self.exponential(self.coef_whole, u, t_load);
+        let a = self.state;
+        self.state = s0;
+        self.set_memo(m0);
+        self.exponential(self.coef, u, t_load);
+        self.exponential(self.coef, u, t_load);
+        let b = self.state;
+        let x = |b: f64, a: f64| b + (b - a) * (1.0 / 7.0);
+        let theta_e = x(b.theta_e, a.theta_e);
+        self.advance_unit(self.cs, b.theta_e, theta_e);
+        self.state = PlantState {
+            i_ab: AlphaBeta::new(x(b.i_ab.alpha, a.i_ab.alpha), x(b.i_ab.beta, a.i_ab.beta)),
+            theta_e,
+            omega_m: x(b.omega_m, a.omega_m),
+        };
+    }
+
+    /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
     /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
     /// Returns the mean i_q over the sub-step (A).
-    fn exponential(&mut self, u: Cx, t_load: f64) -> f64 {
+    fn exponential(&mut self, k: ExpCoef, u: Cx, t_load: f64) -> f64 {
         let p = self.params;
-        let k = self.coef;
         let dt = k.dt;
         let pp = p.pole_pairs as f64;
         let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
@@ -898,6 +940,53 @@ pub(crate) mod tests {
         }
     }
 
+    /// The extrapolated method against the same reference: at 100 µs it removes the exponential
+    /// method's leading error term (measured in the V/f run: see the output), so it is at least
+    /// 30× more accurate there, fourth order from 100 to 25 µs, and exact on the locked rotor.
+    #[test]
+    fn extrapolated_is_fourth_order() {
+        let p = PlantParams::default();
+        let reference = vf_run(rk4_reference(p));
+        let at = |method, dt| {
+            max_err(
+                &vf_run(PlantParams {
+                    method,
+                    ..exp_at(p, dt)
+                }),
+                &reference,
+            )
+        };
+        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
+            .iter()
+            .map(|&dt| at(IntegrationMethod::Extrapolated, dt))
+            .collect();
+        let exp = at(IntegrationMethod::Exponential, 100e-6);
+        eprintln!(
+            "V/f at 100 us: extrapolated {:?}, exponential {exp:?}",
+            e[0]
+        );
+        assert!(
+            e[0].0 * 30.0 < exp.0 && e[0].2 * 30.0 < exp.2,
+            "{:?} vs {exp:?}",
+            e[0]
+        );
+        for w in e.windows(2) {
+            let order_w = (w[0].2 / w[1].2).log2();
+            let order_i = (w[0].0 / w[1].0).log2();
+            eprintln!("extrapolated order: speed {order_w:.2}, current {order_i:.2}");
+            assert!(
+                order_w > 3.5 && order_i > 3.5,
+                "speed {order_w}, current {order_i}"
+            );
+        }
+        let locked = locked_step_run(PlantParams {
+            method: IntegrationMethod::Extrapolated,
+            ..exp_at(p, 100e-6)
+        });
+        let (di, _, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
+        assert!(di < 1e-9 && dw < 1e-12, "locked: {di:e} A, {dw:e} rad/s");
+    }
+
     /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
     /// sub-step: (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
     /// with the mean i_q over a step; (b) a voltage vector turning with the rotor, held over
@@ -946,7 +1035,7 @@ pub(crate) mod tests {
             // mean i_q over one sub-step: x(t) = u e^{−jθ(t)}/R + C
             pl.coef = ExpCoef::new(&pl.params, dt);
             let th0 = pl.state().theta_e;
-            let iq = pl.exponential(u, 0.0);
+            let iq = pl.exponential(pl.coef, u, 0.0);
             let mean_rot = e_at(-th0)
                 .sub(e_at(-th0 - we * dt))
                 .mul(Cx::new(0.0, -1.0 / (we * dt)));

@@ -22,6 +22,11 @@ pub static INTEGRATION_METHOD: EnumType = EnumType {
             2,
             "exact electrical solution at a frozen (predicted mean) speed, third-order mechanical coupling",
         ),
+        (
+            "extrapolated",
+            3,
+            "an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order, one sub-step per 100 us controller sample",
+        ),
     ],
 };
 
@@ -392,7 +397,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         None,
         None,
-        "integration method of a sub-step: rk4 or exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step)",
+        "integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step) or extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated)",
         params.method
     ),
     param!(
@@ -946,5 +951,64 @@ mod tests {
             }
             assert_eq!(m.inverter, InverterParams::default(), "nothing changed");
         }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod step_accuracy {
+    use crate::core::frames::wrap_pi;
+    use crate::core::{IntegrationMethod, ObserverKind, PlantParams};
+    use crate::sim::{run, scenario::Scenario, Trace};
+
+    /// Largest differences (r/min, rad) of S10's speed and angle traces (digital-10k,
+    /// T_s = 100 µs, reversals through zero at the current limit) between the plant integrated
+    /// with `method` at sub-steps of `h_int` and the exponential method at 1 µs (the reference:
+    /// its own error there is below 10⁻⁸ A, docs/performance.md).
+    fn s10_error(method: IntegrationMethod, h_int: f64) -> (f64, f64) {
+        let mut sc = Scenario::named("S10", ObserverKind::Ifsmo).unwrap();
+        sc.plant = PlantParams {
+            h_int,
+            method,
+            ..sc.plant
+        };
+        let ours = run(&sc).unwrap();
+        sc.plant.method = IntegrationMethod::Exponential;
+        sc.plant.h_int = 1e-6;
+        trace_difference(&ours, &run(&sc).unwrap())
+    }
+
+    /// The largest differences of two runs' speed (r/min) and angle (rad) traces.
+    pub(crate) fn trace_difference(ours: &Trace, reference: &Trace) -> (f64, f64) {
+        let dn = ours
+            .n
+            .iter()
+            .zip(&reference.n)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let da = ours
+            .theta
+            .iter()
+            .zip(&reference.theta)
+            .map(|(a, b)| wrap_pi(a - b).abs())
+            .fold(0.0, f64::max);
+        (dn, da)
+    }
+
+    /// The extrapolated method with one sub-step per 100 µs controller sample stays within
+    /// 0.01 r/min and 10⁻⁵ rad of the 1 µs reference over S10; the plain exponential method at
+    /// that sub-step does not (it needs 20 µs), so the check can fail.
+    #[test]
+    fn one_extrapolated_substep_per_sample_matches_the_1us_reference_over_s10() {
+        let (dn, da) = s10_error(IntegrationMethod::Extrapolated, 100e-6);
+        let (dn_exp, da_exp) = s10_error(IntegrationMethod::Exponential, 100e-6);
+        eprintln!(
+            "S10, one 100 us sub-step: extrapolated {dn:.2e} r/min, {da:.2e} rad; \
+             exponential {dn_exp:.2e} r/min, {da_exp:.2e} rad"
+        );
+        assert!(dn < 0.01 && da < 1e-5, "extrapolated: {dn} r/min, {da} rad");
+        assert!(
+            dn_exp > 0.01,
+            "the plain exponential step is not this accurate"
+        );
     }
 }

@@ -32,13 +32,15 @@ pub fn low_voltage() -> DriveParams {
     p
 }
 
-/// The plant for `digital-10k`: the default motor with a 10 µs exponential sub-step (10 per
-/// 100 µs sample). In the closed loop (S7a, S10 against rk4 at 0.1 µs) it stays within 0.01 r/min
-/// and 10⁻⁴ rad of the reference (measured 5.3·10⁻³ r/min, 7·10⁻⁶ rad); one 100 µs sub-step per
-/// sample is 100× cheaper but 0.9 r/min and 10⁻³ rad off in the S10 reversals.
+/// The plant for `digital-10k`: the default motor with one extrapolated sub-step per 100 µs
+/// sample. In the closed loop it stays within 0.01 r/min and 10⁻⁵ rad of the exponential method
+/// at 1 µs over S10 (measured 3.8·10⁻³ r/min, 3.5·10⁻⁶ rad, test in `model::plant`) at 3 sub-step
+/// costs instead of the 10 of the 10 µs exponential sub-step it replaces (about 1000 against
+/// 3500 instructions per sample, `packaging/perf-count`).
 pub fn digital_10k_plant() -> PlantParams {
     PlantParams {
-        h_int: 10e-6,
+        h_int: 100e-6,
+        method: crate::core::IntegrationMethod::Extrapolated,
         ..Default::default()
     }
 }
@@ -63,7 +65,7 @@ pub fn all() -> Vec<Profile> {
         },
         Profile {
             name: "digital-10k",
-            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, mid-interval PLL phase detector, delay compensation on, if_ramp start with restart on loss of lock; plant sub-step 10 us",
+            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, mid-interval PLL phase detector, delay compensation on, if_ramp start with restart on loss of lock; plant: one extrapolated 100 us sub-step per sample",
             controller: with(DriveParams::digital_10k(), DriveInputs::default()),
             plant: PlantModel {
                 params: digital_10k_plant(),
@@ -195,7 +197,6 @@ mod tests {
     /// rad of rk4 at 0.1 µs (measured 4·10⁻⁴ / 5.3·10⁻³ r/min, 8·10⁻⁷ / 7·10⁻⁶ rad).
     #[test]
     fn digital_10k_plant_matches_the_rk4_reference() {
-        use crate::core::frames::wrap_pi;
         use crate::core::{IntegrationMethod, ObserverKind};
         use crate::sim::{run, scenario::Scenario};
         for name in ["S7a", "S10"] {
@@ -208,18 +209,7 @@ mod tests {
             sc.plant.method = IntegrationMethod::Rk4;
             sc.plant.h_int = 0.1e-6;
             let reference = run(&sc).unwrap();
-            let dn = ours
-                .n
-                .iter()
-                .zip(&reference.n)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max);
-            let da = ours
-                .theta
-                .iter()
-                .zip(&reference.theta)
-                .map(|(a, b)| wrap_pi(a - b).abs())
-                .fold(0.0, f64::max);
+            let (dn, da) = crate::model::plant::step_accuracy::trace_difference(&ours, &reference);
             eprintln!("{name}: {dn:.2e} r/min, {da:.2e} rad");
             assert!(dn < 0.01 && da < 1e-4, "{name}: {dn} r/min, {da} rad");
         }
