@@ -147,6 +147,25 @@ fn main() {
             };
             plant_row(tr, p)
         }
+        "model_1us" => {
+            // the controller model through the Model trait, without the C ABI (what the glue's
+            // fmi2DoStep wraps): inputs written to the model, one do_step of h = T_s
+            let tr = paper();
+            assert!(tr.locked, "the recorded loop must be locked");
+            let mut m = Controller {
+                params: tr.params,
+                ..Default::default()
+            };
+            m.start(0.0).unwrap();
+            m.drive.set_state(tr.start);
+            let t_s = tr.params.control.t_s;
+            println!("n = {RING}");
+            perf_region(RING, &mut |i| {
+                let k = tr.warm + i;
+                m.inputs = *black_box(&tr.inputs[k]);
+                black_box(m.do_step(k as f64 * t_s, t_s)).unwrap();
+            });
+        }
         "abi" => {
             let tr = paper();
             assert!(tr.locked, "the recorded loop must be locked");

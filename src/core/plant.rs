@@ -564,7 +564,6 @@ impl Plant {
     /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
     /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
     /// Returns the mean i_q over the sub-step (A).
-    #[inline(always)]
     fn exponential(&mut self, k: ExpCoef, u: Cx, t_load: f64) -> f64 {
         let p = self.params;
         let dt = k.dt;
