@@ -8,7 +8,7 @@
 //!
 //! Inputs are held constant over a call of [`Plant::step`] (zero-order hold); the interval is
 //! divided into the smallest number of equal sub-steps no longer than `h_int`, each integrated
-//! with one of two methods ([`IntegrationMethod`]):
+//! with one of three methods ([`IntegrationMethod`]):
 //!
 //! * **rk4**: the classical fourth-order Runge–Kutta method on all four states (four `sin_cos`
 //!   per sub-step).
@@ -55,8 +55,16 @@
 //!
 //!   (rk4 at 1 µs: 1.5·10⁻¹⁰ A, 8·10⁻¹² rad/s). With a locked rotor the error is rounding
 //!   (≤ 10⁻¹² A) at any sub-step. In the closed loop the accelerations are larger (the
-//!   current limit gives 10⁵ rad/s²): see docs/performance.md for the figures that set the
-//!   digital-10k profile's 10 µs sub-step.
+//!   current limit gives 10⁵ rad/s²): one exponential 100 µs sub-step per 100 µs controller
+//!   sample is 0.8 r/min and 7·10⁻⁴ rad off a 1 µs reference over S10 (docs/performance.md).
+//! * **extrapolated**: the exponential step over the sub-step (A) and two over its halves (B),
+//!   both from the same start, combined as B + (B − A)/7 (Richardson extrapolation: the
+//!   exponential method's global error is third order in dt, and the combination cancels that
+//!   term). Fourth order, at three exponential sub-steps' cost. In the V/f run at 100 µs:
+//!   1.5·10⁻⁵ A, 8.8·10⁻⁹ rad, 9.5·10⁻⁶ rad/s (test `extrapolated_is_fourth_order`); in the
+//!   closed loop one 100 µs sub-step per sample stays within 3.8·10⁻³ r/min and 3.5·10⁻⁶ rad of
+//!   the exponential method at 1 µs over S10 (test in `model::plant`). The digital-10k profile's
+//!   plant.
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;

@@ -120,60 +120,50 @@ pub struct Instance<M> {
     /// Enabled log categories, bit i = `ModelInfo::log_categories[i]`.
     categories: u64,
     sim: Sim<M>,
-    /// The variable table resolved by value reference.
-    by_vr: Vec<Option<Slot>>,
-    /// The per-sample tables of each Get/Set family, indexed by `AccessType as usize`.
-    fast: [Family<M>; 4],
+    /// The variable table resolved by value reference, one entry more than the largest
+    /// reference: the sentinel (see [`Slot`]).
+    by_vr: Vec<Slot>,
+    /// Read accessors by table row.
+    getters: Vec<Getter<M>>,
+    /// The plain inputs, after the sentinel at index 0 (see [`InputSlot`]).
+    inputs: Vec<InputSlot<M>>,
 }
 
-/// A value reference resolved at instantiation: its row in the variable table and the Get/Set
-/// family that serves it (what the error paths and the non-plain writes use).
+/// A value reference resolved at instantiation (4 bytes): its row in the variable table, the
+/// Get/Set family that serves it (`AccessType as u8`), and for a plain input (settable in every
+/// state where Set is allowed, checked against its declared range only) its index in
+/// [`Instance::inputs`]. Every other reference, known or not, has input index 0, the sentinel
+/// input with an empty range; an unknown one also has the family [`NO_FAMILY`]. A reference
+/// past the table is clamped to its last entry, such a sentinel, so the per-sample
+/// fmi2Get/SetXXX resolve a reference with no branch of its own: it fails the one check of its
+/// value and the call takes the slow path, which names it.
 #[derive(Clone, Copy, Debug)]
 struct Slot {
     row: u16,
-    access: AccessType,
+    family: u8,
+    input: u8,
 }
 
-/// What the per-sample fmi2Get/SetXXX of one family read: dense tables indexed by value
-/// reference, each one entry longer than the largest reference. A reference is clamped to that
-/// last entry, the sentinel (no getter, an empty range), so an unknown or foreign reference
-/// costs no branch of its own: it fails the one check of its value and the call takes the slow
-/// path, which names it.
-struct Family<M> {
-    /// The read accessor of every variable of this family.
-    get: Vec<Option<Getter<M>>>,
-    /// Every plain input of this family (settable in every state where Set is allowed,
-    /// checked against its declared range only): the accepted range, ±f64::MAX where none is
-    /// declared so that ±Inf and NaN fall outside. Everything else has the sentinel's empty
-    /// range (+Inf, −Inf), which no value passes.
-    set: Vec<InputSlot<M>>,
+/// The family of an unknown reference.
+const NO_FAMILY: u8 = u8::MAX;
+
+const UNKNOWN: Slot = Slot {
+    row: 0,
+    family: NO_FAMILY,
+    input: 0,
+};
+
+/// The slot of `vr`: its own, or the sentinel for a reference past the table.
+#[inline(always)]
+fn entry(by_vr: &[Slot], vr: u32) -> Slot {
+    let i = (vr as usize).min(by_vr.len() - 1);
+    // SAFETY: `resolve` makes the table at least one entry long, so i < by_vr.len().
+    unsafe { *by_vr.get_unchecked(i) }
 }
 
-impl<M> Family<M> {
-    /// Tables of `len` (≥ 1) entries, every one the sentinel.
-    fn new(len: usize) -> Self {
-        let closed = InputSlot {
-            lo: f64::INFINITY,
-            hi: f64::NEG_INFINITY,
-            set: no_set::<M>,
-        };
-        Family {
-            get: vec![None; len.max(1)],
-            set: vec![closed; len.max(1)],
-        }
-    }
-
-    /// The entry of `vr` in `table` (one of this family's tables): `vr`'s own, or the sentinel
-    /// for a reference past the table.
-    #[inline(always)]
-    fn entry<T>(table: &[T], vr: u32) -> &T {
-        let i = (vr as usize).min(table.len() - 1);
-        // SAFETY: `resolve` makes every table at least one entry long, so i < table.len().
-        unsafe { table.get_unchecked(i) }
-    }
-}
-
-/// What SetXXX of a plain input needs: the accepted range and the write accessor.
+/// What SetXXX of a plain input needs: the accepted range (±f64::MAX where none is declared, so
+/// that ±Inf and NaN fall outside) and the write accessor. The sentinel at index 0 has the
+/// empty range (+Inf, −Inf), which no value passes.
 struct InputSlot<M> {
     lo: f64,
     hi: f64,
@@ -190,34 +180,55 @@ impl<M> Copy for InputSlot<M> {}
 /// The sentinel's write accessor: never called (no value passes its range).
 fn no_set<M>(_: &mut M, _: f64) {}
 
-/// Resolve the variable table for an instance: slots by value reference and each family's
-/// dense tables (a few kilobytes for our models).
+impl<M> InputSlot<M> {
+    /// The sentinel input, at index 0 of every instance's table.
+    const CLOSED: Self = InputSlot {
+        lo: f64::INFINITY,
+        hi: f64::NEG_INFINITY,
+        set: no_set::<M>,
+    };
+
+    /// The input of a slot.
+    #[inline(always)]
+    fn of(inputs: &[Self], s: Slot) -> &Self {
+        debug_assert!((s.input as usize) < inputs.len());
+        // SAFETY: every instance's table holds the sentinel at 0 from its creation, and
+        // `resolve` gives a slot only the index of an input it pushed, so s.input < len.
+        unsafe { inputs.get_unchecked(s.input as usize) }
+    }
+}
+
+/// Resolve the variable table for an instance: slots by value reference, read accessors by
+/// row, plain inputs densely (about 2 KiB for our models).
 fn resolve<M: Model>(inst: &mut Instance<M>) {
     let vars = M::vars();
     let len = vars.iter().map(|v| v.vr).max().unwrap_or(0) as usize + 2;
-    let mut by_vr = vec![None; len - 1];
-    let mut fast = [(); 4].map(|_| Family::new(len));
+    let mut by_vr = vec![UNKNOWN; len];
+    let mut inputs = vec![InputSlot::CLOSED];
     for (row, v) in vars.iter().enumerate() {
-        let access = v.ty.access_type();
-        let fam = &mut fast[access as usize];
-        let vr = v.vr as usize;
-        fam.get[vr] = Some(v.get);
         let plain = v.causality == Causality::Input
-            && !matches!(v.ty, crate::model::VarType::Enumeration(_));
-        if let (true, Some(set)) = (plain, v.set) {
-            fam.set[vr] = InputSlot {
-                lo: v.min.unwrap_or(-f64::MAX),
-                hi: v.max.unwrap_or(f64::MAX),
-                set,
-            };
-        }
-        by_vr[vr] = Some(Slot {
+            && !matches!(v.ty, crate::model::VarType::Enumeration(_))
+            && inputs.len() <= u8::MAX as usize;
+        let input = match (plain, v.set) {
+            (true, Some(set)) => {
+                inputs.push(InputSlot {
+                    lo: v.min.unwrap_or(-f64::MAX),
+                    hi: v.max.unwrap_or(f64::MAX),
+                    set,
+                });
+                (inputs.len() - 1) as u8
+            }
+            _ => 0,
+        };
+        by_vr[v.vr as usize] = Slot {
             row: row as u16,
-            access,
-        });
+            family: v.ty.access_type() as u8,
+            input,
+        };
     }
+    inst.getters = vars.iter().map(|v| v.get).collect();
     inst.by_vr = by_vr;
-    inst.fast = fast;
+    inst.inputs = inputs;
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -284,12 +295,12 @@ impl<M: Model> Instance<M> {
 /// The variable with value reference `vr` served by the Get/Set family `ty`, and its slot.
 #[inline]
 fn slot<M: Model>(
-    by_vr: &[Option<Slot>],
+    by_vr: &[Slot],
     vr: u32,
     ty: AccessType,
 ) -> Result<(&'static Var<M>, Slot), Fail> {
-    if let Some(Some(s)) = by_vr.get(vr as usize) {
-        if s.access == ty {
+    if let Some(s) = by_vr.get(vr as usize) {
+        if s.family == ty as u8 {
             if let Some(v) = M::vars().get(s.row as usize) {
                 return Ok((v, *s));
             }
@@ -300,9 +311,9 @@ fn slot<M: Model>(
 
 /// The slot of `vr` for the family `ty`, without touching the variable table.
 #[inline]
-fn slot_only<M: Model>(by_vr: &[Option<Slot>], vr: u32, ty: AccessType) -> Result<Slot, Fail> {
+fn slot_only<M: Model>(by_vr: &[Slot], vr: u32, ty: AccessType) -> Result<Slot, Fail> {
     match by_vr.get(vr as usize) {
-        Some(Some(s)) if s.access == ty => Ok(*s),
+        Some(s) if s.family == ty as u8 => Ok(*s),
         _ => lookup_failed::<M, _>(by_vr, vr, ty),
     }
 }
@@ -310,9 +321,9 @@ fn slot_only<M: Model>(by_vr: &[Option<Slot>], vr: u32, ty: AccessType) -> Resul
 /// Why `vr` does not resolve for `ty` (kept out of line: the per-sample path never gets here).
 #[cold]
 #[inline(never)]
-fn lookup_failed<M: Model, T>(by_vr: &[Option<Slot>], vr: u32, ty: AccessType) -> Result<T, Fail> {
+fn lookup_failed<M: Model, T>(by_vr: &[Slot], vr: u32, ty: AccessType) -> Result<T, Fail> {
     let vars = M::vars();
-    match by_vr.get(vr as usize).copied().flatten() {
+    match by_vr.get(vr as usize).filter(|s| s.family != NO_FAMILY) {
         Some(s) => {
             let v = &vars[s.row as usize];
             err(format!(
@@ -459,8 +470,9 @@ pub unsafe fn instantiate<M: Model>(
             logging_on: logging_on != fmi2False,
             categories: all_categories,
             sim: Sim::new(),
-            by_vr: Vec::new(),
-            fast: [(); 4].map(|_| Family::new(1)),
+            by_vr: vec![UNKNOWN],
+            getters: Vec::new(),
+            inputs: vec![InputSlot::CLOSED],
         };
         let refuse = |msg: String| {
             inst.log(
@@ -712,10 +724,11 @@ unsafe fn get<M: Model, T>(
             let out = slice_mut(value, n, "value")?;
             // Resolve every reference before writing anything: one check per reference, one
             // branch per call.
-            let get = inst.fast[ty as usize].get.as_slice();
+            let by_vr = inst.by_vr.as_slice();
+            let family = ty as u8;
             let known = vrs
                 .iter()
-                .fold(true, |ok, &r| ok & Family::<M>::entry(get, r).is_some());
+                .fold(true, |ok, &r| ok & (entry(by_vr, r).family == family));
             if !known {
                 return unknown_reference(inst, vrs, ty);
             }
@@ -724,9 +737,7 @@ unsafe fn get<M: Model, T>(
             }
             let model = &inst.sim.model;
             for (o, &r) in out.iter_mut().zip(vrs) {
-                if let Some(g) = Family::<M>::entry(get, r) {
-                    *o = conv(g(model));
-                }
+                *o = conv((inst.getters[entry(by_vr, r).row as usize])(model));
             }
             Ok(Status::Ok)
         })
@@ -801,16 +812,18 @@ unsafe fn set<M: Model, T: Copy>(
             // The per-sample case: plain inputs, every value inside its range. One check per
             // value (the sentinel's empty range refuses unknown and non-plain references), one
             // branch per call, then the writes.
-            let set = inst.fast[ty as usize].set.as_slice();
+            let (by_vr, inputs) = (inst.by_vr.as_slice(), inst.inputs.as_slice());
+            let family = ty as u8;
             let plain = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
-                let p = Family::<M>::entry(set, r);
+                let s = entry(by_vr, r);
+                let p = InputSlot::of(inputs, s);
                 let v = conv(x);
-                ok & (v >= p.lo) & (v <= p.hi)
+                ok & (s.family == family) & (v >= p.lo) & (v <= p.hi)
             });
             if plain {
                 let m = &mut inst.sim.model;
                 for (&r, &x) in vrs.iter().zip(vals) {
-                    (Family::<M>::entry(set, r).set)(m, conv(x));
+                    (InputSlot::of(inputs, entry(by_vr, r)).set)(m, conv(x));
                 }
                 return Ok(Status::Ok);
             }
