@@ -60,7 +60,7 @@ fn main() {
                 enable: true,
             };
             let out = *d.step(&inp).unwrap();
-            if let Some(e) = out.id_event {
+            if let Some(e) = d.id_event() {
                 println!("  {:8.4} s  {e}", k as f64 * t_s);
             }
             if let Some(e) = out.event {

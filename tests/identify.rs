@@ -51,7 +51,7 @@ fn run(p: DriveParams, plant: PlantParams, u_dc: f64, speed_ref: f64, duration: 
             enable: true,
         };
         let out = *drive.step(&inp).unwrap();
-        events.extend(out.id_event);
+        events.extend(drive.id_event().copied());
         if let Some(e) = out.event {
             fault.get_or_insert(e.kind);
         }
@@ -200,7 +200,7 @@ fn no_current_is_reported_not_identified() {
                 enable: true,
             })
             .unwrap();
-        if let Some(IdEvent::Failed(f)) = out.id_event {
+        if let Some(IdEvent::Failed(f)) = drive.id_event().copied() {
             last = Some(f.to_string());
             fault = out.event.map(|e| e.kind);
         }

@@ -147,8 +147,6 @@ pub struct DriveOutputs {
     /// A supervision fault detected in this sample (loss of lock, stall, failed start,
     /// identification).
     pub event: Option<FaultEvent>,
-    /// What the identification measured or found in this sample (`startup.mode = identify`).
-    pub id_event: Option<IdEvent>,
 }
 
 impl Default for DriveOutputs {
@@ -166,7 +164,6 @@ impl Default for DriveOutputs {
             observer_locked: false,
             startup_phase: StartupPhase::Stopped,
             event: None,
-            id_event: None,
         }
     }
 }
@@ -192,6 +189,9 @@ pub struct DriveState {
     pub startup: StartupState,
     /// Self-commissioning (identify).
     pub ident: IdentState,
+    /// What the identification measured or found in the last sample (kept apart from the
+    /// outputs, which every sample writes; not part of a saved FMU state).
+    pub id_event: Option<IdEvent>,
     /// Outputs of the last sample.
     pub out: DriveOutputs,
 }
@@ -454,9 +454,9 @@ impl Drive {
                 st.out = DriveOutputs {
                     startup_phase: StartupPhase::Fault,
                     event: applied_event.map(|_| identification_fault(st)),
-                    id_event: applied_event,
                     ..DriveOutputs::default()
                 };
+                st.id_event = applied_event;
                 return &st.out;
             }
             if id.stage.owns_voltage() {
@@ -772,12 +772,14 @@ impl Drive {
             i_dq_ref: i_ref,
             observer_locked: locked,
             startup_phase: phase,
-            event: match id_event {
-                Some(IdEvent::Failed(_)) => Some(identification_fault(st)),
-                _ => event,
-            },
-            id_event: id_event.or(applied_event),
+            event,
         };
+        if identify {
+            st.id_event = id_event.or(applied_event);
+            if let Some(IdEvent::Failed(_)) = st.id_event {
+                st.out.event = Some(identification_fault(st));
+            }
+        }
         st.u_applied = u_obs;
         &st.out
     }
@@ -807,9 +809,9 @@ impl Drive {
                 StartupPhase::Identify
             },
             event: failed.then(|| identification_fault(st)),
-            id_event: ev,
             ..DriveOutputs::default()
         };
+        st.id_event = ev;
         st.u_applied = cmd.u;
         &st.out
     }
@@ -834,6 +836,11 @@ impl Drive {
             });
         }
         None
+    }
+
+    /// What the identification measured or found in the last sample.
+    pub fn id_event(&self) -> Option<&IdEvent> {
+        self.state.id_event.as_ref()
     }
 
     /// The identified values (0 until known), for the `id.*` outputs.

@@ -918,10 +918,11 @@ impl Model for Controller {
         for k in done..target {
             let before = self.drive.outputs().startup_phase;
             let out = self.drive.step_checked(&inputs);
-            let (event, phase, id_event) = (out.event, out.startup_phase, out.id_event);
-            if event.is_none() && phase == before && id_event.is_none() {
+            let (event, phase) = (out.event, out.startup_phase);
+            if event.is_none() && phase == before && self.drive.id_event().is_none() {
                 continue;
             }
+            let id_event = self.drive.id_event().copied();
             let t_k = self.t_start + (k + 1) as f64 * t_s;
             if let Some(ev) = id_event {
                 // one line per identification stage (value, uncertainty, time), and the reason
