@@ -316,8 +316,9 @@ pub struct IdentState {
     pub u_prev: AlphaBeta,
     /// The command of two samples ago: the voltage applied over [t_k−1, t_k] (V).
     pub u_prev2: AlphaBeta,
-    /// Σ of the pulse responses at the current amplitude.
+    /// Σ of the pulse responses at the current amplitude, and the pulse width (samples; 0 = 1).
     pub pulse_sum: f64,
+    pub pulse_w: u32,
     /// Window sums of the applied voltage and the current (levels) (V, A).
     pub acc: [f64; 3],
     /// Apparent inductances of the α and β pulses (H).
@@ -414,6 +415,7 @@ impl IdentState {
         let mut phase = self.settle.phase as u64;
         let mut level = self.result.level as u64;
         let mut applied = self.in_use.level as u64;
+        let mut pulse_w = self.pulse_w as u64;
         for x in [
             &mut stage,
             &mut self.n,
@@ -424,6 +426,7 @@ impl IdentState {
             &mut nh,
             &mut level,
             &mut applied,
+            &mut pulse_w,
         ] {
             f(x);
         }
@@ -433,6 +436,7 @@ impl IdentState {
         self.settle.phase = (phase as u32).min(5);
         self.result.level = (level as u32).min(2);
         self.in_use.level = (applied as u32).min(self.result.level);
+        self.pulse_w = (pulse_w as u32).min(64);
     }
 
     fn enter(&mut self, stage: IdStage) {
@@ -617,9 +621,12 @@ impl IdentCoeffs {
         }
         let u = match st.stage {
             IdStage::Pulse => {
-                // cycle of 8 samples: +U, −U, then 0; the +U interval is [t_k+1, t_k+2], so the
-                // response is i(t_k+2) − i(t_k+1), read at the cycle's third sample
-                let c = n % 8;
+                // cycles of 8·w samples: +U for w samples, −U for w, then 0; the +U interval is
+                // [t_k+1, t_k+w+1], so the response is i(t_k+w+1) − i(t_k+1), read at the
+                // cycle's sample w+1. w = 1 unless even the largest one-sample pulse is too
+                // small (a short T_s against L_s): then w doubles.
+                let w = st.pulse_w.max(1) as u64;
+                let c = n % (8 * w);
                 let axis = if st.sub < 64 { 0 } else { 1 };
                 let dir = if axis == 0 {
                     AlphaBeta::new(1.0, 0.0)
@@ -644,14 +651,16 @@ impl IdentCoeffs {
                         ev,
                     );
                 }
-                if c == 2 {
-                    st.pulse_sum += comp(i) - comp(st.i_prev);
-                    st.acc[2] = comp(st.i_prev);
+                if c == 1 {
+                    st.acc[2] = comp(i);
                 }
-                if c == 3 {
-                    // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−T_s·R/L):
-                    // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/T_s
-                    // (a first value for the resistance test's voltage mode)
+                if c == w + 1 {
+                    st.pulse_sum += comp(i) - st.acc[2];
+                }
+                if c == 2 * w + 1 {
+                    // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−w·T_s·R/L):
+                    // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/
+                    // (w·T_s) (a first value for the resistance test's voltage mode)
                     st.acc[axis] += comp(i) - st.acc[2];
                     let k = st.sub % 64;
                     st.sub += 1;
@@ -663,8 +672,9 @@ impl IdentCoeffs {
                         st.acc[axis] = 0.0;
                         let target = 0.1 * self.i_rated;
                         if mean >= 0.5 * target {
-                            st.l_app[axis] = st.amp * self.t_s / mean;
-                            st.acc[axis] = -resid / mean * st.l_app[axis] / self.t_s;
+                            let t_p = w as f64 * self.t_s;
+                            st.l_app[axis] = st.amp * t_p / mean;
+                            st.acc[axis] = -resid / mean * st.l_app[axis] / t_p;
                             if axis == 0 {
                                 st.sub = 64;
                                 st.n = 0;
@@ -684,7 +694,7 @@ impl IdentCoeffs {
                             // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
                             // inverter's blanking at zero current spoilt it: the PI step instead
                             let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                            if r0 > 0.0 && r0 < l_app / self.t_s {
+                            if r0 > 0.0 && r0 < l_app / (w as f64 * self.t_s) {
                                 // the pulses' resistance starts the voltage mode directly
                                 st.result.r_s = r0;
                                 st.sub = 1;
@@ -696,6 +706,10 @@ impl IdentCoeffs {
                                     .abs(),
                                 time: self.time(st.n_total),
                             });
+                        } else if st.amp >= 0.5 * u_max && w < 64 {
+                            // the largest amplitude for one sample is not enough: twice as long
+                            st.pulse_w = 2 * w as u32;
+                            st.n = 0;
                         } else if st.amp >= 0.5 * u_max {
                             ev = self.fail(
                                 st,
@@ -713,10 +727,12 @@ impl IdentCoeffs {
                         }
                     }
                 }
-                let u = match c {
-                    0 => st.amp,
-                    1 => -st.amp,
-                    _ => 0.0,
+                let u = if c < w {
+                    st.amp
+                } else if c < 2 * w {
+                    -st.amp
+                } else {
+                    0.0
                 };
                 dir * u
             }
