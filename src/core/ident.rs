@@ -816,13 +816,19 @@ impl IdentCoeffs {
                         st.acc = [0.0; 3];
                         let off = (i_w / (self.n_win as f64 * i_ref.alpha) - 1.0).abs() > 0.1;
                         // (only at the full level: at a small current the inverter's blanking
-                        // voltage dominates ū; and within the pulses' physical bound)
+                        // voltage dominates ū; only with the rotor at rest, whose swing EMF is
+                        // in ū otherwise; and by at most a factor of 2 per window)
                         let r_w = u_w / i_w;
-                        let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                        if off && rise >= 1.0 && r_w > 0.0 && r_w < l_app / self.t_s {
-                            st.result.r_s = r_w;
+                        let moving = i_b.abs() > 0.02 * i_w.abs();
+                        if off && rise >= 1.0 && !moving && r_w > 0.0 {
+                            let r = st.result.r_s;
+                            st.result.r_s = if r > 0.0 {
+                                r_w.clamp(0.5 * r, 2.0 * r)
+                            } else {
+                                r_w
+                            };
                         }
-                        if off || i_b.abs() > 0.02 * i_w.abs() {
+                        if off || moving {
                             st.settle = Settle::default();
                             m = None;
                         }
