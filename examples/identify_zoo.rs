@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example identify_zoo -- [T_s] [motor name part]`
 use ifsmo_fmu::core::ident::IdStage;
-use ifsmo_fmu::core::{Drive, DriveInputs, Plant, PlantParams, StartupMode};
+use ifsmo_fmu::core::{Drive, DriveInputs, Plant, PlantParams};
 use ifsmo_fmu::sim::zoo::Motor;
 
 fn main() {
@@ -22,14 +22,8 @@ fn main() {
         if only.as_ref().is_some_and(|o| !m.name.contains(o.as_str())) {
             continue;
         }
-        let mut p = m.drive_params(t_s, &[]).unwrap();
-        let truth = p.motor;
-        let def = ifsmo_fmu::core::MotorParams::default();
-        p.motor.r_s = def.r_s;
-        p.motor.l_s = def.l_s;
-        p.motor.psi_f = def.psi_f;
-        p.motor.j = 0.0;
-        p.startup.mode = StartupMode::Identify;
+        let truth = m.drive_params(t_s, &[]).unwrap().motor;
+        let p = m.identify_params(t_s, &[]).unwrap();
         let mut d = Drive::new(p).unwrap();
         let mut plant = Plant::new(PlantParams {
             h_int: t_s / 10.0,

@@ -6,21 +6,14 @@
 use ifsmo_fmu::core::frames::{wrap_pi, AlphaBeta};
 use ifsmo_fmu::core::ident::{IdEvent, IdStage};
 use ifsmo_fmu::core::{
-    Drive, DriveInputs, DriveParams, FaultKind, Plant, PlantParams, StartupMode, StartupPhase,
+    Drive, DriveInputs, DriveParams, FaultKind, Plant, PlantParams, StartupPhase,
 };
 use ifsmo_fmu::sim::zoo::Motor;
 
 /// The controller as a user sets it for identification: p, i_rated, n_rated from the nameplate,
 /// R_s, L_s, ψ_f left at the defaults (another motor's), J unknown.
 fn identify_params(m: &Motor, t_s: f64) -> DriveParams {
-    let mut p = m.drive_params(t_s, &[]).unwrap();
-    let def = ifsmo_fmu::core::MotorParams::default();
-    p.motor.r_s = def.r_s;
-    p.motor.l_s = def.l_s;
-    p.motor.psi_f = def.psi_f;
-    p.motor.j = 0.0;
-    p.startup.mode = StartupMode::Identify;
-    p
+    m.identify_params(t_s, &[]).unwrap()
 }
 
 struct Outcome {

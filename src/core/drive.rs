@@ -15,7 +15,7 @@
 
 use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
-use super::ident::{ClosedCmd, IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
+use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{
     DriveParams, Kernels, ObserverKind, ParamError, PllSelect, SpeedErrorUnit, StartupMode,
@@ -335,11 +335,17 @@ impl Drive {
         if r.level > 0 && params.startup.mode == StartupMode::Identify {
             active = configure(&identified(&active, &r))?.0;
         }
-        self.coeffs = Coeffs::new(&active);
         // the identification tests J unless the user gave it
-        self.coeffs.ident.j_given = params.motor.j;
-        self.active = active;
+        self.install(active, params.motor.j);
         Ok(())
+    }
+
+    /// Use `active` from now on; `j_given` is the user's `motor.J` (the identification tests J
+    /// unless it is given, whatever J the configuration in use was designed for).
+    fn install(&mut self, active: DriveParams, j_given: f64) {
+        self.coeffs = Coeffs::new(&active);
+        self.coeffs.ident.j_given = j_given;
+        self.active = active;
     }
 
     /// Apply the identified values at their level (after a stage finished, or a restored
@@ -350,11 +356,7 @@ impl Drive {
         st.ident.in_use = r;
         match configure(&identified(&self.active, &r)) {
             Ok((active, _)) => {
-                let j_given = self.coeffs.ident.j_given;
-                self.coeffs = Coeffs::new(&active);
-                // the identification tests J unless the user gave it (not the design's J)
-                self.coeffs.ident.j_given = j_given;
-                self.active = active;
+                self.install(active, self.coeffs.ident.j_given);
                 None
             }
             Err(e) => {
@@ -380,10 +382,7 @@ impl Drive {
         let r = self.state.ident.in_use;
         if self.active.startup.mode == StartupMode::Identify && r.level > 0 {
             if let Ok((active, _)) = configure(&identified(&self.active, &r)) {
-                let j_given = self.coeffs.ident.j_given;
-                self.coeffs = Coeffs::new(&active);
-                self.coeffs.ident.j_given = j_given;
-                self.active = active;
+                self.install(active, self.coeffs.ident.j_given);
             }
         }
     }
@@ -432,10 +431,9 @@ impl Drive {
         }
 
         // 0. identification (startup.mode = identify): at standstill and in its own I/f spin
-        //    it commands the voltage; later it holds the speed or sets i_q in closed loop
+        //    it commands the voltage; later it holds the speeds of its tests in closed loop
         let identify = prm.startup.mode == StartupMode::Identify;
         let mut speed_ref_in = inp.speed_ref;
-        let mut iq_override = None;
         if identify {
             let id = &mut st.ident;
             let running = !matches!(id.stage, IdStage::Done | IdStage::Failed);
@@ -462,13 +460,8 @@ impl Drive {
             if id.stage.owns_voltage() {
                 return Self::identify_standstill(prm, c, st, inp);
             }
-            match c.ident.command(id) {
-                Some(ClosedCmd::Hold(w)) => speed_ref_in = w,
-                Some(ClosedCmd::Iq(i)) => {
-                    speed_ref_in = st.speed_cmd;
-                    iq_override = Some(i);
-                }
-                None => {}
+            if let Some(w) = c.ident.hold_speed(id) {
+                speed_ref_in = w;
             }
         }
         let inp = &DriveInputs {
@@ -597,20 +590,12 @@ impl Drive {
                 } else {
                     0.0
                 };
-                let i_q_ref = match iq_override {
-                    // the identification's acceleration test: the speed PI follows (bumpless
-                    // afterwards) but does not act
-                    Some(i) => {
-                        st.speed_pi.integral = 0.0;
-                        st.speed_cmd = omega_k / c.p;
-                        i.clamp(-i_max, i_max)
-                    }
-                    None => (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
+                let i_q_ref =
+                    (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
                         + i_accel)
-                        .clamp(-i_max, i_max),
-                };
+                        .clamp(-i_max, i_max);
                 let x1 = speed_error(prm, speed_ref, omega_k, c.p);
-                saturated = iq_override.is_none() && i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
+                saturated = i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
                 speed_err = x1.abs();
                 let i_ref = Dq::new(i_d_ref, i_q_ref);
                 let u = current_pi(
@@ -749,10 +734,9 @@ impl Drive {
             }
             if identify && event.is_none() {
                 let closed = st.startup.phase == StartupPhase::ClosedLoop;
-                let (_, ev) =
-                    c.ident
-                        .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, i_dq.q);
-                id_event = ev;
+                id_event = c
+                    .ident
+                    .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, i_dq.q);
             }
             (phase, event)
         } else {

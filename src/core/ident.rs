@@ -309,7 +309,7 @@ pub struct IdentState {
     pub sub: u32,
     /// Pulse or injection amplitude (V).
     pub amp: f64,
-    /// Integrators of the current PI (α-β at standstill, forced d-q in align/spin) (V).
+    /// Integrators of the first resistance step's current PI (α-β) (V).
     pub integ: AlphaBeta,
     /// Current of the previous sample (A), voltage applied over the previous interval (V).
     pub i_prev: AlphaBeta,
@@ -343,7 +343,7 @@ pub struct IdentState {
     pub psi_ff: f64,
     /// Least-squares sums of ω̂_m(t) of the acceleration test: n, Σt, Σω, Σt·ω, Σt².
     pub reg: [f64; 5],
-    /// Acceleration of the first half of the test (rad/s² mechanical; f64::MAX: too short).
+    /// Acceleration of the first half of the test (rad/s² mechanical).
     pub a_up: f64,
     pub result: IdResult,
     /// The values the drive's configuration in use was built from (`result` as it was when last
@@ -454,15 +454,6 @@ pub struct IdCommand {
     pub u: AlphaBeta,
     /// Current reference (A, α-β), for the blanking-time compensation's sign.
     pub i_ref: AlphaBeta,
-}
-
-/// What the identification asks of the closed loop (stages Handover … InertiaDown).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum ClosedCmd {
-    /// Hold this mechanical speed (rad/s) with the speed PI.
-    Hold(f64),
-    /// Bypass the speed PI: this q current (A).
-    Iq(f64),
 }
 
 /// Constants of the identification, from the nameplate the user gives (p, i_rated, n_rated,
@@ -1112,22 +1103,22 @@ impl IdentCoeffs {
         (IdCommand { u, i_ref }, ev)
     }
 
-    /// What the closed loop does in this sample while identification runs there (None: the
-    /// user's speed reference).
-    pub fn command(&self, st: &IdentState) -> Option<ClosedCmd> {
-        let hold = |w: f64| Some(ClosedCmd::Hold(st.dir * w / self.p));
-        match st.stage {
-            IdStage::Handover | IdStage::Psi | IdStage::InertiaDown => hold(self.w_spin()),
-            IdStage::InertiaUp => hold(0.5 * self.w_rated),
-            _ => None,
-        }
+    /// The mechanical speed (rad/s) the closed loop holds in this sample while identification
+    /// runs there (None: the user's speed reference).
+    pub fn hold_speed(&self, st: &IdentState) -> Option<f64> {
+        let w = match st.stage {
+            IdStage::Handover | IdStage::Psi | IdStage::InertiaDown => self.w_spin(),
+            IdStage::InertiaUp => 0.5 * self.w_rated,
+            _ => return None,
+        };
+        Some(st.dir * w / self.p)
     }
 
     /// One closed-loop sample of the spinning tests (stages Handover … InertiaDown), after the
     /// observer and PLL advanced: `closed` whether the start-up sequencer is in closed loop,
     /// `locked` the lock flag, `omega` ω̂ (rad/s electrical), `e_q` the EMF on the estimated q
-    /// axis with the sign of ω̂ (V). Returns what the closed loop must do next sample and the
-    /// stage's event; the stage becomes Done when everything is measured (the drive then
+    /// axis with the sign of ω̂ (V), `i_q` the measured q current (A). Returns the stage's
+    /// event; the stage becomes Done when everything is measured (the drive then
     /// applies `result` at level 2).
     pub fn closed(
         &self,
@@ -1137,8 +1128,7 @@ impl IdentCoeffs {
         omega: f64,
         e_q: f64,
         i_q: f64,
-    ) -> (ClosedCmd, Option<IdEvent>) {
-        let hold = ClosedCmd::Hold(st.dir * self.w_spin() / self.p);
+    ) -> Option<IdEvent> {
         let n = st.n;
         st.n += 1;
         st.n_total += 1;
@@ -1156,7 +1146,7 @@ impl IdentCoeffs {
                         },
                     );
                 }
-                (hold, ev)
+                ev
             }
             IdStage::Psi => {
                 st.sub = if locked { 0 } else { st.sub + 1 };
@@ -1182,7 +1172,6 @@ impl IdentCoeffs {
                     } else {
                         st.enter(IdStage::InertiaUp);
                         st.reg = [0.0; 5];
-                        st.amp = 1.0;
                     }
                 } else if n > self.n_timeout {
                     ev = self.fail(
@@ -1193,15 +1182,14 @@ impl IdentCoeffs {
                         },
                     );
                 }
-                (hold, ev)
+                ev
             }
             IdStage::InertiaUp | IdStage::InertiaDown => {
                 let up = st.stage == IdStage::InertiaUp;
-                let cmd = self.command(st).unwrap_or(hold);
                 st.sub = if locked { 0 } else { st.sub + 1 };
                 if st.sub as u64 > 2 * self.n_win {
                     ev = self.fail(st, IdFail::LostLock { stage: st.stage });
-                    return (hold, ev);
+                    return ev;
                 }
                 // ω̂_m(t) regressed on a line and i_q averaged while the speed crosses the
                 // middle half of the span (the speed PI then follows the ramp steadily)
@@ -1234,7 +1222,7 @@ impl IdentCoeffs {
                                 down: f64::NAN,
                             },
                         );
-                        return (hold, ev);
+                        return ev;
                     }
                     if up {
                         st.a_up = slope;
@@ -1254,7 +1242,7 @@ impl IdentCoeffs {
                                     down: a_dn,
                                 },
                             );
-                            return (hold, ev);
+                            return ev;
                         }
                         // the load's share of the currents
                         let unc = ((i_up + i_mean) / (i_up - i_mean)).abs().min(1.0);
@@ -1267,7 +1255,7 @@ impl IdentCoeffs {
                             time: self.time(st.n_total),
                         });
                         st.enter(IdStage::Done);
-                        return (hold, ev);
+                        return ev;
                     }
                 } else if n > 2 * self.n_timeout {
                     let stage = st.stage;
@@ -1278,11 +1266,11 @@ impl IdentCoeffs {
                             time: self.time(n),
                         },
                     );
-                    return (hold, ev);
+                    return ev;
                 }
-                (cmd, ev)
+                ev
             }
-            _ => (hold, None),
+            _ => None,
         }
     }
 }

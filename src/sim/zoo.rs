@@ -105,6 +105,19 @@ impl Motor {
         Ok(c.params)
     }
 
+    /// The controller configuration of self-commissioning: [`Motor::drive_params`] with the
+    /// nameplate limited to the pole pairs, i_rated and n_rated (R_s, L_s, ψ_f left at the
+    /// defaults, another motor's; J unknown) and `startup.mode = identify`.
+    pub fn identify_params(
+        &self,
+        t_s: f64,
+        extra: &[(String, f64)],
+    ) -> Result<DriveParams, String> {
+        let mut p = self.drive_params(t_s, extra)?;
+        as_identify(&mut p);
+        Ok(p)
+    }
+
     pub fn i_rated(&self) -> f64 {
         self.value("motor.i_rated")
     }
@@ -177,14 +190,8 @@ pub const IDENTIFY_TIME: f64 = 3.0;
 /// segment starts [`IDENTIFY_TIME`] later.
 pub fn runs_identify(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec<ZooRun>, String> {
     let mut out = runs(m, t_s, extra)?;
-    let def = crate::core::MotorParams::default();
     for r in &mut out {
-        let d = &mut r.scenario.drive;
-        d.motor.r_s = def.r_s;
-        d.motor.l_s = def.l_s;
-        d.motor.psi_f = def.psi_f;
-        d.motor.j = 0.0;
-        d.startup.mode = StartupMode::Identify;
+        as_identify(&mut r.scenario.drive);
         r.identify = true;
         r.scenario.duration += IDENTIFY_TIME;
         for (t, _) in r.scenario.events.iter_mut().skip(1) {
@@ -199,6 +206,16 @@ pub fn runs_identify(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec
         r.kind = format!("identify, {}", r.kind);
     }
     Ok(out)
+}
+
+/// Forget what identification measures and identify it: see [`Motor::identify_params`].
+fn as_identify(p: &mut DriveParams) {
+    let def = crate::core::MotorParams::default();
+    p.motor.r_s = def.r_s;
+    p.motor.l_s = def.l_s;
+    p.motor.psi_f = def.psi_f;
+    p.motor.j = 0.0;
+    p.startup.mode = StartupMode::Identify;
 }
 
 /// Bounds of a self-commissioning run: R_s and L_s within 5 %, ψ_f within 3 %, J within 25 %,
