@@ -285,6 +285,15 @@ pub struct Drive {
     state: DriveState,
 }
 
+impl Drive {
+    /// Byte offset of the outputs of the last sample ([`Drive::outputs`]) inside a `Drive`: the
+    /// FMI layer reads the per-sample outputs there without a call.
+    pub const OUTPUTS_AT: usize = core::mem::offset_of!(Drive, state.out);
+}
+
+// `OUTPUTS_AT` is the place of a `DriveOutputs`, the value `outputs()` returns.
+const _: fn(&Drive) -> &DriveOutputs = |d| &d.state.out;
+
 /// Validate `params` and derive the configuration in use, with the auto-tuning design figures
 /// (None in manual mode): what [`Drive::new`] builds on.
 pub fn configure(params: &DriveParams) -> Result<(DriveParams, Option<Design>), ParamError> {

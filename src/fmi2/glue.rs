@@ -127,6 +127,42 @@ pub struct Instance<M> {
     getters: Vec<Getter<M>>,
     /// The plain inputs, after the sentinel at index 0 (see [`InputSlot`]).
     inputs: Vec<InputSlot<M>>,
+    /// fmi2GetReal by value reference (see [`RealGet`]), one entry more than the largest
+    /// reference.
+    real_get: Vec<RealGet>,
+    /// fmi2SetReal by value reference (see [`RealSet`]), one entry more than the largest
+    /// reference.
+    real_set: Vec<RealSet>,
+}
+
+/// What the per-sample fmi2GetReal needs of a reference: where its `f64` is in the model
+/// ([`Var::field`]), and whether it has one. A reference without one (another type, a value
+/// computed by its `get`, an unknown or out-of-table reference: these are clamped to the last
+/// entry, which has none) sends the call to the general path.
+#[derive(Clone, Copy, Debug)]
+struct RealGet {
+    offset: u32,
+    fast: bool,
+}
+
+/// What the per-sample fmi2SetReal needs of a reference: the accepted range and where the `f64`
+/// of the input is in the model. A reference that is not a Real input with a field (including
+/// the last entry, where unknown references are clamped) has the empty range (+Inf, −Inf),
+/// which no value passes, and takes the general path, which names it. The range excludes NaN
+/// and ±Inf (±f64::MAX where none is declared).
+#[derive(Clone, Copy, Debug)]
+struct RealSet {
+    lo: f64,
+    hi: f64,
+    offset: u32,
+}
+
+/// The entry of `vr` in a per-reference table whose last entry is the sentinel.
+#[inline(always)]
+fn clamped<T: Copy>(table: &[T], vr: u32) -> T {
+    let i = (vr as usize).min(table.len() - 1);
+    // SAFETY: `resolve` makes every such table at least one entry long, so i < table.len().
+    unsafe { *table.get_unchecked(i) }
 }
 
 /// A value reference resolved at instantiation (4 bytes): its row in the variable table, the
@@ -229,6 +265,36 @@ fn resolve<M: Model>(inst: &mut Instance<M>) {
     inst.getters = vars.iter().map(|v| v.get).collect();
     inst.by_vr = by_vr;
     inst.inputs = inputs;
+    // the direct tables (an entry without a field is never read or written through)
+    let mut real_get = vec![
+        RealGet {
+            offset: 0,
+            fast: false
+        };
+        len
+    ];
+    let mut real_set = vec![
+        RealSet {
+            lo: f64::INFINITY,
+            hi: f64::NEG_INFINITY,
+            offset: 0,
+        };
+        len
+    ];
+    for v in vars.iter().filter(|v| v.ty == crate::model::VarType::Real) {
+        let Some(f) = v.field else { continue };
+        let offset = f.offset() as u32;
+        real_get[v.vr as usize] = RealGet { offset, fast: true };
+        if v.causality == Causality::Input {
+            real_set[v.vr as usize] = RealSet {
+                lo: v.min.unwrap_or(-f64::MAX),
+                hi: v.max.unwrap_or(f64::MAX),
+                offset,
+            };
+        }
+    }
+    inst.real_get = real_get;
+    inst.real_set = real_set;
 }
 
 fn cstr_lossy(s: &str) -> CString {
@@ -365,23 +431,35 @@ unsafe fn call<M: Model>(
     }));
     match result {
         Ok(Ok(s)) => s as c_int,
-        Ok(Err(f)) => {
-            inst.log_fail(name, &f);
-            match f {
-                Fail::Error(_) => Status::Error as c_int,
-                Fail::Discard(_) => Status::Discard as c_int,
-            }
-        }
-        Err(p) => {
-            inst.sim.state = State::Fatal;
-            let msg = format!("{name}: internal error (panic): {}", panic_message(&*p));
-            // Logging itself must not unwind into the importer.
-            let _ = catch_unwind(AssertUnwindSafe(|| {
-                inst.log(Status::Fatal, "logStatusFatal", &msg)
-            }));
-            Status::Fatal as c_int
-        }
+        Ok(Err(f)) => failed(inst, name, f),
+        Err(p) => panicked(inst, name, p),
     }
+}
+
+/// The status of a call that failed, logged (out of line: the per-sample calls keep a small
+/// frame).
+#[cold]
+#[inline(never)]
+fn failed<M: Model>(inst: &mut Instance<M>, name: &str, f: Fail) -> fmi2Status {
+    inst.log_fail(name, &f);
+    match f {
+        Fail::Error(_) => Status::Error as c_int,
+        Fail::Discard(_) => Status::Discard as c_int,
+    }
+}
+
+/// A panic caught at the boundary: the instance becomes Fatal, and the panic is logged (out of
+/// line).
+#[cold]
+#[inline(never)]
+fn panicked<M: Model>(inst: &mut Instance<M>, name: &str, p: Box<dyn Any + Send>) -> fmi2Status {
+    inst.sim.state = State::Fatal;
+    let msg = format!("{name}: internal error (panic): {}", panic_message(&*p));
+    // Logging itself must not unwind into the importer.
+    let _ = catch_unwind(AssertUnwindSafe(|| {
+        inst.log(Status::Fatal, "logStatusFatal", &msg)
+    }));
+    Status::Fatal as c_int
 }
 
 /// The refusal of a call the state machine does not allow (out of line).
@@ -396,6 +474,50 @@ fn illegal(state: State) -> R {
 #[inline(never)]
 fn null_array<T>(what: &str, n: usize) -> Result<T, Fail> {
     err(format!("{what} is NULL but nvr = {n}"))
+}
+
+/// The two arrays of an fmi2GetXXX call, `n` elements each: NULL is fine only for a count of
+/// 0. (One length for both, so that a loop over the pair needs no bound of its own.)
+#[inline(always)]
+fn arrays_mut<'a, A, B>(a: *const A, b: *mut B, n: usize) -> Result<(&'a [A], &'a mut [B]), Fail> {
+    if n == 0 {
+        return Ok((&[], &mut []));
+    }
+    if a.is_null() | b.is_null() {
+        return null_arrays(a.is_null(), n);
+    }
+    // SAFETY: non-NULL, and the FMI contract says each points to n elements.
+    Ok(unsafe {
+        (
+            core::slice::from_raw_parts(a, n),
+            core::slice::from_raw_parts_mut(b, n),
+        )
+    })
+}
+
+/// The two arrays of an fmi2SetXXX call, as [`arrays_mut`].
+#[inline(always)]
+fn arrays<'a, A, B>(a: *const A, b: *const B, n: usize) -> Result<(&'a [A], &'a [B]), Fail> {
+    if n == 0 {
+        return Ok((&[], &[]));
+    }
+    if a.is_null() | b.is_null() {
+        return null_arrays(a.is_null(), n);
+    }
+    // SAFETY: non-NULL, and the FMI contract says each points to n elements.
+    Ok(unsafe {
+        (
+            core::slice::from_raw_parts(a, n),
+            core::slice::from_raw_parts(b, n),
+        )
+    })
+}
+
+/// The refusal of a NULL array with a count above 0, naming which (out of line).
+#[cold]
+#[inline(never)]
+fn null_arrays<T>(vr_null: bool, n: usize) -> Result<T, Fail> {
+    null_array(if vr_null { "vr" } else { "value" }, n)
 }
 
 /// Check a (pointer, count) pair: NULL is fine only for a count of 0.
@@ -473,6 +595,8 @@ pub unsafe fn instantiate<M: Model>(
             by_vr: vec![UNKNOWN],
             getters: Vec::new(),
             inputs: vec![InputSlot::CLOSED],
+            real_get: Vec::new(),
+            real_set: Vec::new(),
         };
         let refuse = |msg: String| {
             inst.log(
@@ -722,26 +846,39 @@ unsafe fn get<M: Model, T>(
         call::<M>(c, Func::Get, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let out = slice_mut(value, n, "value")?;
-            // Resolve every reference before writing anything: one check per reference, one
-            // branch per call.
-            let by_vr = inst.by_vr.as_slice();
-            let family = ty as u8;
-            let known = vrs
-                .iter()
-                .fold(true, |ok, &r| ok & (entry(by_vr, r).family == family));
-            if !known {
-                return unknown_reference(inst, vrs, ty);
-            }
-            if inst.sim.state == State::InitializationMode {
-                return get_preview(inst, vrs, out, ty, conv);
-            }
-            let model = &inst.sim.model;
-            for (o, &r) in out.iter_mut().zip(vrs) {
-                *o = conv((inst.getters[entry(by_vr, r).row as usize])(model));
-            }
-            Ok(Status::Ok)
+            get_in(inst, ty, vrs, out, conv)
         })
     }
+}
+
+/// fmi2GetXXX through the read accessors, on checked arrays (out of line for fmi2GetReal,
+/// whose per-sample case reads the fields directly).
+#[inline(never)]
+fn get_in<M: Model, T>(
+    inst: &Instance<M>,
+    ty: AccessType,
+    vrs: &[fmi2ValueReference],
+    out: &mut [T],
+    conv: fn(f64) -> T,
+) -> R {
+    // Resolve every reference before writing anything: one check per reference, one branch
+    // per call.
+    let by_vr = inst.by_vr.as_slice();
+    let family = ty as u8;
+    let known = vrs
+        .iter()
+        .fold(true, |ok, &r| ok & (entry(by_vr, r).family == family));
+    if !known {
+        return unknown_reference(inst, vrs, ty);
+    }
+    if inst.sim.state == State::InitializationMode {
+        return get_preview(inst, vrs, out, ty, conv);
+    }
+    let model = &inst.sim.model;
+    for (o, &r) in out.iter_mut().zip(vrs) {
+        *o = conv((inst.getters[entry(by_vr, r).row as usize])(model));
+    }
+    Ok(Status::Ok)
 }
 
 /// The error of the first reference in `vrs` that `ty` does not serve (out of line).
@@ -809,27 +946,40 @@ unsafe fn set<M: Model, T: Copy>(
         call::<M>(c, Func::Set, name, |inst| {
             let vrs = slice(vr, n, "vr")?;
             let vals = slice(value, n, "value")?;
-            // The per-sample case: plain inputs, every value inside its range. One check per
-            // value (the sentinel's empty range refuses unknown and non-plain references), one
-            // branch per call, then the writes.
-            let (by_vr, inputs) = (inst.by_vr.as_slice(), inst.inputs.as_slice());
-            let family = ty as u8;
-            let plain = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
-                let s = entry(by_vr, r);
-                let p = InputSlot::of(inputs, s);
-                let v = conv(x);
-                ok & (s.family == family) & (v >= p.lo) & (v <= p.hi)
-            });
-            if plain {
-                let m = &mut inst.sim.model;
-                for (&r, &x) in vrs.iter().zip(vals) {
-                    (InputSlot::of(inputs, entry(by_vr, r)).set)(m, conv(x));
-                }
-                return Ok(Status::Ok);
-            }
-            set_checked(inst, name, ty, vrs, vals, conv)
+            set_in(inst, name, ty, vrs, vals, conv)
         })
     }
+}
+
+/// fmi2SetXXX through the write accessors, on checked arrays (out of line for fmi2SetReal,
+/// whose per-sample case writes the fields directly).
+#[inline(never)]
+fn set_in<M: Model, T: Copy>(
+    inst: &mut Instance<M>,
+    name: &str,
+    ty: AccessType,
+    vrs: &[fmi2ValueReference],
+    vals: &[T],
+    conv: fn(T) -> f64,
+) -> R {
+    // Plain inputs, every value inside its range. One check per value (the sentinel's empty
+    // range refuses unknown and non-plain references), one branch per call, then the writes.
+    let (by_vr, inputs) = (inst.by_vr.as_slice(), inst.inputs.as_slice());
+    let family = ty as u8;
+    let plain = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
+        let s = entry(by_vr, r);
+        let p = InputSlot::of(inputs, s);
+        let v = conv(x);
+        ok & (s.family == family) & (v >= p.lo) & (v <= p.hi)
+    });
+    if plain {
+        let m = &mut inst.sim.model;
+        for (&r, &x) in vrs.iter().zip(vals) {
+            (InputSlot::of(inputs, entry(by_vr, r)).set)(m, conv(x));
+        }
+        return Ok(Status::Ok);
+    }
+    set_checked(inst, name, ty, vrs, vals, conv)
 }
 
 /// A variable's write accessor (the `set` of its table row).
@@ -913,7 +1063,32 @@ pub unsafe fn get_real<M: Model>(
     n: usize,
     v: *mut fmi2Real,
 ) -> fmi2Status {
-    unsafe { get::<M, f64>(c, "fmi2GetReal", AccessType::Real, vr, n, v, real_out) }
+    let body = |inst: &mut Instance<M>| {
+        let (vrs, out) = arrays_mut(vr, v, n)?;
+        // The per-sample case: every reference an f64 field of the model, read directly
+        // (outside Initialization Mode, where outputs are previewed). Every reference is
+        // resolved before anything is written (a failing call leaves `value` as it was): one
+        // check per reference, one branch per call, then the loads; anything else goes to the
+        // general path.
+        let table = inst.real_get.as_slice();
+        let fast = vrs.iter().fold(true, |ok, &r| ok & clamped(table, r).fast);
+        if fast & (inst.sim.state != State::InitializationMode) {
+            let base = &inst.sim.model as *const M as *const u8;
+            for (o, &r) in out.iter_mut().zip(vrs) {
+                // SAFETY: every reference passed, so each is inside the table (one past it would
+                // have met the last entry, which has no field) and has the offset of an f64
+                // inside M (`Var::field`, made by f64_field!).
+                *o = unsafe {
+                    let e = table.get_unchecked(r as usize);
+                    base.add(e.offset as usize).cast::<f64>().read()
+                };
+            }
+            return Ok(Status::Ok);
+        }
+        get_in::<M, f64>(inst, AccessType::Real, vrs, out, real_out)
+    };
+    // SAFETY: the FMI 2.0 contract of the arguments.
+    unsafe { call::<M>(c, Func::Get, "fmi2GetReal", body) }
 }
 
 /// # Safety
@@ -963,7 +1138,35 @@ pub unsafe fn set_real<M: Model>(
     n: usize,
     v: *const fmi2Real,
 ) -> fmi2Status {
-    unsafe { set::<M, f64>(c, "fmi2SetReal", AccessType::Real, vr, n, v, real_in) }
+    const NAME: &str = "fmi2SetReal";
+    let body = |inst: &mut Instance<M>| {
+        let (vrs, vals) = arrays(vr, v, n)?;
+        // The per-sample case: Real inputs with a field, every value inside its range. One
+        // check per value (every other reference has an empty range), one branch per call,
+        // then the stores; anything else goes to the general path, which names it.
+        let table = inst.real_set.as_slice();
+        let fits = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
+            let e = clamped(table, r);
+            ok & (x >= e.lo) & (x <= e.hi)
+        });
+        if fits {
+            let base = &mut inst.sim.model as *mut M as *mut u8;
+            for (&r, &x) in vrs.iter().zip(vals) {
+                // SAFETY: every reference passed, so each is inside the table (one past it
+                // would have met the sentinel, which no value passes) and has the offset of an
+                // f64 input of M (`Var::field`, made by f64_field!), whose `set` is the plain
+                // store to it.
+                unsafe {
+                    let e = table.get_unchecked(r as usize);
+                    base.add(e.offset as usize).cast::<f64>().write(x)
+                };
+            }
+            return Ok(Status::Ok);
+        }
+        set_in::<M, f64>(inst, NAME, AccessType::Real, vrs, vals, real_in)
+    };
+    // SAFETY: the FMI 2.0 contract of the arguments.
+    unsafe { call::<M>(c, Func::Set, NAME, body) }
 }
 
 /// # Safety
@@ -1020,7 +1223,10 @@ pub unsafe fn do_step<M: Model>(
             // Every argument check in one branch (NaN fails each comparison); the refusals,
             // which name the argument and the limit, are out of line.
             let stop = sim.stop_time.unwrap_or(f64::INFINITY);
-            let valid = (h > 0.0) & (h < f64::INFINITY) & ((t - sim.time).abs() <= tol);
+            // 0 < h < ∞ in one comparison: the bits of a positive finite double minus one are
+            // below those of +∞ minus one; 0, negatives, ∞ and NaN wrap or lie above.
+            let h_ok = h.to_bits().wrapping_sub(1) < f64::INFINITY.to_bits() - 1;
+            let valid = h_ok & ((t - sim.time).abs() <= tol);
             if !(valid && t + h <= stop + tol) {
                 return step_refused(sim, t, h, tol);
             }
@@ -1433,5 +1639,118 @@ pub unsafe fn deserialize_fmu_state<M: Model>(
             }
             Ok(Status::Ok)
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::controller::Controller;
+    use crate::model::plant::PlantModel;
+
+    /// The f64 at a field of a model, as the per-sample fmi2GetReal reads it.
+    fn at<M>(m: &M, f: crate::model::var::Field) -> f64 {
+        // SAFETY: `Field`s come from f64_field!, the offset of an f64 inside M.
+        unsafe {
+            (m as *const M as *const u8)
+                .add(f.offset())
+                .cast::<f64>()
+                .read()
+        }
+    }
+
+    /// Every variable with a field reads there what its `get` returns; a value written at the
+    /// field is what `get` then returns and no other variable's `get` changes (so a field cannot
+    /// be a neighbour's, even one that always holds the same value, like u_a and u_alpha); an
+    /// input's `set` stores to its field. Over a model stepped into a running state.
+    fn fields_agree<M: Model>(m: &mut M) {
+        let vars = M::vars();
+        let with_field: Vec<_> = vars.iter().filter(|v| v.field.is_some()).collect();
+        assert!(!with_field.is_empty());
+        m.validate().unwrap();
+        m.start(0.0).unwrap();
+        for v in vars.iter().filter(|v| v.field.is_some() && v.set.is_some()) {
+            (v.set.unwrap())(m, 0.25 + v.vr as f64 / 64.0);
+        }
+        for k in 0..200 {
+            m.do_step(k as f64 * m.time_resolution(), m.time_resolution())
+                .unwrap();
+        }
+        for v in &with_field {
+            let f = v.field.unwrap();
+            assert_eq!(v.ty, crate::model::VarType::Real, "{}", v.name);
+            assert_eq!(at(m, f).to_bits(), (v.get)(m).to_bits(), "{}", v.name);
+            let before: Vec<u64> = vars.iter().map(|w| (w.get)(m).to_bits()).collect();
+            let mark = 12345.678 + v.vr as f64;
+            // SAFETY: as `at`, for a write to the f64.
+            unsafe {
+                (m as *mut M as *mut u8)
+                    .add(f.offset())
+                    .cast::<f64>()
+                    .write(mark)
+            };
+            for (w, b) in vars.iter().zip(&before) {
+                let now = (w.get)(m);
+                if w.vr == v.vr {
+                    assert_eq!(now, mark, "{}: get does not read its field", v.name);
+                } else {
+                    assert_eq!(
+                        now.to_bits(),
+                        *b,
+                        "writing {}'s field changed {}",
+                        v.name,
+                        w.name
+                    );
+                }
+            }
+            // SAFETY: as above.
+            unsafe {
+                (m as *mut M as *mut u8)
+                    .add(f.offset())
+                    .cast::<f64>()
+                    .write(f64::from_bits(
+                        before[vars.iter().position(|w| w.vr == v.vr).unwrap()],
+                    ))
+            };
+            if let Some(set) = v.set {
+                let x = 0.5 + v.vr as f64 / 128.0;
+                set(m, x);
+                assert_eq!(at(m, f), x, "{}: set does not store to its field", v.name);
+            }
+        }
+    }
+
+    /// Every Real input of `M` has a field (the per-sample fmi2SetReal path).
+    fn every_real_input_has_a_field<M: Model>() {
+        for v in M::vars() {
+            if v.causality == Causality::Input && v.ty == crate::model::VarType::Real {
+                assert!(v.field.is_some(), "{} has no field", v.name);
+            }
+        }
+    }
+
+    #[test]
+    fn controller_fields_are_the_variables() {
+        fields_agree(&mut Controller::default());
+        every_real_input_has_a_field::<Controller>();
+        // the outputs a master reads every sample
+        for name in [
+            "u_a",
+            "u_b",
+            "u_c",
+            "duty_a",
+            "theta_est",
+            "speed_est",
+            "i_q",
+        ] {
+            let v = Controller::vars().iter().find(|v| v.name == name).unwrap();
+            assert!(v.field.is_some(), "{name} has no field");
+        }
+    }
+
+    #[test]
+    fn plant_fields_are_the_variables() {
+        fields_agree(&mut PlantModel::default());
+        every_real_input_has_a_field::<PlantModel>();
     }
 }

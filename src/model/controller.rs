@@ -5,9 +5,9 @@ use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::core::ident::IdEvent;
 use crate::core::{
-    Drive, DriveInputs, DriveParams, DriveState, FaultAction, FsmoSwitch, IfsmoSurface,
-    IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping, SpeedErrorUnit,
-    StartupMode, StartupPhase, TuningMode,
+    Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
+    IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
+    SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
 };
 
 pub static TUNING_MODE: EnumType = EnumType {
@@ -319,8 +319,22 @@ macro_rules! param {
 }
 
 macro_rules! input {
+    // a Real input that is a plain f64 of the inputs: its field, for the per-sample fmi2SetReal
+    ($vr:expr, $name:expr, REAL, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
+     $desc:expr, |$p:ident| $p2:ident . $($f:ident).+ $([$i:literal])?,
+     |$q:ident, $v:ident| $q2:ident . $($g:ident).+ $([$j:literal])? = $v2:ident) => {
+        input!(@row $vr, $name, REAL, $var, $unit, $disp, $min, $max, $desc,
+            |$p| $p2.$($f).+ $([$i])?, |$q, $v| $q2.$($g).+ $([$j])? = $v2;
+            Some(crate::f64_field!(Controller, inputs.$($f).+ $([$i])?)))
+    };
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
      $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr) => {
+        input!(@row $vr, $name, $ty, $var, $unit, $disp, $min, $max, $desc, |$p| $get,
+            |$q, $v| $set; None)
+    };
+    (@row $vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr,
+     $max:expr, $desc:expr, |$p:ident| $get:expr, |$q:ident, $v:ident| $set:expr;
+     $field:expr) => {
         crate::var!(
             Controller,
             Input,
@@ -340,14 +354,29 @@ macro_rules! input {
             |m, $v| {
                 let $q = &mut m.inputs;
                 $set
-            }
+            };
+            $field
         )
     };
 }
 
 macro_rules! output {
+    // a Real output that is a plain f64 of the drive's outputs: its field, for the per-sample
+    // fmi2GetReal
+    ($vr:expr, $name:expr, REAL, $var:ident, $unit:expr, $disp:expr, $desc:expr,
+     |$o:ident| $o2:ident . $($f:ident).+ $([$i:literal])?) => {
+        output!(@row $vr, $name, REAL, $var, $unit, $disp, $desc, |$o| $o2.$($f).+ $([$i])?;
+            Some(
+                crate::f64_field!(DriveOutputs, $($f).+ $([$i])?)
+                    .within(core::mem::offset_of!(Controller, drive) + Drive::OUTPUTS_AT),
+            ))
+    };
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $desc:expr,
      |$o:ident| $get:expr) => {
+        output!(@row $vr, $name, $ty, $var, $unit, $disp, $desc, |$o| $get; None)
+    };
+    (@row $vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $desc:expr,
+     |$o:ident| $get:expr; $field:expr) => {
         crate::var!(
             Controller,
             Output,
@@ -363,7 +392,8 @@ macro_rules! output {
             |m| {
                 let $o = m.drive.outputs();
                 $get
-            }
+            };
+            $field
         )
     };
 }
@@ -903,25 +933,25 @@ impl Model for Controller {
     /// Process every sample instant t_k = t_start + k·T_s in [t, t+h) (docs/design.md §5).
     fn do_step(&mut self, t: f64, h: f64) -> Result<(), StepError> {
         let t_s = self.t_s();
-        let x = (t + h - self.t_start) / t_s;
-        // Sample instants strictly before t+h; a relative 1e-6 of T_s absorbs rounding of t+h.
-        // (ceil without the libm call: y as u64 truncates, one more when y has a fraction)
-        let y = (x - 1e-6).max(0.0);
-        let whole = y as u64;
-        let target = whole + u64::from((whole as f64) < y);
+        // Sample k (at t_start + k·T_s) is processed when it lies strictly before t+h, i.e.
+        // k < y; a relative 1e-6 of T_s absorbs rounding of t+h. (k is compared as a float:
+        // counts stay far below 2^53, and an i64 converts in one instruction.)
+        let y = (t + h - self.t_start) / t_s - 1e-6;
         // Inputs are held over the communication step: checked once, before any sample.
         let inputs = self
             .inputs
             .checked()
             .map_err(|e| StepError::Error(e.to_string()))?;
-        let done = self.drive.samples();
-        for k in done..target {
+        while (self.drive.samples() as i64 as f64) < y {
+            let k = self.drive.samples();
             let before = self.drive.outputs().startup_phase;
-            let out = self.drive.step_checked(&inputs);
-            let (event, phase) = (out.event, out.startup_phase);
-            if event.is_none() && phase == before && self.drive.id_event().is_none() {
+            self.drive.step_checked(&inputs);
+            let out = self.drive.outputs();
+            let quiet = out.event.is_none() && out.startup_phase == before;
+            if quiet && self.drive.id_event().is_none() {
                 continue;
             }
+            let (event, phase) = (out.event, out.startup_phase);
             let id_event = self.drive.id_event().copied();
             let t_k = self.t_start + (k + 1) as f64 * t_s;
             if let Some(ev) = id_event {

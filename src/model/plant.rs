@@ -118,12 +118,14 @@ macro_rules! output {
 // Inputs: physical bounds far beyond any drive, small enough that the integration stays finite
 // (duty cycles: [0, 1]).
 macro_rules! input {
-    ($vr:expr, $name:expr, $unit:expr, $desc:expr, |$m:ident| $get:expr, |$n:ident, $v:ident| $set:expr) => {
-        input!($vr, $name, $unit, -1e6, 1e6, $desc, |$m| $get, |$n, $v| {
-            $set
-        })
+    // each input is a plain f64 of the model: its field, for the per-sample fmi2SetReal
+    ($vr:expr, $name:expr, $unit:expr, $desc:expr,
+     |$m:ident| $m2:ident . $f:ident $([$i:literal])?, |$n:ident, $v:ident| $n2:ident . $g:ident $([$j:literal])? = $v2:ident) => {
+        input!($vr, $name, $unit, -1e6, 1e6, $desc,
+            |$m| $m2.$f $([$i])?, |$n, $v| $n2.$g $([$j])? = $v2)
     };
-    ($vr:expr, $name:expr, $unit:expr, $min:expr, $max:expr, $desc:expr, |$m:ident| $get:expr, |$n:ident, $v:ident| $set:expr) => {
+    ($vr:expr, $name:expr, $unit:expr, $min:expr, $max:expr, $desc:expr,
+     |$m:ident| $m2:ident . $f:ident $([$i:literal])?, |$n:ident, $v:ident| $n2:ident . $g:ident $([$j:literal])? = $v2:ident) => {
         crate::var!(
             PlantModel,
             Input,
@@ -136,8 +138,9 @@ macro_rules! input {
             Some($min),
             Some($max),
             $desc,
-            |$m| $get,
-            |$n, $v| $set
+            |$m| $m2.$f $([$i])?,
+            |$n, $v| $n2.$g $([$j])? = $v2;
+            Some(crate::f64_field!(PlantModel, $f $([$i])?))
         )
     };
 }

@@ -131,6 +131,72 @@ pub struct Var<M> {
     pub get: fn(&M) -> f64,
     /// Write a value (parameters and inputs); None for outputs.
     pub set: Option<fn(&mut M, f64)>,
+    /// Where the value lives when it is a plain `f64` field of the model, for the per-sample
+    /// fmi2GetReal/fmi2SetReal (a load or a store instead of a call through `get`/`set`); None
+    /// otherwise. Made only by [`f64_field!`](crate::f64_field) from the same field path as
+    /// `get`, and `set` of an input with a field is the plain store to it.
+    pub field: Option<Field>,
+}
+
+/// The place of an `f64` inside a model: its byte offset from the start of the model value.
+///
+/// Made only by [`f64_field!`](crate::f64_field), which takes the offset with `offset_of!` of a
+/// field path that the compiler checks is an `f64` (or an element of a `[f64; N]`, index < N,
+/// checked at compile time), so that the FMI layer may read and write an `f64` there.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Field(u32);
+
+impl Field {
+    /// Not for direct use: [`f64_field!`](crate::f64_field) checks what this trusts.
+    #[doc(hidden)]
+    pub const fn checked_offset(offset: usize) -> Self {
+        assert!(offset % core::mem::align_of::<f64>() == 0 && offset <= u32::MAX as usize);
+        Self(offset as u32)
+    }
+
+    /// The same place seen from a value that holds the value this offset is taken in at
+    /// `outer` bytes (a field of a field).
+    #[doc(hidden)]
+    pub const fn within(self, outer: usize) -> Self {
+        Self::checked_offset(outer + self.0 as usize)
+    }
+
+    /// Byte offset from the start of the model.
+    pub const fn offset(self) -> usize {
+        self.0 as usize
+    }
+}
+
+/// The compile-time check of [`f64_field!`](crate::f64_field) for a scalar: the path is an `f64`.
+#[doc(hidden)]
+pub const fn f64_scalar<T>(_: fn(&T) -> &f64) -> usize {
+    0
+}
+
+/// The compile-time check of [`f64_field!`](crate::f64_field) for an array element: the path is
+/// a `[f64; N]` (not a slice or a `Vec`, whose elements are elsewhere) and `i < N`; returns the
+/// element's offset in the array.
+#[doc(hidden)]
+pub const fn f64_element<T, const N: usize>(_: fn(&T) -> &[f64; N], i: usize) -> usize {
+    assert!(i < N, "index past the array");
+    i * core::mem::size_of::<f64>()
+}
+
+/// The [`Field`] of an `f64` reached from a `T` by a path of fields, optionally ending in an
+/// index into a `[f64; N]`: `f64_field!(T, a.b)` or `f64_field!(T, a.c[2])`.
+#[macro_export]
+macro_rules! f64_field {
+    ($t:ty, $($f:ident).+ [$i:literal]) => {
+        $crate::model::var::Field::checked_offset(
+            ::core::mem::offset_of!($t, $($f).+)
+                + $crate::model::var::f64_element(|x: &$t| &x.$($f).+, $i),
+        )
+    };
+    ($t:ty, $($f:ident).+) => {
+        $crate::model::var::Field::checked_offset(
+            ::core::mem::offset_of!($t, $($f).+) + $crate::model::var::f64_scalar(|x: &$t| &x.$($f).+),
+        )
+    };
 }
 
 impl<M> Var<M> {
@@ -170,12 +236,18 @@ impl<M> Var<M> {
 }
 
 /// One row of a variable table: `var!(Model, Causality, vr, name, type, variability, unit,
-/// display unit, min, max, description, |m| get [, |m, v| set])`. The models' own row macros are
-/// thin wrappers that say where in the model a causality's values live.
+/// display unit, min, max, description, |m| get [, |m, v| set] [; field])`. The models' own row
+/// macros are thin wrappers that say where in the model a causality's values live.
 #[macro_export]
 macro_rules! var {
     ($model:ty, $caus:ident, $vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr,
      $min:expr, $max:expr, $desc:expr, |$m:ident| $get:expr $(, |$n:ident, $v:ident| $set:expr)?) => {
+        $crate::var!($model, $caus, $vr, $name, $ty, $var, $unit, $disp, $min, $max, $desc,
+            |$m| $get $(, |$n, $v| $set)?; None)
+    };
+    ($model:ty, $caus:ident, $vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr,
+     $min:expr, $max:expr, $desc:expr, |$m:ident| $get:expr $(, |$n:ident, $v:ident| $set:expr)?;
+     $field:expr) => {
         $crate::model::var::Var {
             name: $name,
             vr: $vr,
@@ -189,6 +261,7 @@ macro_rules! var {
             description: $desc,
             get: |$m: &$model| $get,
             set: $crate::var!(@set $model $(, |$n, $v| $set)?),
+            field: $field,
         }
     };
     (@set $model:ty) => { None };
