@@ -123,8 +123,6 @@ pub struct Instance<M> {
     /// The variable table resolved by value reference, one entry more than the largest
     /// reference: the sentinel (see [`Slot`]).
     by_vr: Vec<Slot>,
-    /// Read accessors by table row.
-    getters: Vec<Getter<M>>,
     /// The plain inputs, after the sentinel at index 0 (see [`InputSlot`]).
     inputs: Vec<InputSlot<M>>,
     /// fmi2GetReal by value reference (see [`RealGet`]), one entry more than the largest
@@ -135,14 +133,33 @@ pub struct Instance<M> {
     real_set: Vec<RealSet>,
 }
 
-/// What the per-sample fmi2GetReal needs of a reference: where its `f64` is in the model
-/// ([`Var::field`]), and whether it has one. A reference without one (another type, a value
-/// computed by its `get`, an unknown or out-of-table reference: these are clamped to the last
-/// entry, which has none) sends the call to the general path.
+/// What the per-sample fmi2GetReal needs of a reference: the byte offset of its `f64` in the
+/// model ([`Var::field`]), or the top bit set for a reference without one (another type, a
+/// value computed by its `get`, an unknown or out-of-table reference: these are clamped to the
+/// last entry, which has none), which sends the call to the general path.
 #[derive(Clone, Copy, Debug)]
-struct RealGet {
-    offset: u32,
-    fast: bool,
+struct RealGet(u32);
+
+impl RealGet {
+    /// No field: the general path.
+    const NONE: Self = Self(u32::MAX);
+
+    /// The field at `offset` (below 2^31: an instance is far smaller).
+    fn at(offset: u32) -> Self {
+        assert!(offset < 1 << 31);
+        Self(offset)
+    }
+
+    /// Has a field?
+    #[inline(always)]
+    fn fast(self) -> bool {
+        self.0 >> 31 == 0
+    }
+
+    #[inline(always)]
+    fn offset(self) -> usize {
+        self.0 as usize
+    }
 }
 
 /// What the per-sample fmi2SetReal needs of a reference: the accepted range and where the `f64`
@@ -262,29 +279,32 @@ fn resolve<M: Model>(inst: &mut Instance<M>) {
             input,
         };
     }
-    inst.getters = vars.iter().map(|v| v.get).collect();
     inst.by_vr = by_vr;
     inst.inputs = inputs;
-    // the direct tables (an entry without a field is never read or written through)
-    let mut real_get = vec![
-        RealGet {
-            offset: 0,
-            fast: false
-        };
-        len
-    ];
+    // The direct tables, each one entry longer than the largest reference it serves (larger
+    // references clamp to that last entry, which sends them to the general path). An entry
+    // without a field is never read or written through.
+    let real = |v: &&Var<M>| v.ty == crate::model::VarType::Real && v.field.is_some();
+    let end = |input: bool| {
+        vars.iter()
+            .filter(real)
+            .filter(|v| !input || v.causality == Causality::Input)
+            .map(|v| v.vr as usize + 2)
+            .max()
+            .unwrap_or(1)
+    };
+    let mut real_get = vec![RealGet::NONE; end(false)];
     let mut real_set = vec![
         RealSet {
             lo: f64::INFINITY,
             hi: f64::NEG_INFINITY,
             offset: 0,
         };
-        len
+        end(true)
     ];
-    for v in vars.iter().filter(|v| v.ty == crate::model::VarType::Real) {
-        let Some(f) = v.field else { continue };
-        let offset = f.offset() as u32;
-        real_get[v.vr as usize] = RealGet { offset, fast: true };
+    for v in vars.iter().filter(real) {
+        let offset = v.field.map_or(0, |f| f.offset() as u32);
+        real_get[v.vr as usize] = RealGet::at(offset);
         if v.causality == Causality::Input {
             real_set[v.vr as usize] = RealSet {
                 lo: v.min.unwrap_or(-f64::MAX),
@@ -593,7 +613,6 @@ pub unsafe fn instantiate<M: Model>(
             categories: all_categories,
             sim: Sim::new(),
             by_vr: vec![UNKNOWN],
-            getters: Vec::new(),
             inputs: vec![InputSlot::CLOSED],
             real_get: Vec::new(),
             real_set: Vec::new(),
@@ -876,7 +895,7 @@ fn get_in<M: Model, T>(
     }
     let model = &inst.sim.model;
     for (o, &r) in out.iter_mut().zip(vrs) {
-        *o = conv((inst.getters[entry(by_vr, r).row as usize])(model));
+        *o = conv((M::vars()[entry(by_vr, r).row as usize].get)(model));
     }
     Ok(Status::Ok)
 }
@@ -984,8 +1003,6 @@ fn set_in<M: Model, T: Copy>(
 
 /// A variable's write accessor (the `set` of its table row).
 type Setter<M> = fn(&mut M, f64);
-/// A variable's read accessor (the `get` of its table row).
-type Getter<M> = fn(&M) -> f64;
 
 /// fmi2SetXXX with every check that names the variable and the limit, and parameters changed
 /// after initialization validated as a set on a trial copy (out of line: the copy's stack
@@ -1071,7 +1088,9 @@ pub unsafe fn get_real<M: Model>(
         // check per reference, one branch per call, then the loads; anything else goes to the
         // general path.
         let table = inst.real_get.as_slice();
-        let fast = vrs.iter().fold(true, |ok, &r| ok & clamped(table, r).fast);
+        let fast = vrs
+            .iter()
+            .fold(true, |ok, &r| ok & clamped(table, r).fast());
         if fast & (inst.sim.state != State::InitializationMode) {
             let base = &inst.sim.model as *const M as *const u8;
             for (o, &r) in out.iter_mut().zip(vrs) {
@@ -1080,7 +1099,7 @@ pub unsafe fn get_real<M: Model>(
                 // inside M (`Var::field`, made by f64_field!).
                 *o = unsafe {
                     let e = table.get_unchecked(r as usize);
-                    base.add(e.offset as usize).cast::<f64>().read()
+                    base.add(e.offset()).cast::<f64>().read()
                 };
             }
             return Ok(Status::Ok);
