@@ -11,7 +11,7 @@
 //!
 //! Modes: `empty` (the region's own loop, subtracted from the in-process rows), `plain` (the
 //! plain reference loop), `core_1us`, `core_100us` (`Drive::step`, IFSMO, paper and digital-10k
-//! profiles), `model_1us` (the controller model's `do_step` with h = T_s, no C ABI), `plant_1us`, `plant_100us` (`Plant::step_ab` per communication step of each
+//! profiles), `core_auto_1us` (the FMU's defaults: auto tuning), `model_1us` (the controller model's `do_step` with h = T_s, no C ABI), `plant_1us`, `plant_100us` (`Plant::step_ab` per communication step of each
 //! profile's plant), `plant_100us_10us` (the same with ten exponential 10 µs sub-steps), `abi` (fmi2SetReal of 5
 //! inputs, fmi2DoStep with h = T_s, fmi2GetReal of 5 outputs through the C ABI of
 //! target/release/libIfsmoController.so, paper profile), `dostep_1000` (one fmi2DoStep over
@@ -126,6 +126,13 @@ fn main() {
             });
         }
         "core_1us" => core_row(paper()),
+        "core_auto_1us" => {
+            // the FMU's defaults: the paper's motor with auto tuning (J known, so that the
+            // recorded loop settles like the manual one)
+            let mut p = Controller::default().params;
+            p.motor.j = PlantParams::default().j;
+            core_row(Trace::record(p, PlantParams::default(), 30_000))
+        }
         "core_100us" => core_row(digital()),
         "plant_1us" => {
             let tr = paper();
