@@ -6,6 +6,7 @@
 //! ./packaging/build-fmu
 //! cargo run --release --example cosim -- [--profile paper|digital-10k] [--duration S] [--rpm N]
 //!     [--plant-step S]   (the plant's integration_step instead of the profile's)
+//!     [--warm S]         (S simulated seconds first, not timed: the figures of the locked drive)
 //! ```
 
 use fmi_rs::fmi2::log::Logger;
@@ -103,21 +104,19 @@ struct Io<'a> {
     speed_ref: f64,
 }
 
-/// `n` Jacobi steps of both units at h = `t_s`; `y` holds the plant's outputs (i_a, i_b, i_c,
-/// theta_e, omega_m), `o` the controller's (u_a, u_b, u_c, speed_est, theta_est). Not inlined:
-/// `packaging/perf-count` counts its instructions under callgrind (`--toggle-collect=cosim_loop`).
-#[no_mangle]
-#[inline(never)]
-fn cosim_loop(
+/// Jacobi steps k0 .. k0 + n of both units at h = `t_s`; `y` holds the plant's outputs (i_a,
+/// i_b, i_c, theta_e, omega_m), `o` the controller's (u_a, u_b, u_c, speed_est, theta_est).
+#[inline(always)]
+fn steps(
     ctrl: &Unit,
     plant: &Unit,
     io: &Io,
-    n: u64,
+    (k0, n): (u64, u64),
     t_s: f64,
     y: &mut [f64; 5],
     o: &mut [f64; 5],
 ) -> Result<(), String> {
-    for k in 0..n {
+    for k in k0..k0 + n {
         let t = k as f64 * t_s;
         ctrl.fmu
             .setReal(io.c_in, &[y[0], y[1], y[2], 300.0, io.speed_ref]);
@@ -130,11 +129,42 @@ fn cosim_loop(
     Ok(())
 }
 
+/// The timed steps (see [`steps`]). Not inlined: `packaging/perf-count` counts its instructions
+/// under callgrind (`--toggle-collect=cosim_loop`).
+#[no_mangle]
+#[inline(never)]
+fn cosim_loop(
+    ctrl: &Unit,
+    plant: &Unit,
+    io: &Io,
+    span: (u64, u64),
+    t_s: f64,
+    y: &mut [f64; 5],
+    o: &mut [f64; 5],
+) -> Result<(), String> {
+    steps(ctrl, plant, io, span, t_s, y, o)
+}
+
+/// The untimed steps before them (`--warm`), not counted.
+#[inline(never)]
+fn warm_loop(
+    ctrl: &Unit,
+    plant: &Unit,
+    io: &Io,
+    span: (u64, u64),
+    t_s: f64,
+    y: &mut [f64; 5],
+    o: &mut [f64; 5],
+) -> Result<(), String> {
+    steps(ctrl, plant, io, span, t_s, y, o)
+}
+
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut profile = "paper".to_string();
     let mut duration = 0.1;
     let mut rpm = 1000.0;
     let mut plant_step: Option<f64> = None;
+    let mut warm = 0.0;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         match a.as_str() {
@@ -142,6 +172,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--duration" => duration = args.next().ok_or("--duration S")?.parse()?,
             "--rpm" => rpm = args.next().ok_or("--rpm N")?.parse()?,
             "--plant-step" => plant_step = Some(args.next().ok_or("--plant-step S")?.parse()?),
+            "--warm" => warm = args.next().ok_or("--warm S")?.parse()?,
             _ => return Err(format!("unknown argument {a}").into()),
         }
     }
@@ -175,7 +206,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n = (duration / t_s).round() as u64;
     let (mut y, mut o) = ([0.0; 5], [0.0; 5]);
     let speed_ref = rpm * std::f64::consts::TAU / 60.0;
-    let start = Instant::now();
     let io = Io {
         c_in: &c_in,
         c_out: &c_out,
@@ -183,11 +213,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         p_out: &p_out,
         speed_ref,
     };
-    cosim_loop(&ctrl, &plant, &io, n, t_s, &mut y, &mut o)?;
+    let n_warm = (warm / t_s).round() as u64;
+    warm_loop(&ctrl, &plant, &io, (0, n_warm), t_s, &mut y, &mut o)?;
+    let start = Instant::now();
+    cosim_loop(&ctrl, &plant, &io, (n_warm, n), t_s, &mut y, &mut o)?;
     let wall = start.elapsed().as_secs_f64();
     let err = ifsmo_fmu::core::frames::wrap_pi(o[4] - y[3]);
     println!(
-        "profile {profile}, T_s = {t_s:e} s, {n} samples: {duration} s simulated in {wall:.3} s wall = {:.2} simulated s per wall s ({:.0} ns per sample)",
+        "profile {profile}, T_s = {t_s:e} s, {n} samples after {warm} s: {duration} s simulated in {wall:.3} s wall = {:.2} simulated s per wall s ({:.0} ns per sample)",
         duration / wall,
         wall / n as f64 * 1e9
     );
