@@ -59,13 +59,39 @@ pub struct PlantModel {
     pub duty: [f64; 3],
     /// Load torque (N·m), held over a step.
     pub load_torque: f64,
-    /// Plant, inverter and sensors.
+    /// Plant, inverter and sensors, built from the parameters by [`Model::start`]. Change it
+    /// only through the model's methods: they refresh `out`.
     pub sys: InverterPlant,
+    /// The outputs a master reads every step, as of the current `sys` (see [`PlantOutputs`]).
+    pub out: PlantOutputs,
+}
+
+/// The per-step outputs kept as plain values, so that fmi2GetReal reads them without a call:
+/// refreshed wherever the plant's state changes (a step, the start, a restored FMU state).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PlantOutputs {
+    /// The measured phase currents (A).
+    pub i_meas: [f64; 3],
+    /// θ_e wrapped to [0, 2π) (rad).
+    pub theta_e: f64,
+    /// ω_m (rad/s).
+    pub omega_m: f64,
+}
+
+impl PlantOutputs {
+    fn of(sys: &InverterPlant) -> Self {
+        Self {
+            i_meas: sys.i_meas(),
+            theta_e: sys.plant.theta_e(),
+            omega_m: sys.plant.state().omega_m,
+        }
+    }
 }
 
 impl Default for PlantModel {
     fn default() -> Self {
         let (params, inverter, sensor) = Default::default();
+        let sys = InverterPlant::new(params, inverter, sensor).expect("defaults are valid");
         Self {
             params,
             inverter,
@@ -73,7 +99,8 @@ impl Default for PlantModel {
             u_abc: [0.0; 3],
             duty: [0.5; 3],
             load_torque: 0.0,
-            sys: InverterPlant::new(params, inverter, sensor).expect("defaults are valid"),
+            out: PlantOutputs::of(&sys),
+            sys,
         }
     }
 }
@@ -97,7 +124,17 @@ macro_rules! param {
 }
 
 macro_rules! output {
+    // an output kept in the per-step record: its field, for the per-sample fmi2GetReal
+    ($vr:expr, $name:expr, $unit:expr, $disp:expr, $desc:expr,
+     |$m:ident| $m2:ident . out . $f:ident $([$i:literal])?) => {
+        output!(@row $vr, $name, $unit, $disp, $desc, |$m| $m2.out.$f $([$i])?;
+            Some(crate::f64_field!(PlantModel, out.$f $([$i])?)))
+    };
     ($vr:expr, $name:expr, $unit:expr, $disp:expr, $desc:expr, |$m:ident| $get:expr) => {
+        output!(@row $vr, $name, $unit, $disp, $desc, |$m| $get; None)
+    };
+    (@row $vr:expr, $name:expr, $unit:expr, $disp:expr, $desc:expr, |$m:ident| $get:expr;
+     $field:expr) => {
         crate::var!(
             PlantModel,
             Output,
@@ -110,7 +147,8 @@ macro_rules! output {
             None,
             None,
             $desc,
-            |$m| $get
+            |$m| $get;
+            $field
         )
     };
 }
@@ -217,7 +255,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("A"),
         None,
         "measured phase current a: true + sensor.offset + noise, quantised to sensor.lsb; sampled at the carrier peak (switched) or the step end (averaged)",
-        |m| m.sys.i_meas()[0]
+        |m| m.out.i_meas[0]
     ),
     output!(
         21,
@@ -225,7 +263,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("A"),
         None,
         "measured phase current b (as i_a)",
-        |m| m.sys.i_meas()[1]
+        |m| m.out.i_meas[1]
     ),
     output!(
         22,
@@ -233,7 +271,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("A"),
         None,
         "measured phase current c (as i_a)",
-        |m| m.sys.i_meas()[2]
+        |m| m.out.i_meas[2]
     ),
     output!(
         23,
@@ -241,7 +279,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("rad"),
         Some("deg"),
         "electrical rotor angle (d axis from alpha), wrapped to [0, 2pi)",
-        |m| m.sys.plant.theta_e()
+        |m| m.out.theta_e
     ),
     output!(
         24,
@@ -249,7 +287,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some("rad/s"),
         Some("rpm"),
         "mechanical rotor speed",
-        |m| m.sys.plant.state().omega_m
+        |m| m.out.omega_m
     ),
     output!(
         25,
@@ -516,6 +554,19 @@ pub static VARS: &[Var<PlantModel>] = &[
 impl PlantModel {
     /// NaN/Inf inputs are refused before the state is touched.
     fn check_inputs(&self) -> Result<(), String> {
+        // one branch for the common case (a sum is finite only if every term is)
+        let [a, b, c] = self.u_abc;
+        let [x, y, z] = self.duty;
+        if (a + b + c + self.load_torque + x + y + z).is_finite() {
+            return Ok(());
+        }
+        self.name_bad_input()
+    }
+
+    /// The input that is not finite, named (out of line).
+    #[cold]
+    #[inline(never)]
+    fn name_bad_input(&self) -> Result<(), String> {
         let names = [
             "u_a",
             "u_b",
@@ -589,6 +640,7 @@ impl Model for PlantModel {
 
     fn start(&mut self, _t_start: f64) -> Result<(), String> {
         self.sys = self.build()?;
+        self.out = PlantOutputs::of(&self.sys);
         Ok(())
     }
 
@@ -628,11 +680,13 @@ impl Model for PlantModel {
             sys.inverter.set_state(before.2);
             sys.sensor.set_rng(before.3);
             sys.set_i_meas(before.4);
+            self.out = PlantOutputs::of(sys);
             return Err(StepError::Terminate(
                 "the plant state became non-finite (integration step too long for the inputs?)"
                     .into(),
             ));
         }
+        self.out = PlantOutputs::of(sys);
         Ok(())
     }
 
@@ -715,6 +769,7 @@ impl Model for PlantModel {
         });
         sys.sensor.set_rng(rng);
         sys.set_i_meas(i_meas);
+        self.out = PlantOutputs::of(&sys);
         self.sys = sys;
         Ok(())
     }
@@ -764,6 +819,40 @@ mod tests {
         back.load_state(&mut Reader::new(&w)).unwrap();
         assert_eq!(back.sys.plant.state(), m.sys.plant.state());
         assert_eq!(back.sys.plant.memo(), memo);
+        // the per-step outputs follow the state back, and the restored state
+        assert_eq!(m.out, PlantOutputs::of(&m.sys));
+        assert_eq!(back.out, PlantOutputs::of(&back.sys));
+    }
+
+    /// The per-step output record is the plant's state at every point a master can read it: at
+    /// the start, after each step (switched inverter with noise, the angle past several turns),
+    /// after a restored FMU state and after a parameter change.
+    #[test]
+    fn output_record_follows_the_state() {
+        let mut m = switched_noisy();
+        assert_eq!(m.out, PlantOutputs::of(&m.sys));
+        m.params.theta0 = 25.0; // several turns: the wrapped output differs from the state
+        m.start(0.0).unwrap();
+        assert_eq!(m.out, PlantOutputs::of(&m.sys));
+        m.duty = [0.9, 0.1, 0.5];
+        let mut saved = Vec::new();
+        for k in 0..2000 {
+            m.do_step(k as f64 * 1e-4, 1e-4).unwrap();
+            assert_eq!(m.out, PlantOutputs::of(&m.sys), "step {k}");
+            if k == 1000 {
+                m.save_state(&mut saved);
+            }
+        }
+        let theta = m.sys.plant.state().theta_e;
+        assert!(theta > 20.0, "the rotor should have turned: {theta}");
+        assert!((0.0..std::f64::consts::TAU).contains(&m.out.theta_e));
+        let before = m.out;
+        m.load_state(&mut Reader::new(&saved)).unwrap();
+        assert_eq!(m.out, PlantOutputs::of(&m.sys));
+        assert_ne!(m.out, before);
+        m.params.r_s *= 1.5;
+        m.apply_params().unwrap();
+        assert_eq!(m.out, PlantOutputs::of(&m.sys));
     }
 
     fn switched_noisy() -> PlantModel {
