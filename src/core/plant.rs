@@ -83,6 +83,10 @@ pub enum IntegrationMethod {
     /// extrapolation: fourth order (see the module documentation). Three times the cost of one
     /// exponential sub-step, and accurate over one controller sample of 100 µs.
     Extrapolated = 3,
+    /// The exponential sub-step with the speed change within it coupled to second order
+    /// (mechanical and electrical): fourth order at about one exponential sub-step's cost, and
+    /// accurate over one controller sample of 100 µs (see the module documentation).
+    Coupled = 4,
 }
 
 impl IntegrationMethod {
@@ -92,6 +96,7 @@ impl IntegrationMethod {
         match v as i32 {
             1 => Self::Rk4,
             3 => Self::Extrapolated,
+            4 => Self::Coupled,
             _ => Self::Exponential,
         }
     }
@@ -270,6 +275,18 @@ struct ExpCoef {
     kt: f64,
     /// ψ_f (R_s/L_s) dt³/(12 L_s) (A per rad/s²), of the end-current correction.
     corr_i: f64,
+    /// Of the coupled method: pole pairs p (1); p·1.5 p ψ_f/J, the electrical acceleration per
+    /// ampere of i_q (rad/s² per A); B dt/J (1); dt² (s²); p·1.5 p ψ_f dt²/J (rad per A);
+    /// that times (R_s/L_s)(ψ_f/L_s) dt (rad per rad); (R_s/L_s) dt (1); (R_s/L_s)(ψ_f/L_s) dt
+    /// (A per rad).
+    pp: f64,
+    acc: f64,
+    fric_ramp: f64,
+    dt2: f64,
+    kd: f64,
+    ka: f64,
+    adt: f64,
+    g_d: f64,
 }
 
 impl ExpCoef {
@@ -287,6 +304,14 @@ impl ExpCoef {
         psi_l: 0.0,
         kt: 0.0,
         corr_i: 0.0,
+        pp: 0.0,
+        acc: 0.0,
+        fric_ramp: 0.0,
+        dt2: 0.0,
+        kd: 0.0,
+        ka: 0.0,
+        adt: 0.0,
+        g_d: 0.0,
     };
 
     fn new(p: &PlantParams, dt: f64) -> Self {
@@ -298,6 +323,9 @@ impl ExpCoef {
             dt / p.l_s
         };
         let b = p.b * dt / p.j;
+        let pp = p.pole_pairs as f64;
+        let acc = pp * 1.5 * pp * p.psi_f / p.j;
+        let psi_l = p.psi_f / p.l_s;
         Self {
             dt,
             decay: 1.0 + em1,
@@ -312,6 +340,14 @@ impl ExpCoef {
             psi_l: p.psi_f / p.l_s,
             kt: 1.5 * p.pole_pairs as f64 * p.psi_f,
             corr_i: p.psi_f * a * dt * dt * dt / (12.0 * p.l_s),
+            pp,
+            acc,
+            fric_ramp: b,
+            dt2: dt * dt,
+            kd: acc * dt * dt,
+            ka: acc * dt * dt * a * psi_l * dt,
+            adt: a * dt,
+            g_d: a * psi_l * dt,
         }
     }
 }
@@ -511,8 +547,18 @@ impl Plant {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
+                let k = self.coef;
                 for _ in 0..n as u64 {
-                    self.exponential(self.coef, Cx::of(u), t_load);
+                    self.exponential(&k, Cx::of(u), t_load);
+                }
+            }
+            IntegrationMethod::Coupled => {
+                if dt.to_bits() != self.coef.dt.to_bits() {
+                    self.coef = ExpCoef::new(&self.params, dt);
+                }
+                let k = self.coef;
+                for _ in 0..n as u64 {
+                    self.coupled(&k, Cx::of(u), t_load);
                 }
             }
             IntegrationMethod::Extrapolated => {
@@ -553,12 +599,13 @@ impl Plant {
     /// difference.
     fn extrapolated(&mut self, u: Cx, t_load: f64) {
         let (s0, m0) = (self.state, self.memo());
-        self.exponential(self.coef_whole, u, t_load);
+        let (whole, half) = (self.coef_whole, self.coef);
+        self.exponential(&whole, u, t_load);
         let a = self.state;
         self.state = s0;
         self.set_memo(m0);
-        self.exponential(self.coef, u, t_load);
-        self.exponential(self.coef, u, t_load);
+        self.exponential(&half, u, t_load);
+        self.exponential(&half, u, t_load);
         let b = self.state;
         let x = |b: f64, a: f64| b + (b - a) * (1.0 / 7.0);
         let theta_e = x(b.theta_e, a.theta_e);
@@ -570,10 +617,11 @@ impl Plant {
         };
     }
 
-    /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
-    /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
-    /// Returns the mean i_q over the sub-step (A).
-    fn exponential(&mut self, k: ExpCoef, u: Cx, t_load: f64) -> f64 {
+    /// The exponential solution of a sub-step of the length `k.dt` (s) at the frozen speed
+    /// (equations in the module documentation), before any correction for the speed change:
+    /// sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
+    #[inline(always)]
+    fn frozen(&mut self, k: &ExpCoef, u: Cx, t_load: f64) -> Frozen {
         let p = self.params;
         let dt = k.dt;
         let pp = p.pole_pairs as f64;
@@ -609,7 +657,7 @@ impl Plant {
 
         // Mean i_q over the sub-step along that solution (A).
         let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
-        let iq_frozen = if sigma2 > 1e-6 {
+        let iq = if sigma2 > 1e-6 {
             // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
             let x = w * dt;
             let phi = if x.abs() <= 0.05 {
@@ -637,34 +685,171 @@ impl Plant {
             let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
             0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
         };
+        Frozen {
+            we0,
+            dw0,
+            w,
+            theta1,
+            c0,
+            c1,
+            x0,
+            i1,
+            x1,
+            iq,
+        }
+    }
+
+    /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
+    /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
+    /// Returns the mean i_q over the sub-step (A).
+    fn exponential(&mut self, k: &ExpCoef, u: Cx, t_load: f64) -> f64 {
+        let p = self.params;
+        let dt = k.dt;
+        let pp = p.pole_pairs as f64;
+        let omega0 = self.state.omega_m;
+        let f = self.frozen(k, u, t_load);
 
         // Corrections for the speed change within the sub-step (first order in the electrical
         // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
         // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
         // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
         // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
-        let ae = pp * (kt * iq_frozen - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
-        let iq_mean = iq_frozen + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (x0.re + x1.re));
-        let cm = c0.add(c1).scale(0.5); // ≈ e^{jθ_e,mid}
-        let i1 = i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
+        let ae = pp * (k.kt * f.iq - t_load - p.b * omega0) * k.inv_j; // rad/s²
+        let iq_mean = f.iq + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (f.x0.re + f.x1.re));
+        let cm = f.c0.add(f.c1).scale(0.5); // ≈ e^{jθ_e,mid}
+        let i1 = f.i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
 
         // Mechanics: mean torque, trapezoidal friction.
-        let omega1 = k.fric * s0.omega_m + k.dt_j * (kt * iq_mean - t_load);
+        let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
+        self.state = PlantState {
+            i_ab: i1.ab(),
+            theta_e: f.theta1,
+            omega_m: omega1,
+        };
+        iq_mean
+    }
+
+    /// One coupled sub-step of the length `k.dt` (s): the frozen exponential solution, then the
+    /// speed change within the sub-step to second order, derived in the module documentation
+    /// (section **coupled**): the angle's deviation φ(τ) from the frozen one is a polynomial
+    /// in τ = t/dt with the coefficients c₁…c₇, and its moments Φ_m = Σ c_k k!/(k+m+1)! give
+    /// the mean i_q, the end angle and the end current.
+    fn coupled(&mut self, k: &ExpCoef, u: Cx, t_load: f64) {
+        let dt = k.dt;
+        let omega0 = self.state.omega_m;
+        let f = self.frozen(k, u, t_load);
+        let (x0, x1) = (f.x0, f.x1);
+
+        // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end.
+        let d = x1.im - x0.im;
+        let mu = f.iq - x0.im;
+        let q1 = 6.0 * mu - 2.0 * d;
+        let q2 = 3.0 * d - 6.0 * mu;
+        // The electrical acceleration along it, a₀ + a₁τ + a₂τ² (rad/s²; friction at the
+        // speed ramp ω_m0 + τ dt dω_m/dt(0)).
+        let a0 = f.dw0 * k.pp;
+        let a1 = k.acc * q1 - k.fric_ramp * a0;
+        let a2 = k.acc * q2;
+        // φ₀ = (ω_e0 − w) t + ∫∫ a: the deviation of the angle without the coupling.
+        let c1 = (f.we0 - f.w) * dt;
+        let c2 = a0 * k.dt2 * 0.5;
+        let c3 = a1 * k.dt2 * (1.0 / 6.0);
+        let c4 = a2 * k.dt2 * (1.0 / 12.0);
+        // The coupling: φ moves i_q by −φ(ψ_f/L_s + i_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
+        // acceleration, integrated twice, moves φ (one Picard step, i_d at its mean).
+        let kd = k.kd * (k.psi_l + 0.5 * (x0.re + x1.re));
+        let ka = k.ka;
+        let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
+        let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
+        let c7 = ka * c4 * (1.0 / 210.0);
+        let c3 = c3 - kd * c1 * (1.0 / 6.0);
+        let c4 = c4 - kd * c2 * (1.0 / 12.0) + ka * c1 * (1.0 / 24.0);
+        // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ and the end value φ(1).
+        let phi0 = c1 * (1.0 / 2.0)
+            + c2 * (1.0 / 3.0)
+            + c3 * (1.0 / 4.0)
+            + c4 * (1.0 / 5.0)
+            + c5 * (1.0 / 6.0)
+            + c6 * (1.0 / 7.0)
+            + c7 * (1.0 / 8.0);
+        let phi1 = c1 * (1.0 / 6.0)
+            + c2 * (1.0 / 12.0)
+            + c3 * (1.0 / 20.0)
+            + c4 * (1.0 / 30.0)
+            + c5 * (1.0 / 42.0)
+            + c6 * (1.0 / 56.0)
+            + c7 * (1.0 / 72.0);
+        let phi2 = c1 * (1.0 / 24.0)
+            + c2 * (1.0 / 60.0)
+            + c3 * (1.0 / 120.0)
+            + c4 * (1.0 / 210.0)
+            + c5 * (1.0 / 336.0);
+        let phi3 = c1 * (1.0 / 120.0) + c2 * (1.0 / 360.0) + c3 * (1.0 / 840.0);
+        let phi_end = c1 + c2 + c3 + c4 + c5 + c6 + c7;
+
+        // ρ = (R_s/L_s + jw) dt; the flux deviation in the frozen frame D = jaψ_f ∫e^{−ρ(1−τ)}φ.
+        let wdt = f.w * dt;
+        let rho = Cx::new(k.adt, wdt);
+        let rho2 = rho.mul(rho);
+        // Σ (−ρ)^m Φ_m, m = 0…3
+        let s_end = Cx::new(phi0, 0.0)
+            .sub(rho.scale(phi1))
+            .add(rho2.scale(phi2))
+            .sub(rho2.mul(rho).scale(phi3));
+        // Re Σ (−ρ)^m Φ_{m+1}, m = 0…2: the mean of Im D/L_s over the sub-step, over g_d.
+        let s_mean = phi1 - k.adt * phi2 + rho2.re * phi3;
+
+        let iq_mean = f.iq - k.psi_l * phi0 - x0.re * phi1 - x1.re * (phi0 - phi1) + k.g_d * s_mean;
+
+        // End angle and current: i₁ = i₁,frozen + e^{jθ₁,frozen} (D(dt) − ψ_f (e^{jφ(1)} − 1))/L_s.
+        let theta1 = f.theta1 + phi_end;
+        let c1f = f.c1;
+        let c1 = self.advance_unit(c1f, f.theta1, theta1);
+        let rot = c1.mul_conj(c1f); // e^{jφ(1)}
+        let corr = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re)
+            .sub(Cx::new(rot.re - 1.0, rot.im).scale(k.psi_l));
+        let i1 = f.i1.add(c1f.mul(corr));
+
+        // Mechanics: mean torque, trapezoidal friction.
+        let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
         self.state = PlantState {
             i_ab: i1.ab(),
             theta_e: theta1,
             omega_m: omega1,
         };
-        iq_mean
     }
+}
+
+/// What the frozen exponential solution of a sub-step hands to its corrections.
+#[derive(Clone, Copy)]
+struct Frozen {
+    /// ω_e at the start (rad/s), dω_m/dt at the start (rad/s²), the frozen ω_e (rad/s).
+    we0: f64,
+    dw0: f64,
+    w: f64,
+    /// The frozen end angle θ_e0 + w dt (rad).
+    theta1: f64,
+    /// e^{jθ_e} at the start and at the frozen end.
+    c0: Cx,
+    c1: Cx,
+    /// The start current in the rotor frame, the end current (stator frame) and in the frozen
+    /// end frame (A).
+    x0: Cx,
+    i1: Cx,
+    x1: Cx,
+    /// The mean i_q along the frozen solution (A).
+    iq: f64,
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
 
-    const METHODS: [IntegrationMethod; 2] =
-        [IntegrationMethod::Rk4, IntegrationMethod::Exponential];
+    const METHODS: [IntegrationMethod; 3] = [
+        IntegrationMethod::Rk4,
+        IntegrationMethod::Exponential,
+        IntegrationMethod::Coupled,
+    ];
 
     /// The rotated e^{jθ} memo stays within rounding of sin_cos(θ) over a long spinning run,
     /// at 1 µs and 10 µs sub-steps (200 and 2000 revolutions' worth of rotations).
@@ -996,6 +1181,58 @@ pub(crate) mod tests {
         assert!(di < 1e-9 && dw < 1e-12, "locked: {di:e} A, {dw:e} rad/s");
     }
 
+    /// The coupled method against the same reference: fourth order from 100 to 25 µs, at
+    /// 100 µs at least 30× more accurate than the exponential method (like the extrapolated
+    /// one; both are printed), and exact on the locked rotor.
+    #[test]
+    fn coupled_is_fourth_order() {
+        let p = PlantParams::default();
+        let reference = vf_run(rk4_reference(p));
+        let at = |method, dt| {
+            max_err(
+                &vf_run(PlantParams {
+                    method,
+                    ..exp_at(p, dt)
+                }),
+                &reference,
+            )
+        };
+        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
+            .iter()
+            .map(|&dt| at(IntegrationMethod::Coupled, dt))
+            .collect();
+        let exp = at(IntegrationMethod::Exponential, 100e-6);
+        let extra = at(IntegrationMethod::Extrapolated, 100e-6);
+        eprintln!(
+            "V/f at 100 us (|di| A, |dtheta| rad, |domega| rad/s): coupled {:?}, \
+             extrapolated {extra:?}, exponential {exp:?}",
+            e[0]
+        );
+        assert!(
+            e[0].0 * 30.0 < exp.0 && e[0].1 * 30.0 < exp.1 && e[0].2 * 30.0 < exp.2,
+            "{:?} vs {exp:?}",
+            e[0]
+        );
+        for w in e.windows(2) {
+            let order_w = (w[0].2 / w[1].2).log2();
+            let order_i = (w[0].0 / w[1].0).log2();
+            eprintln!("coupled order: speed {order_w:.2}, current {order_i:.2}");
+            assert!(
+                order_w > 3.5 && order_i > 3.5,
+                "speed {order_w}, current {order_i}"
+            );
+        }
+        let locked = locked_step_run(PlantParams {
+            method: IntegrationMethod::Coupled,
+            ..exp_at(p, 100e-6)
+        });
+        let (di, dth, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
+        assert!(
+            di < 1e-9 && dth < 1e-12 && dw < 1e-12,
+            "locked: {di:e} A, {dth:e} rad, {dw:e} rad/s"
+        );
+    }
+
     /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
     /// sub-step: (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
     /// with the mean i_q over a step; (b) a voltage vector turning with the rotor, held over
@@ -1044,7 +1281,8 @@ pub(crate) mod tests {
             // mean i_q over one sub-step: x(t) = u e^{−jθ(t)}/R + C
             pl.coef = ExpCoef::new(&pl.params, dt);
             let th0 = pl.state().theta_e;
-            let iq = pl.exponential(pl.coef, u, 0.0);
+            let k = pl.coef;
+            let iq = pl.exponential(&k, u, 0.0);
             let mean_rot = e_at(-th0)
                 .sub(e_at(-th0 - we * dt))
                 .mul(Cx::new(0.0, -1.0 / (we * dt)));

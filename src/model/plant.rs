@@ -25,7 +25,12 @@ pub static INTEGRATION_METHOD: EnumType = EnumType {
         (
             "extrapolated",
             3,
-            "an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order, one sub-step per 100 us controller sample",
+            "an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order",
+        ),
+        (
+            "coupled",
+            4,
+            "the exponential step with the speed change within it coupled to second order: fourth order at one step's cost, one sub-step per 100 us controller sample",
         ),
     ],
 };
@@ -1000,11 +1005,14 @@ pub(crate) mod step_accuracy {
     #[test]
     fn one_extrapolated_substep_per_sample_matches_the_1us_reference_over_s10() {
         let (dn, da) = s10_error(IntegrationMethod::Extrapolated, 100e-6);
+        let (dn_c, da_c) = s10_error(IntegrationMethod::Coupled, 100e-6);
         let (dn_exp, da_exp) = s10_error(IntegrationMethod::Exponential, 100e-6);
         eprintln!(
-            "S10, one 100 us sub-step: extrapolated {dn:.2e} r/min, {da:.2e} rad; \
+            "S10, one 100 us sub-step: coupled {dn_c:.2e} r/min, {da_c:.2e} rad; \
+             extrapolated {dn:.2e} r/min, {da:.2e} rad; \
              exponential {dn_exp:.2e} r/min, {da_exp:.2e} rad"
         );
+        assert!(dn_c < 0.01 && da_c < 1e-5, "coupled: {dn_c} r/min, {da_c} rad");
         assert!(dn < 0.01 && da < 1e-5, "extrapolated: {dn} r/min, {da} rad");
         assert!(
             dn_exp > 0.01,
