@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{74f92ed9-7f25-86f6-27ec-078bb2cb396f}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{4ffae881-294a-ba17-a956-4cebcc93ff7c}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -52,7 +52,8 @@
       <Enumeration>
         <Item name="rk4" value="1" description="classical fourth-order Runge-Kutta on currents, angle and speed"/>
         <Item name="exponential" value="2" description="exact electrical solution at a frozen (predicted mean) speed, third-order mechanical coupling"/>
-        <Item name="extrapolated" value="3" description="an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order, one sub-step per 100 us controller sample"/>
+        <Item name="extrapolated" value="3" description="an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order"/>
+        <Item name="coupled" value="4" description="the exponential step with the speed change within it coupled to second order: fourth order at one step&apos;s cost, one sub-step per 100 us controller sample"/>
       </Enumeration>
     </SimpleType>
     <SimpleType name="InverterModel" description="how the inverter is modelled">

@@ -362,13 +362,52 @@ pub struct Plant {
     coef: ExpCoef,
     /// The extrapolated method's constants for the whole sub-step.
     coef_whole: ExpCoef,
-    /// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `cs_theta` (bit-exact key), so
-    /// that a sub-step reuses the previous one's end angle and `torque()` costs no `sin_cos`.
-    cs_theta: f64,
+    /// Memo of e^{jθ}, so that a sub-step reuses the previous one's end angle and `torque()`
+    /// costs no `sin_cos`.
+    unit: UnitMemo,
+}
+
+/// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `theta` (bit-exact key).
+#[derive(Clone, Copy, Debug)]
+struct UnitMemo {
+    theta: f64,
     cs: Cx,
     /// Sub-steps since e^{jθ} was last computed with `sin_cos`: in between it is carried by
     /// rotating through each sub-step's angle increment (a short series), see [`Plant::memo`].
-    cs_rotations: u32,
+    rotations: u32,
+}
+
+impl UnitMemo {
+    /// e^{jθ1} at the end of a sub-step that starts at θ0 with e^{jθ0} = `c0`: `c0` rotated by
+    /// the increment θ1 − θ0 (exact: the two are close), or `sin_cos` every `RESYNC` sub-steps and
+    /// for increments beyond the series' range.
+    #[inline]
+    fn advance(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
+        let d = theta1 - theta0;
+        self.rotations += 1;
+        if self.rotations >= RESYNC || d.abs() > 0.25 || d.is_nan() {
+            self.rotations = 0;
+            let (sin, cos) = theta1.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.theta = theta1;
+            return self.cs;
+        }
+        let r = CosSin::small(d);
+        self.cs = c0.mul(Cx::new(r.cos, r.sin));
+        self.theta = theta1;
+        self.cs
+    }
+
+    /// e^{jθ} through the memo.
+    #[inline]
+    fn get(&mut self, theta: f64) -> Cx {
+        if theta.to_bits() != self.theta.to_bits() {
+            let (sin, cos) = theta.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.theta = theta;
+        }
+        self.cs
+    }
 }
 
 /// The exponential method's e^{jθ} memo, part of an FMU state so that a restored run repeats
@@ -399,12 +438,14 @@ impl Plant {
             coef: ExpCoef::NONE,
             coef_whole: ExpCoef::NONE,
             // the memo starts valid (finite, so that it serialises like any other number)
-            cs_theta: params.theta0,
-            cs: {
-                let (sin, cos) = params.theta0.sin_cos();
-                Cx::new(cos, sin)
+            unit: UnitMemo {
+                theta: params.theta0,
+                cs: {
+                    let (sin, cos) = params.theta0.sin_cos();
+                    Cx::new(cos, sin)
+                },
+                rotations: 0,
             },
-            cs_rotations: 0,
         })
     }
 
@@ -442,8 +483,8 @@ impl Plant {
     /// Electromagnetic torque T_e = 1.5 p ψ_f i_q (N·m).
     pub fn torque(&self) -> f64 {
         let th = self.state.theta_e;
-        let cs = if th.to_bits() == self.cs_theta.to_bits() {
-            self.cs
+        let cs = if th.to_bits() == self.unit.theta.to_bits() {
+            self.unit.cs
         } else {
             let (sin, cos) = th.sin_cos();
             Cx::new(cos, sin)
@@ -455,49 +496,20 @@ impl Plant {
     /// The e^{jθ} memo (for FMU states).
     pub fn memo(&self) -> PlantMemo {
         PlantMemo {
-            theta: self.cs_theta,
-            cos: self.cs.re,
-            sin: self.cs.im,
-            rotations: self.cs_rotations,
+            theta: self.unit.theta,
+            cos: self.unit.cs.re,
+            sin: self.unit.cs.im,
+            rotations: self.unit.rotations,
         }
     }
 
     /// Restore the memo saved with a state (after [`Plant::set_state`]).
     pub fn set_memo(&mut self, m: PlantMemo) {
-        self.cs_theta = m.theta;
-        self.cs = Cx::new(m.cos, m.sin);
-        self.cs_rotations = m.rotations;
-    }
-
-    /// e^{jθ1} at the end of a sub-step that starts at θ0 with e^{jθ0} = `c0`: `c0` rotated by
-    /// the increment θ1 − θ0 (exact: the two are close), or `sin_cos` every `RESYNC` sub-steps and
-    /// for increments beyond the series' range.
-    #[inline]
-    fn advance_unit(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
-        let d = theta1 - theta0;
-        self.cs_rotations += 1;
-        if self.cs_rotations >= RESYNC || d.abs() > 0.25 || d.is_nan() {
-            self.cs_rotations = 0;
-            let (sin, cos) = theta1.sin_cos();
-            self.cs = Cx::new(cos, sin);
-            self.cs_theta = theta1;
-            return self.cs;
-        }
-        let r = CosSin::small(d);
-        self.cs = c0.mul(Cx::new(r.cos, r.sin));
-        self.cs_theta = theta1;
-        self.cs
-    }
-
-    /// e^{jθ} through the memo.
-    #[inline]
-    fn unit(&mut self, theta: f64) -> Cx {
-        if theta.to_bits() != self.cs_theta.to_bits() {
-            let (sin, cos) = theta.sin_cos();
-            self.cs = Cx::new(cos, sin);
-            self.cs_theta = theta;
-        }
-        self.cs
+        self.unit = UnitMemo {
+            theta: m.theta,
+            cs: Cx::new(m.cos, m.sin),
+            rotations: m.rotations,
+        };
     }
 
     fn deriv(&self, s: &PlantState, u: AlphaBeta, t_load: f64) -> Deriv {
@@ -547,18 +559,18 @@ impl Plant {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
-                let k = self.coef;
                 for _ in 0..n as u64 {
-                    self.exponential(&k, Cx::of(u), t_load);
+                    let (p, k) = (&self.params, &self.coef);
+                    exponential(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
                 }
             }
             IntegrationMethod::Coupled => {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
-                let k = self.coef;
                 for _ in 0..n as u64 {
-                    self.coupled(&k, Cx::of(u), t_load);
+                    let (p, k) = (&self.params, &self.coef);
+                    coupled(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
                 }
             }
             IntegrationMethod::Extrapolated => {
@@ -598,226 +610,244 @@ impl Plant {
     /// its leading term. e^{jθ} of the extrapolated angle is B's rotated through the (small)
     /// difference.
     fn extrapolated(&mut self, u: Cx, t_load: f64) {
-        let (s0, m0) = (self.state, self.memo());
-        let (whole, half) = (self.coef_whole, self.coef);
-        self.exponential(&whole, u, t_load);
+        let (s0, m0) = (self.state, self.unit);
+        let (p, whole, half) = (&self.params, &self.coef_whole, &self.coef);
+        exponential(p, whole, &mut self.state, &mut self.unit, u, t_load);
         let a = self.state;
         self.state = s0;
-        self.set_memo(m0);
-        self.exponential(&half, u, t_load);
-        self.exponential(&half, u, t_load);
+        self.unit = m0;
+        exponential(p, half, &mut self.state, &mut self.unit, u, t_load);
+        exponential(p, half, &mut self.state, &mut self.unit, u, t_load);
         let b = self.state;
         let x = |b: f64, a: f64| b + (b - a) * (1.0 / 7.0);
         let theta_e = x(b.theta_e, a.theta_e);
-        self.advance_unit(self.cs, b.theta_e, theta_e);
+        self.unit.advance(self.unit.cs, b.theta_e, theta_e);
         self.state = PlantState {
             i_ab: AlphaBeta::new(x(b.i_ab.alpha, a.i_ab.alpha), x(b.i_ab.beta, a.i_ab.beta)),
             theta_e,
             omega_m: x(b.omega_m, a.omega_m),
         };
     }
+}
 
-    /// The exponential solution of a sub-step of the length `k.dt` (s) at the frozen speed
-    /// (equations in the module documentation), before any correction for the speed change:
-    /// sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
-    #[inline(always)]
-    fn frozen(&mut self, k: &ExpCoef, u: Cx, t_load: f64) -> Frozen {
-        let p = self.params;
-        let dt = k.dt;
-        let pp = p.pole_pairs as f64;
-        let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
-        let s0 = self.state;
-        let i0 = Cx::of(s0.i_ab);
-        let c0 = self.unit(s0.theta_e); // e^{jθ_e0}
-        let x0 = i0.mul_conj(c0); // i_d + j i_q at the start (A)
-        let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
+/// The exponential solution of a sub-step of the length `k.dt` (s) from the state `s0` at the
+/// frozen speed (equations in the module documentation), before any correction for the speed
+/// change: sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
+#[inline(always)]
+fn frozen(
+    p: &PlantParams,
+    k: &ExpCoef,
+    s0: &PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) -> Frozen {
+    let dt = k.dt;
+    let pp = p.pole_pairs as f64;
+    let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
+    let i0 = Cx::of(s0.i_ab);
+    let c0 = m.get(s0.theta_e); // e^{jθ_e0}
+    let x0 = i0.mul_conj(c0); // i_d + j i_q at the start (A)
+    let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
 
-        // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
-        // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation).
-        let we0 = pp * s0.omega_m;
-        let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
-        let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
-        let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
-        let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
-        let theta1 = s0.theta_e + w * dt;
-        let c1 = self.advance_unit(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
+    // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
+    // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation).
+    let we0 = pp * s0.omega_m;
+    let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
+    let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
+    let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
+    let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
+    let theta1 = s0.theta_e + w * dt;
+    let c1 = m.advance(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
 
-        // Electrical: exact at the frozen speed w.
-        let wl = w * p.l_s; // ω_e L_s (Ω)
-        let den = p.r_s * p.r_s + wl * wl; // |R_s + jω_e L_s|² (Ω²)
-        let inv_den = if den > 0.0 { 1.0 / den } else { 0.0 };
-        // C = −jψ_f ω_e (R_s − jω_e L_s)/den (A); 0 (no forcing) when R_s = ω_e = 0.
-        let cc = Cx::new(-p.psi_f * w * wl, -p.psi_f * w * p.r_s).scale(inv_den);
-        let i1 = i0
-            .sub(cc.mul(c0))
-            .scale(k.decay)
-            .add(cc.mul(c1))
-            .add(u.scale(k.gain));
-        let x1 = i1.mul_conj(c1);
+    // Electrical: exact at the frozen speed w.
+    let wl = w * p.l_s; // ω_e L_s (Ω)
+    let den = p.r_s * p.r_s + wl * wl; // |R_s + jω_e L_s|² (Ω²)
+    let inv_den = if den > 0.0 { 1.0 / den } else { 0.0 };
+    // C = −jψ_f ω_e (R_s − jω_e L_s)/den (A); 0 (no forcing) when R_s = ω_e = 0.
+    let cc = Cx::new(-p.psi_f * w * wl, -p.psi_f * w * p.r_s).scale(inv_den);
+    let i1 = i0
+        .sub(cc.mul(c0))
+        .scale(k.decay)
+        .add(cc.mul(c1))
+        .add(u.scale(k.gain));
+    let x1 = i1.mul_conj(c1);
 
-        // Mean i_q over the sub-step along that solution (A).
-        let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
-        let iq = if sigma2 > 1e-6 {
-            // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
-            let x = w * dt;
-            let phi = if x.abs() <= 0.05 {
-                let x2 = x * x;
-                Cx::new(
-                    1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
-                    -x * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0)))),
-                )
-                .scale(dt)
-            } else {
-                let d = c1.mul_conj(c0); // e^{jx}
-                Cx::new(d.im, d.re - 1.0).scale(1.0 / w)
-            };
-            let num = u0
-                .mul(phi)
-                .sub(x1.sub(x0).scale(p.l_s))
-                .sub(Cx::new(0.0, p.psi_f * w * dt));
-            // Im(num/(R_s + jω_e L_s))/dt
-            (num.im * p.r_s - num.re * wl) * inv_den * k.inv_dt
+    // Mean i_q over the sub-step along that solution (A).
+    let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
+    let iq = if sigma2 > 1e-6 {
+        // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
+        let x = w * dt;
+        let phi = if x.abs() <= 0.05 {
+            let x2 = x * x;
+            Cx::new(
+                1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
+                -x * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0)))),
+            )
+            .scale(dt)
         } else {
-            // x' = −(a + jω_e) x + (u e^{−jθ_e} − jψ_f ω_e)/L_s; mean = (x0 + x1)/2 − dt (x1' − x0')/12.
-            let s = Cx::new(a, w);
-            let emf = Cx::new(0.0, p.psi_f * w);
-            let d0 = u0.sub(emf).scale(k.inv_l).sub(s.mul(x0));
-            let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
-            0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
+            let d = c1.mul_conj(c0); // e^{jx}
+            Cx::new(d.im, d.re - 1.0).scale(1.0 / w)
         };
-        Frozen {
-            we0,
-            dw0,
-            w,
-            theta1,
-            c0,
-            c1,
-            x0,
-            i1,
-            x1,
-            iq,
-        }
+        let num = u0
+            .mul(phi)
+            .sub(x1.sub(x0).scale(p.l_s))
+            .sub(Cx::new(0.0, p.psi_f * w * dt));
+        // Im(num/(R_s + jω_e L_s))/dt
+        (num.im * p.r_s - num.re * wl) * inv_den * k.inv_dt
+    } else {
+        // x' = −(a + jω_e) x + (u e^{−jθ_e} − jψ_f ω_e)/L_s; mean = (x0 + x1)/2 − dt (x1' − x0')/12.
+        let s = Cx::new(a, w);
+        let emf = Cx::new(0.0, p.psi_f * w);
+        let d0 = u0.sub(emf).scale(k.inv_l).sub(s.mul(x0));
+        let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
+        0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
+    };
+    Frozen {
+        we0,
+        dw0,
+        w,
+        theta1,
+        c0,
+        c1,
+        x0,
+        i1,
+        x1,
+        iq,
     }
+}
 
-    /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
-    /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
-    /// Returns the mean i_q over the sub-step (A).
-    fn exponential(&mut self, k: &ExpCoef, u: Cx, t_load: f64) -> f64 {
-        let p = self.params;
-        let dt = k.dt;
-        let pp = p.pole_pairs as f64;
-        let omega0 = self.state.omega_m;
-        let f = self.frozen(k, u, t_load);
+/// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
+/// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
+/// Returns the mean i_q over the sub-step (A).
+fn exponential(
+    p: &PlantParams,
+    k: &ExpCoef,
+    st: &mut PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) -> f64 {
+    let dt = k.dt;
+    let pp = p.pole_pairs as f64;
+    let omega0 = st.omega_m;
+    let f = frozen(p, k, st, m, u, t_load);
 
-        // Corrections for the speed change within the sub-step (first order in the electrical
-        // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
-        // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
-        // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
-        // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
-        let ae = pp * (k.kt * f.iq - t_load - p.b * omega0) * k.inv_j; // rad/s²
-        let iq_mean = f.iq + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (f.x0.re + f.x1.re));
-        let cm = f.c0.add(f.c1).scale(0.5); // ≈ e^{jθ_e,mid}
-        let i1 = f.i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
+    // Corrections for the speed change within the sub-step (first order in the electrical
+    // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
+    // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
+    // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
+    // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
+    let ae = pp * (k.kt * f.iq - t_load - p.b * omega0) * k.inv_j; // rad/s²
+    let iq_mean = f.iq + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (f.x0.re + f.x1.re));
+    let cm = f.c0.add(f.c1).scale(0.5); // ≈ e^{jθ_e,mid}
+    let i1 = f.i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
 
-        // Mechanics: mean torque, trapezoidal friction.
-        let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
-        self.state = PlantState {
-            i_ab: i1.ab(),
-            theta_e: f.theta1,
-            omega_m: omega1,
-        };
-        iq_mean
-    }
+    // Mechanics: mean torque, trapezoidal friction.
+    let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
+    *st = PlantState {
+        i_ab: i1.ab(),
+        theta_e: f.theta1,
+        omega_m: omega1,
+    };
+    iq_mean
+}
 
-    /// One coupled sub-step of the length `k.dt` (s): the frozen exponential solution, then the
-    /// speed change within the sub-step to second order, derived in the module documentation
-    /// (section **coupled**): the angle's deviation φ(τ) from the frozen one is a polynomial
-    /// in τ = t/dt with the coefficients c₁…c₇, and its moments Φ_m = Σ c_k k!/(k+m+1)! give
-    /// the mean i_q, the end angle and the end current.
-    fn coupled(&mut self, k: &ExpCoef, u: Cx, t_load: f64) {
-        let dt = k.dt;
-        let omega0 = self.state.omega_m;
-        let f = self.frozen(k, u, t_load);
-        let (x0, x1) = (f.x0, f.x1);
+/// One coupled sub-step of the length `k.dt` (s): the frozen exponential solution, then the
+/// speed change within the sub-step to second order, derived in the module documentation
+/// (section **coupled**): the angle's deviation φ(τ) from the frozen one is a polynomial
+/// in τ = t/dt with the coefficients c₁…c₇, and its moments Φ_m = Σ c_k k!/(k+m+1)! give
+/// the mean i_q, the end angle and the end current.
+fn coupled(
+    p: &PlantParams,
+    k: &ExpCoef,
+    st: &mut PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) {
+    let dt = k.dt;
+    let omega0 = st.omega_m;
+    let f = frozen(p, k, st, m, u, t_load);
+    let (x0, x1) = (f.x0, f.x1);
 
-        // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end.
-        let d = x1.im - x0.im;
-        let mu = f.iq - x0.im;
-        let q1 = 6.0 * mu - 2.0 * d;
-        let q2 = 3.0 * d - 6.0 * mu;
-        // The electrical acceleration along it, a₀ + a₁τ + a₂τ² (rad/s²; friction at the
-        // speed ramp ω_m0 + τ dt dω_m/dt(0)).
-        let a0 = f.dw0 * k.pp;
-        let a1 = k.acc * q1 - k.fric_ramp * a0;
-        let a2 = k.acc * q2;
-        // φ₀ = (ω_e0 − w) t + ∫∫ a: the deviation of the angle without the coupling.
-        let c1 = (f.we0 - f.w) * dt;
-        let c2 = a0 * k.dt2 * 0.5;
-        let c3 = a1 * k.dt2 * (1.0 / 6.0);
-        let c4 = a2 * k.dt2 * (1.0 / 12.0);
-        // The coupling: φ moves i_q by −φ(ψ_f/L_s + i_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
-        // acceleration, integrated twice, moves φ (one Picard step, i_d at its mean).
-        let kd = k.kd * (k.psi_l + 0.5 * (x0.re + x1.re));
-        let ka = k.ka;
-        let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
-        let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
-        let c7 = ka * c4 * (1.0 / 210.0);
-        let c3 = c3 - kd * c1 * (1.0 / 6.0);
-        let c4 = c4 - kd * c2 * (1.0 / 12.0) + ka * c1 * (1.0 / 24.0);
-        // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ and the end value φ(1).
-        let phi0 = c1 * (1.0 / 2.0)
-            + c2 * (1.0 / 3.0)
-            + c3 * (1.0 / 4.0)
-            + c4 * (1.0 / 5.0)
-            + c5 * (1.0 / 6.0)
-            + c6 * (1.0 / 7.0)
-            + c7 * (1.0 / 8.0);
-        let phi1 = c1 * (1.0 / 6.0)
-            + c2 * (1.0 / 12.0)
-            + c3 * (1.0 / 20.0)
-            + c4 * (1.0 / 30.0)
-            + c5 * (1.0 / 42.0)
-            + c6 * (1.0 / 56.0)
-            + c7 * (1.0 / 72.0);
-        let phi2 = c1 * (1.0 / 24.0)
-            + c2 * (1.0 / 60.0)
-            + c3 * (1.0 / 120.0)
-            + c4 * (1.0 / 210.0)
-            + c5 * (1.0 / 336.0);
-        let phi3 = c1 * (1.0 / 120.0) + c2 * (1.0 / 360.0) + c3 * (1.0 / 840.0);
-        let phi_end = c1 + c2 + c3 + c4 + c5 + c6 + c7;
+    // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end.
+    let d = x1.im - x0.im;
+    let mu = f.iq - x0.im;
+    let q1 = 6.0 * mu - 2.0 * d;
+    let q2 = 3.0 * d - 6.0 * mu;
+    // The electrical acceleration along it, a₀ + a₁τ + a₂τ² (rad/s²; friction at the
+    // speed ramp ω_m0 + τ dt dω_m/dt(0)).
+    let a0 = f.dw0 * k.pp;
+    let a1 = k.acc * q1 - k.fric_ramp * a0;
+    let a2 = k.acc * q2;
+    // φ₀ = (ω_e0 − w) t + ∫∫ a: the deviation of the angle without the coupling.
+    let c1 = (f.we0 - f.w) * dt;
+    let c2 = a0 * k.dt2 * 0.5;
+    let c3 = a1 * k.dt2 * (1.0 / 6.0);
+    let c4 = a2 * k.dt2 * (1.0 / 12.0);
+    // The coupling: φ moves i_q by −φ(ψ_f/L_s + i_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
+    // acceleration, integrated twice, moves φ (one Picard step, i_d at its mean).
+    let kd = k.kd * (k.psi_l + 0.5 * (x0.re + x1.re));
+    let ka = k.ka;
+    let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
+    let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
+    let c7 = ka * c4 * (1.0 / 210.0);
+    let c3 = c3 - kd * c1 * (1.0 / 6.0);
+    let c4 = c4 - kd * c2 * (1.0 / 12.0) + ka * c1 * (1.0 / 24.0);
+    // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ and the end value φ(1).
+    let phi0 = c1 * (1.0 / 2.0)
+        + c2 * (1.0 / 3.0)
+        + c3 * (1.0 / 4.0)
+        + c4 * (1.0 / 5.0)
+        + c5 * (1.0 / 6.0)
+        + c6 * (1.0 / 7.0)
+        + c7 * (1.0 / 8.0);
+    let phi1 = c1 * (1.0 / 6.0)
+        + c2 * (1.0 / 12.0)
+        + c3 * (1.0 / 20.0)
+        + c4 * (1.0 / 30.0)
+        + c5 * (1.0 / 42.0)
+        + c6 * (1.0 / 56.0)
+        + c7 * (1.0 / 72.0);
+    let phi2 = c1 * (1.0 / 24.0)
+        + c2 * (1.0 / 60.0)
+        + c3 * (1.0 / 120.0)
+        + c4 * (1.0 / 210.0)
+        + c5 * (1.0 / 336.0);
+    let phi3 = c1 * (1.0 / 120.0) + c2 * (1.0 / 360.0) + c3 * (1.0 / 840.0);
+    let phi_end = c1 + c2 + c3 + c4 + c5 + c6 + c7;
 
-        // ρ = (R_s/L_s + jw) dt; the flux deviation in the frozen frame D = jaψ_f ∫e^{−ρ(1−τ)}φ.
-        let wdt = f.w * dt;
-        let rho = Cx::new(k.adt, wdt);
-        let rho2 = rho.mul(rho);
-        // Σ (−ρ)^m Φ_m, m = 0…3
-        let s_end = Cx::new(phi0, 0.0)
-            .sub(rho.scale(phi1))
-            .add(rho2.scale(phi2))
-            .sub(rho2.mul(rho).scale(phi3));
-        // Re Σ (−ρ)^m Φ_{m+1}, m = 0…2: the mean of Im D/L_s over the sub-step, over g_d.
-        let s_mean = phi1 - k.adt * phi2 + rho2.re * phi3;
+    // ρ = (R_s/L_s + jw) dt; the flux deviation in the frozen frame D = jaψ_f ∫e^{−ρ(1−τ)}φ.
+    let wdt = f.w * dt;
+    let rho = Cx::new(k.adt, wdt);
+    let rho2 = rho.mul(rho);
+    // Σ (−ρ)^m Φ_m, m = 0…3
+    let s_end = Cx::new(phi0, 0.0)
+        .sub(rho.scale(phi1))
+        .add(rho2.scale(phi2))
+        .sub(rho2.mul(rho).scale(phi3));
+    // Re Σ (−ρ)^m Φ_{m+1}, m = 0…2: the mean of Im D/L_s over the sub-step, over g_d.
+    let s_mean = phi1 - k.adt * phi2 + rho2.re * phi3;
 
-        let iq_mean = f.iq - k.psi_l * phi0 - x0.re * phi1 - x1.re * (phi0 - phi1) + k.g_d * s_mean;
+    let iq_mean = f.iq - k.psi_l * phi0 - x0.re * phi1 - x1.re * (phi0 - phi1) + k.g_d * s_mean;
 
-        // End angle and current: i₁ = i₁,frozen + e^{jθ₁,frozen} (D(dt) − ψ_f (e^{jφ(1)} − 1))/L_s.
-        let theta1 = f.theta1 + phi_end;
-        let c1f = f.c1;
-        let c1 = self.advance_unit(c1f, f.theta1, theta1);
-        let rot = c1.mul_conj(c1f); // e^{jφ(1)}
-        let corr = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re)
-            .sub(Cx::new(rot.re - 1.0, rot.im).scale(k.psi_l));
-        let i1 = f.i1.add(c1f.mul(corr));
+    // End angle and current: i₁ = i₁,frozen + e^{jθ₁,frozen} (D(dt) − ψ_f (e^{jφ(1)} − 1))/L_s.
+    let theta1 = f.theta1 + phi_end;
+    let c1f = f.c1;
+    let c1 = m.advance(c1f, f.theta1, theta1);
+    let rot = c1.mul_conj(c1f); // e^{jφ(1)}
+    let corr = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re)
+        .sub(Cx::new(rot.re - 1.0, rot.im).scale(k.psi_l));
+    let i1 = f.i1.add(c1f.mul(corr));
 
-        // Mechanics: mean torque, trapezoidal friction.
-        let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
-        self.state = PlantState {
-            i_ab: i1.ab(),
-            theta_e: theta1,
-            omega_m: omega1,
-        };
-    }
+    // Mechanics: mean torque, trapezoidal friction.
+    let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
+    *st = PlantState {
+        i_ab: i1.ab(),
+        theta_e: theta1,
+        omega_m: omega1,
+    };
 }
 
 /// What the frozen exponential solution of a sub-step hands to its corrections.
@@ -1281,8 +1311,7 @@ pub(crate) mod tests {
             // mean i_q over one sub-step: x(t) = u e^{−jθ(t)}/R + C
             pl.coef = ExpCoef::new(&pl.params, dt);
             let th0 = pl.state().theta_e;
-            let k = pl.coef;
-            let iq = pl.exponential(&k, u, 0.0);
+            let iq = exponential(&pl.params, &pl.coef, &mut pl.state, &mut pl.unit, u, 0.0);
             let mean_rot = e_at(-th0)
                 .sub(e_at(-th0 - we * dt))
                 .mul(Cx::new(0.0, -1.0 / (we * dt)));

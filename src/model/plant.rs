@@ -1012,7 +1012,10 @@ pub(crate) mod step_accuracy {
              extrapolated {dn:.2e} r/min, {da:.2e} rad; \
              exponential {dn_exp:.2e} r/min, {da_exp:.2e} rad"
         );
-        assert!(dn_c < 0.01 && da_c < 1e-5, "coupled: {dn_c} r/min, {da_c} rad");
+        assert!(
+            dn_c < 0.01 && da_c < 1e-5,
+            "coupled: {dn_c} r/min, {da_c} rad"
+        );
         assert!(dn < 0.01 && da < 1e-5, "extrapolated: {dn} r/min, {da} rad");
         assert!(
             dn_exp > 0.01,

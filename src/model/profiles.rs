@@ -35,15 +35,14 @@ pub fn low_voltage() -> DriveParams {
     p
 }
 
-/// The plant for `digital-10k`: the default motor with one extrapolated sub-step per 100 µs
-/// sample. In the closed loop it stays within 0.01 r/min and 10⁻⁵ rad of the exponential method
-/// at 1 µs over S10 (measured 3.8·10⁻³ r/min, 3.5·10⁻⁶ rad, test in `model::plant`) at 3 sub-step
-/// costs instead of the 10 of the 10 µs exponential sub-step it replaces (about 1000 against
-/// 3500 instructions per sample, `packaging/perf-count`).
+/// The plant for `digital-10k`: the default motor with one coupled sub-step per 100 µs sample.
+/// In the closed loop it stays within 0.01 r/min and 10⁻⁵ rad of the exponential method at 1 µs
+/// over S10 (test in `model::plant`, figures in docs/performance.md) at about one exponential
+/// sub-step's cost (`packaging/perf-count`).
 pub fn digital_10k_plant() -> PlantParams {
     PlantParams {
         h_int: 100e-6,
-        method: crate::core::IntegrationMethod::Extrapolated,
+        method: crate::core::IntegrationMethod::Coupled,
         ..Default::default()
     }
 }
@@ -117,7 +116,7 @@ pub fn all() -> Vec<Profile> {
         },
         Profile {
             name: "digital-10k",
-            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, mid-interval PLL phase detector, delay compensation on, if_ramp start with restart on loss of lock; plant: one extrapolated 100 us sub-step per sample",
+            description: "sampled drive: T_s = 100 us, boundary layer and PLL re-tuned for sampling, mid-interval PLL phase detector, delay compensation on, if_ramp start with restart on loss of lock; plant: one coupled 100 us sub-step per sample",
             controller: with(DriveParams::digital_10k(), DriveInputs::default()),
             plant: PlantModel {
                 params: digital_10k_plant(),
