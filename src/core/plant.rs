@@ -9,7 +9,7 @@
 //!
 //! Inputs are held constant over a call of [`Plant::step`] (zero-order hold); the interval is
 //! divided into the smallest number of equal sub-steps no longer than `h_int`, each integrated
-//! with one of three methods ([`IntegrationMethod`]):
+//! with one of four methods ([`IntegrationMethod`]):
 //!
 //! * **rk4**: the classical fourth-order Runge–Kutta method on all four states (four `sin_cos`
 //!   per sub-step).
@@ -64,8 +64,51 @@
 //!   term). Fourth order, at three exponential sub-steps' cost. In the V/f run at 100 µs:
 //!   1.5·10⁻⁵ A, 8.8·10⁻⁹ rad, 9.5·10⁻⁶ rad/s (test `extrapolated_is_fourth_order`); in the
 //!   closed loop one 100 µs sub-step per sample stays within 3.8·10⁻³ r/min and 3.5·10⁻⁶ rad of
-//!   the exponential method at 1 µs over S10 (test in `model::plant`). The digital-10k profile's
-//!   plant.
+//!   the exponential method at 1 µs over S10 (test in `model::plant`).
+//! * **coupled** (the digital-10k profile's plant): one exponential step at the predicted speed
+//!   w, the *frozen* solution (subscript f: θ_f(t) = θ_e0 + w t, i_f, x_f = i_f e^{−jθ_f}), and
+//!   then the true angle θ_e = θ_f + φ, with φ to second order in the coupling of speed and
+//!   current, so that no Richardson step is needed. With the stator flux Ψ = L_s i + ψ_f e^{jθ_e}
+//!   the stator equation is dΨ/dt = u − a (Ψ − ψ_f e^{jθ_e}) (a = R_s/L_s) and
+//!   i_q = Im(Ψ e^{−jθ_e})/L_s: the speed enters only through the angle. To first order in φ the
+//!   flux deviation in the frozen frame, D = (Ψ − Ψ_f) e^{−jθ_f}, obeys
+//!   dD/dt = −(a + jw) D + j a ψ_f φ, D(0) = 0, and
+//!
+//!   ```text
+//!   i_q  = i_q,f − φ (ψ_f/L_s + i_d,f) + Im D/L_s
+//!   i_1  = i_1,f + e^{jθ_f(dt)} (D(dt) − ψ_f (e^{jφ(dt)} − 1))/L_s,   θ_e1 = θ_f(dt) + φ(dt)
+//!   ```
+//!
+//!   The deviation obeys d²φ/dt² = p dω_m/dt, φ(0) = 0, dφ/dt(0) = ω_e0 − w. In τ = t/dt:
+//!   * along the frozen solution i_q,f ≈ q₀ + q₁τ + q₂τ², the quadratic through its start, its
+//!     (exact) mean and its end, so p dω_m/dt ≈ a₀ + a₁τ + a₂τ² (friction at the speed ramp
+//!     ω_m0 + t dω_m/dt(0)); integrated twice, φ₀ = c₁τ + c₂τ² + c₃τ³ + c₄τ⁴ with
+//!     c₁ = (ω_e0 − w) dt, c₂ = a₀dt²/2, c₃ = a₁dt²/6, c₄ = a₂dt²/12;
+//!   * the coupling: φ moves i_q by −φ (ψ_f/L_s + ī_d) + a (ψ_f/L_s) ∫φ dt (the line above,
+//!     i_d at its mean over the sub-step, D to first order in (a + jw)t), so the acceleration by
+//!     −K_d φ + K_a ∫φ dt with K_d = P (ψ_f/L_s + ī_d), K_a = P a ψ_f/L_s, P = 1.5 p² ψ_f/J.
+//!     One Picard step, ∫₀^τ (τ − s) s^k ds = τ^{k+2}/((k+1)(k+2)), adds
+//!     −K_d dt² c_k/((k+1)(k+2)) to c_{k+2} and K_a dt³ c_k/((k+1)(k+2)(k+3)) to c_{k+3}:
+//!     φ = c₁τ + … + c₇τ⁷.
+//!
+//!   With ρ = (a + jw) dt and the moments Φ_m = ∫₀¹ φ (1 − τ)^m/m! dτ = Σ_k c_k k!/(k+m+1)!,
+//!   expanding e^{−ρ(1−τ)} in D(t) = j a ψ_f ∫₀^t e^{−(a+jw)(t−s)} φ(s) ds gives
+//!
+//!   ```text
+//!   D(dt)       = j a ψ_f dt Σ_{m=0..3} (−ρ)^m Φ_m
+//!   mean Im D/L_s = a (ψ_f/L_s) dt Re Σ_{m=0..2} (−ρ)^m Φ_{m+1}
+//!   mean i_q    = mean i_q,f − (ψ_f/L_s + ī_d) Φ₀ + mean Im D/L_s,   mean φ = Φ₀
+//!   ```
+//!
+//!   and the mechanics are those of the exponential method with that mean i_q. Left out:
+//!   second order in φ (|φ| ≲ 10⁻³ rad at the current limit: ψ_f φ²/L_s and φ·D terms), the
+//!   second Picard step (relative (K_d dt²)²/144 ≈ 10⁻⁴ at 100 µs), the quadratic fit's error
+//!   (third derivative of i_q), |ρ|⁴/24 of the series (7·10⁻⁵ at 100 µs) and friction beyond the
+//!   speed ramp (B dt/J). Fourth order (local error O(dt⁵)); the e^{jθ} memo is rotated once
+//!   more, through φ(dt). In the V/f run at 100 µs: 1.1·10⁻⁵ A, 1.5·10⁻⁸ rad, 1.3·10⁻⁵ rad/s
+//!   (test `coupled_is_fourth_order`); over S10 one 100 µs sub-step per sample stays within
+//!   1.1·10⁻³ r/min and 1.1·10⁻⁶ rad of the exponential method at 1 µs (test in `model::plant`),
+//!   at about the cost of one exponential sub-step.
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;
@@ -634,7 +677,7 @@ impl Plant {
 /// frozen speed (equations in the module documentation), before any correction for the speed
 /// change: sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
 #[inline(always)]
-fn frozen(
+fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
     p: &PlantParams,
     k: &ExpCoef,
     s0: &PlantState,
@@ -651,12 +694,17 @@ fn frozen(
     let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
 
     // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
-    // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation).
+    // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation); without the
+    // last with SECOND_ORDER_PREDICTOR = false (the coupled method corrects the angle anyway).
     let we0 = pp * s0.omega_m;
     let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
-    let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
-    let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
-    let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
+    let w = if SECOND_ORDER_PREDICTOR {
+        let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
+        let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
+        pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)))
+    } else {
+        pp * (s0.omega_m + dt * 0.5 * dw0)
+    };
     let theta1 = s0.theta_e + w * dt;
     let c1 = m.advance(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
 
@@ -731,7 +779,7 @@ fn exponential(
     let dt = k.dt;
     let pp = p.pole_pairs as f64;
     let omega0 = st.omega_m;
-    let f = frozen(p, k, st, m, u, t_load);
+    let f = frozen::<true>(p, k, st, m, u, t_load);
 
     // Corrections for the speed change within the sub-step (first order in the electrical
     // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
@@ -768,7 +816,7 @@ fn coupled(
 ) {
     let dt = k.dt;
     let omega0 = st.omega_m;
-    let f = frozen(p, k, st, m, u, t_load);
+    let f = frozen::<false>(p, k, st, m, u, t_load);
     let (x0, x1) = (f.x0, f.x1);
 
     // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end.
@@ -788,7 +836,8 @@ fn coupled(
     let c4 = a2 * k.dt2 * (1.0 / 12.0);
     // The coupling: φ moves i_q by −φ(ψ_f/L_s + i_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
     // acceleration, integrated twice, moves φ (one Picard step, i_d at its mean).
-    let kd = k.kd * (k.psi_l + 0.5 * (x0.re + x1.re));
+    let kl = k.psi_l + 0.5 * (x0.re + x1.re); // ψ_f/L_s + ī_d (A)
+    let kd = k.kd * kl;
     let ka = k.ka;
     let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
     let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
@@ -830,16 +879,14 @@ fn coupled(
     // Re Σ (−ρ)^m Φ_{m+1}, m = 0…2: the mean of Im D/L_s over the sub-step, over g_d.
     let s_mean = phi1 - k.adt * phi2 + rho2.re * phi3;
 
-    let iq_mean = f.iq - k.psi_l * phi0 - x0.re * phi1 - x1.re * (phi0 - phi1) + k.g_d * s_mean;
+    let iq_mean = f.iq - kl * phi0 + k.g_d * s_mean;
 
-    // End angle and current: i₁ = i₁,frozen + e^{jθ₁,frozen} (D(dt) − ψ_f (e^{jφ(1)} − 1))/L_s.
+    // End angle and current: i₁ = i₁,f + e^{jθ_f(dt)} D(dt)/L_s − (ψ_f/L_s)(e^{jθ₁} − e^{jθ_f(dt)}).
     let theta1 = f.theta1 + phi_end;
     let c1f = f.c1;
     let c1 = m.advance(c1f, f.theta1, theta1);
-    let rot = c1.mul_conj(c1f); // e^{jφ(1)}
-    let corr = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re)
-        .sub(Cx::new(rot.re - 1.0, rot.im).scale(k.psi_l));
-    let i1 = f.i1.add(c1f.mul(corr));
+    let d_end = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re); // D(dt)/L_s (A)
+    let i1 = f.i1.add(c1f.mul(d_end)).sub(c1.sub(c1f).scale(k.psi_l));
 
     // Mechanics: mean torque, trapezoidal friction.
     let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
