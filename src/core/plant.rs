@@ -318,14 +318,17 @@ struct ExpCoef {
     kt: f64,
     /// ψ_f (R_s/L_s) dt³/(12 L_s) (A per rad/s²), of the end-current correction.
     corr_i: f64,
-    /// Of the coupled method: pole pairs p (1); p·1.5 p ψ_f/J, the electrical acceleration per
-    /// ampere of i_q (rad/s² per A); B dt/J (1); dt² (s²); p·1.5 p ψ_f dt²/J (rad per A);
-    /// that times (R_s/L_s)(ψ_f/L_s) dt (rad per rad); (R_s/L_s) dt (1); (R_s/L_s)(ψ_f/L_s) dt
-    /// (A per rad).
-    pp: f64,
-    acc: f64,
-    fric_ramp: f64,
-    dt2: f64,
+    /// Of the coupled method, with P = 1.5 p² ψ_f/J, the electrical acceleration per ampere of
+    /// i_q (rad/s² per A): the factors of c₂ = p dt²/2 · dω_m/dt(0) (s²·p), of c₃ = P dt² μ −
+    /// P dt²/3 δ − p B dt³/(6J) dω_m/dt(0) and of c₄ = P dt²/4 δ − P dt²/2 μ (module docs);
+    /// K_d dt²/(ψ_f/L_s + ī_d) = P dt² (rad per A), K_a dt³ = P (R_s/L_s)(ψ_f/L_s) dt³ (1);
+    /// (R_s/L_s) dt (1); (R_s/L_s)(ψ_f/L_s) dt (A per rad).
+    k2: f64,
+    k3_mu: f64,
+    k3_d: f64,
+    k3_b: f64,
+    k4_d: f64,
+    k4_mu: f64,
     kd: f64,
     ka: f64,
     adt: f64,
@@ -347,10 +350,12 @@ impl ExpCoef {
         psi_l: 0.0,
         kt: 0.0,
         corr_i: 0.0,
-        pp: 0.0,
-        acc: 0.0,
-        fric_ramp: 0.0,
-        dt2: 0.0,
+        k2: 0.0,
+        k3_mu: 0.0,
+        k3_d: 0.0,
+        k3_b: 0.0,
+        k4_d: 0.0,
+        k4_mu: 0.0,
         kd: 0.0,
         ka: 0.0,
         adt: 0.0,
@@ -383,10 +388,12 @@ impl ExpCoef {
             psi_l: p.psi_f / p.l_s,
             kt: 1.5 * p.pole_pairs as f64 * p.psi_f,
             corr_i: p.psi_f * a * dt * dt * dt / (12.0 * p.l_s),
-            pp,
-            acc,
-            fric_ramp: b,
-            dt2: dt * dt,
+            k2: pp * dt * dt * 0.5,
+            k3_mu: acc * dt * dt,
+            k3_d: acc * dt * dt / 3.0,
+            k3_b: pp * b * dt * dt / 6.0,
+            k4_d: acc * dt * dt / 4.0,
+            k4_mu: acc * dt * dt / 2.0,
             kd: acc * dt * dt,
             ka: acc * dt * dt * a * psi_l * dt,
             adt: a * dt,
@@ -590,8 +597,14 @@ impl Plant {
         if h <= 0.0 {
             return;
         }
-        let n = (h / self.params.h_int).ceil().max(1.0);
-        let dt = h / n;
+        // One sub-step when h fits (then ceil(h/h_int) = 1 and h/1 = h: the same numbers,
+        // without the division and the call of ceil).
+        let (n, dt) = if h <= self.params.h_int {
+            (1.0, h)
+        } else {
+            let n = (h / self.params.h_int).ceil().max(1.0);
+            (n, h / n)
+        };
         match self.params.method {
             IntegrationMethod::Rk4 => {
                 for _ in 0..n as u64 {
@@ -752,7 +765,6 @@ fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
         0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
     };
     Frozen {
-        we0,
         dw0,
         w,
         theta1,
@@ -819,65 +831,51 @@ fn coupled(
     let f = frozen::<false>(p, k, st, m, u, t_load);
     let (x0, x1) = (f.x0, f.x1);
 
-    // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end.
+    // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end:
+    // q₁ = 6μ − 2δ, q₂ = 3δ − 6μ with δ = i_q,f(1) − i_q0 and μ = mean − i_q0.
     let d = x1.im - x0.im;
     let mu = f.iq - x0.im;
-    let q1 = 6.0 * mu - 2.0 * d;
-    let q2 = 3.0 * d - 6.0 * mu;
-    // The electrical acceleration along it, a₀ + a₁τ + a₂τ² (rad/s²; friction at the
-    // speed ramp ω_m0 + τ dt dω_m/dt(0)).
-    let a0 = f.dw0 * k.pp;
-    let a1 = k.acc * q1 - k.fric_ramp * a0;
-    let a2 = k.acc * q2;
-    // φ₀ = (ω_e0 − w) t + ∫∫ a: the deviation of the angle without the coupling.
-    let c1 = (f.we0 - f.w) * dt;
-    let c2 = a0 * k.dt2 * 0.5;
-    let c3 = a1 * k.dt2 * (1.0 / 6.0);
-    let c4 = a2 * k.dt2 * (1.0 / 12.0);
-    // The coupling: φ moves i_q by −φ(ψ_f/L_s + i_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
-    // acceleration, integrated twice, moves φ (one Picard step, i_d at its mean).
+    // φ₀ = c₁τ + c₂τ² + c₃τ³ + c₄τ⁴ from the acceleration a₀ + a₁τ + a₂τ² along it (a₀ = p dω_m/dt(0),
+    // a₁ = P q₁ − (B dt/J) a₀, a₂ = P q₂); with the first-order predictor c₁ = (ω_e0 − w) dt = −c₂.
+    let c2 = f.dw0 * k.k2;
+    let c3 = mu * k.k3_mu - d * k.k3_d - f.dw0 * k.k3_b;
+    let c4 = d * k.k4_d - mu * k.k4_mu;
+    // The coupling: φ moves i_q by −φ(ψ_f/L_s + ī_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
+    // acceleration, integrated twice, moves φ (one Picard step).
     let kl = k.psi_l + 0.5 * (x0.re + x1.re); // ψ_f/L_s + ī_d (A)
     let kd = k.kd * kl;
     let ka = k.ka;
     let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
     let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
     let c7 = ka * c4 * (1.0 / 210.0);
-    let c3 = c3 - kd * c1 * (1.0 / 6.0);
-    let c4 = c4 - kd * c2 * (1.0 / 12.0) + ka * c1 * (1.0 / 24.0);
-    // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ and the end value φ(1).
-    let phi0 = c1 * (1.0 / 2.0)
-        + c2 * (1.0 / 3.0)
+    let c3 = c3 + kd * c2 * (1.0 / 6.0); // −K_d dt² c₁/6
+    let c4 = c4 - (kd * (1.0 / 12.0) + ka * (1.0 / 24.0)) * c2; // −K_d dt² c₂/12 + K_a dt³ c₁/24
+                                                                // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ = Σ c_k k!/(k+m+1)! and the end value φ(1)
+                                                                // (c₁ = −c₂ folded into the c₂ weights).
+    let phi0 = c2 * (-1.0 / 6.0)
         + c3 * (1.0 / 4.0)
         + c4 * (1.0 / 5.0)
         + c5 * (1.0 / 6.0)
         + c6 * (1.0 / 7.0)
         + c7 * (1.0 / 8.0);
-    let phi1 = c1 * (1.0 / 6.0)
-        + c2 * (1.0 / 12.0)
+    let phi1 = c2 * (-1.0 / 12.0)
         + c3 * (1.0 / 20.0)
         + c4 * (1.0 / 30.0)
         + c5 * (1.0 / 42.0)
         + c6 * (1.0 / 56.0)
         + c7 * (1.0 / 72.0);
-    let phi2 = c1 * (1.0 / 24.0)
-        + c2 * (1.0 / 60.0)
-        + c3 * (1.0 / 120.0)
-        + c4 * (1.0 / 210.0)
-        + c5 * (1.0 / 336.0);
-    let phi3 = c1 * (1.0 / 120.0) + c2 * (1.0 / 360.0) + c3 * (1.0 / 840.0);
-    let phi_end = c1 + c2 + c3 + c4 + c5 + c6 + c7;
+    let phi2 = c2 * (-1.0 / 40.0) + c3 * (1.0 / 120.0) + c4 * (1.0 / 210.0) + c5 * (1.0 / 336.0);
+    let phi3 = c2 * (-1.0 / 180.0) + c3 * (1.0 / 840.0);
+    let phi_end = c3 + c4 + c5 + c6 + c7;
 
     // ρ = (R_s/L_s + jw) dt; the flux deviation in the frozen frame D = jaψ_f ∫e^{−ρ(1−τ)}φ.
-    let wdt = f.w * dt;
-    let rho = Cx::new(k.adt, wdt);
-    let rho2 = rho.mul(rho);
-    // Σ (−ρ)^m Φ_m, m = 0…3
-    let s_end = Cx::new(phi0, 0.0)
-        .sub(rho.scale(phi1))
-        .add(rho2.scale(phi2))
-        .sub(rho2.mul(rho).scale(phi3));
-    // Re Σ (−ρ)^m Φ_{m+1}, m = 0…2: the mean of Im D/L_s over the sub-step, over g_d.
-    let s_mean = phi1 - k.adt * phi2 + rho2.re * phi3;
+    let rho = Cx::new(k.adt, f.w * dt);
+    // By Horner: s_mean = Σ_{m=0..2} (−ρ)^m Φ_{m+1}, whose real part is the mean of Im D/L_s
+    // over the sub-step (over g_d), and s_end = Φ₀ − ρ s_mean = Σ_{m=0..3} (−ρ)^m Φ_m.
+    let s2 = Cx::new(phi2 - rho.re * phi3, -rho.im * phi3);
+    let s_mean = Cx::new(phi1, 0.0).sub(rho.mul(s2));
+    let s_end = Cx::new(phi0, 0.0).sub(rho.mul(s_mean));
+    let s_mean = s_mean.re;
 
     let iq_mean = f.iq - kl * phi0 + k.g_d * s_mean;
 
@@ -900,8 +898,7 @@ fn coupled(
 /// What the frozen exponential solution of a sub-step hands to its corrections.
 #[derive(Clone, Copy)]
 struct Frozen {
-    /// ω_e at the start (rad/s), dω_m/dt at the start (rad/s²), the frozen ω_e (rad/s).
-    we0: f64,
+    /// dω_m/dt at the start (rad/s²), the frozen ω_e (rad/s).
     dw0: f64,
     w: f64,
     /// The frozen end angle θ_e0 + w dt (rad).
