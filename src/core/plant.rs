@@ -448,6 +448,21 @@ impl UnitMemo {
         self.cs
     }
 
+    /// As [`UnitMemo::advance`] with the rotation e^{j(θ1 − θ0)} = `r` given (|θ1 − θ0| ≤ 0.05).
+    #[inline]
+    fn advance_by(&mut self, c0: Cx, theta1: f64, r: Cx) -> Cx {
+        self.rotations += 1;
+        if self.rotations >= RESYNC {
+            self.rotations = 0;
+            let (sin, cos) = theta1.sin_cos();
+            self.cs = Cx::new(cos, sin);
+        } else {
+            self.cs = c0.mul(r);
+        }
+        self.theta = theta1;
+        self.cs
+    }
+
     /// e^{jθ} through the memo.
     #[inline]
     fn get(&mut self, theta: f64) -> Cx {
@@ -690,7 +705,7 @@ impl Plant {
 /// frozen speed (equations in the module documentation), before any correction for the speed
 /// change: sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
 #[inline(always)]
-fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
+fn frozen<const FOR_COUPLED: bool>(
     p: &PlantParams,
     k: &ExpCoef,
     s0: &PlantState,
@@ -708,10 +723,10 @@ fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
 
     // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
     // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation); without the
-    // last with SECOND_ORDER_PREDICTOR = false (the coupled method corrects the angle anyway).
+    // last for the coupled method (FOR_COUPLED: it corrects the angle anyway).
     let we0 = pp * s0.omega_m;
     let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
-    let w = if SECOND_ORDER_PREDICTOR {
+    let w = if !FOR_COUPLED {
         let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
         let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
         pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)))
@@ -719,7 +734,24 @@ fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
         pp * (s0.omega_m + dt * 0.5 * dw0)
     };
     let theta1 = s0.theta_e + w * dt;
-    let c1 = m.advance(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
+    // e^{jθ_e1}, by rotation. The coupled method takes the rotation e^{jx}, x = ω_e dt, from
+    // the series of ∫₀^dt e^{−jω_e t} dt below (one term longer, so exact to rounding for
+    // |x| ≤ 0.05: the first omitted terms are below 3·10⁻²⁰ relative), not from CosSin::small.
+    let x = w * dt;
+    let (c1, phi_series) = if FOR_COUPLED && x.abs() <= 0.05 {
+        let x2 = x * x;
+        // sin x/x and (1 − cos x)/x
+        let s1 = 1.0
+            - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0 - x2 * (1.0 / 362880.0))));
+        let s2 = x
+            * (0.5
+                - x2 * (1.0 / 24.0
+                    - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0 - x2 * (1.0 / 3628800.0)))));
+        let c1 = m.advance_by(c0, theta1, Cx::new(1.0 - x * s2, x * s1));
+        (c1, Some(Cx::new(s1, -s2).scale(dt)))
+    } else {
+        (m.advance(c0, s0.theta_e, theta1), None)
+    };
 
     // Electrical: exact at the frozen speed w.
     let wl = w * p.l_s; // ω_e L_s (Ω)
@@ -738,8 +770,9 @@ fn frozen<const SECOND_ORDER_PREDICTOR: bool>(
     let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
     let iq = if sigma2 > 1e-6 {
         // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
-        let x = w * dt;
-        let phi = if x.abs() <= 0.05 {
+        let phi = if let Some(phi) = phi_series {
+            phi
+        } else if x.abs() <= 0.05 {
             let x2 = x * x;
             Cx::new(
                 1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
@@ -791,7 +824,7 @@ fn exponential(
     let dt = k.dt;
     let pp = p.pole_pairs as f64;
     let omega0 = st.omega_m;
-    let f = frozen::<true>(p, k, st, m, u, t_load);
+    let f = frozen::<false>(p, k, st, m, u, t_load);
 
     // Corrections for the speed change within the sub-step (first order in the electrical
     // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
@@ -828,7 +861,7 @@ fn coupled(
 ) {
     let dt = k.dt;
     let omega0 = st.omega_m;
-    let f = frozen::<false>(p, k, st, m, u, t_load);
+    let f = frozen::<true>(p, k, st, m, u, t_load);
     let (x0, x1) = (f.x0, f.x1);
 
     // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end:
