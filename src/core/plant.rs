@@ -630,9 +630,14 @@ impl Plant {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
-                for _ in 0..n as u64 {
-                    let (p, k) = (&self.params, &self.coef);
-                    exponential(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
+                let (p, k) = (&self.params, &self.coef);
+                if n == 1.0 {
+                    self.exponential_once(Cx::of(u), t_load);
+                } else {
+                    // inlined into the loop: its constants are loaded once for all sub-steps
+                    for _ in 0..n as u64 {
+                        exponential(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
+                    }
                 }
             }
             IntegrationMethod::Coupled => {
@@ -658,6 +663,19 @@ impl Plant {
         if self.state.theta_e.abs() > 1e6 {
             self.state.theta_e = wrap_2pi(self.state.theta_e);
         }
+    }
+
+    /// One exponential sub-step out of line (a step of one sub-step: the paper profile's).
+    #[inline(never)]
+    fn exponential_once(&mut self, u: Cx, t_load: f64) {
+        exponential(
+            &self.params,
+            &self.coef,
+            &mut self.state,
+            &mut self.unit,
+            u,
+            t_load,
+        );
     }
 
     /// One classical RK4 sub-step of length `dt` (s).
@@ -813,6 +831,7 @@ fn frozen<const FOR_COUPLED: bool>(
 /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
 /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
 /// Returns the mean i_q over the sub-step (A).
+#[inline(always)]
 fn exponential(
     p: &PlantParams,
     k: &ExpCoef,
@@ -851,6 +870,7 @@ fn exponential(
 /// (section **coupled**): the angle's deviation φ(τ) from the frozen one is a polynomial
 /// in τ = t/dt with the coefficients c₁…c₇, and its moments Φ_m = Σ c_k k!/(k+m+1)! give
 /// the mean i_q, the end angle and the end current.
+#[inline(never)]
 fn coupled(
     p: &PlantParams,
     k: &ExpCoef,
