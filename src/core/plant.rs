@@ -755,7 +755,12 @@ fn frozen<const FOR_COUPLED: bool>(
     // e^{jθ_e1}, by rotation. The coupled method takes the rotation e^{jx}, x = ω_e dt, from
     // the series of ∫₀^dt e^{−jω_e t} dt below (one term longer, so exact to rounding for
     // |x| ≤ 0.05: the first omitted terms are below 3·10⁻²⁰ relative), not from CosSin::small.
-    let x = w * dt;
+    // (x is the increment of the rounded angles, so that e^{jθ_e1} stays that of θ_e1.)
+    let x = if FOR_COUPLED {
+        theta1 - s0.theta_e
+    } else {
+        w * dt
+    };
     let (c1, phi_series) = if FOR_COUPLED && x.abs() <= 0.05 {
         let x2 = x * x;
         // sin x/x and (1 − cos x)/x
@@ -979,12 +984,19 @@ pub(crate) mod tests {
     ];
 
     /// The rotated e^{jθ} memo stays within rounding of sin_cos(θ) over a long spinning run,
-    /// at 1 µs and 10 µs sub-steps (200 and 2000 revolutions' worth of rotations).
+    /// at 1 µs and 10 µs exponential sub-steps (200 and 2000 revolutions' worth of rotations)
+    /// and at 100 µs coupled ones (20 000 revolutions; two rotations per sub-step, the first
+    /// from the mean-torque series).
     #[test]
     fn rotated_memo_of_the_angle_stays_exact() {
-        for h_int in [1e-6, 1e-5] {
+        for (method, h_int) in [
+            (IntegrationMethod::Exponential, 1e-6),
+            (IntegrationMethod::Exponential, 1e-5),
+            (IntegrationMethod::Coupled, 1e-4),
+        ] {
             let mut plant = Plant::new(PlantParams {
                 h_int,
+                method,
                 omega0: 104.72,
                 ..Default::default()
             })
@@ -1001,7 +1013,10 @@ pub(crate) mod tests {
                 }
             }
             assert!(plant.state().omega_m > 50.0, "spinning");
-            assert!(worst < 1e-13, "h_int = {h_int}: memo off by {worst:e}");
+            assert!(
+                worst < 1e-13,
+                "{method:?}, h_int = {h_int}: memo off by {worst:e}"
+            );
         }
     }
 
@@ -1361,7 +1376,7 @@ pub(crate) mod tests {
     }
 
     /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
-    /// sub-step: (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
+    /// sub-step, and so is the coupled one (at 100 µs): (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
     /// with the mean i_q over a step; (b) a voltage vector turning with the rotor, held over
     /// each 100 µs step (ZOH), from the discrete periodic steady state
     /// i_k = I e^{jω_e t_k}, I = C e^{jθ_e0} + g_h U/(e^{jω_e h} − e^{−h/τ}).
@@ -1380,10 +1395,18 @@ pub(crate) mod tests {
         let c = Cx::new(-psi * we * we * l / den, -psi * we * r / den);
         let e_at = |th: f64| Cx::new(th.cos(), th.sin());
         let h = 100e-6;
-        for dt in [1e-6, 10e-6, 100e-6] {
+        let cases = [1e-6, 10e-6, 100e-6].map(|dt| (IntegrationMethod::Exponential, dt));
+        for (method, dt) in cases
+            .into_iter()
+            .chain([(IntegrationMethod::Coupled, 100e-6)])
+        {
             // (a)
             let u = Cx::new(3.0, -7.0);
-            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            let mut pl = Plant::new(PlantParams {
+                method,
+                ..exp_at(p0, dt)
+            })
+            .unwrap();
             let i_ss = |th: f64| u.scale(1.0 / r).add(c.mul(e_at(th)));
             pl.set_state(PlantState {
                 i_ab: i_ss(p0.theta0).ab(),
@@ -1425,7 +1448,11 @@ pub(crate) mod tests {
             let q = rot.sub(Cx::new(decay, 0.0));
             let qinv = Cx::new(q.re, -q.im).scale(1.0 / (q.re * q.re + q.im * q.im));
             let big_i = c.mul(e_at(p0.theta0)).add(u0.scale(g).mul(qinv));
-            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            let mut pl = Plant::new(PlantParams {
+                method,
+                ..exp_at(p0, dt)
+            })
+            .unwrap();
             pl.set_state(PlantState {
                 i_ab: big_i.ab(),
                 ..*pl.state()
