@@ -65,8 +65,9 @@
 //!   1.5·10⁻⁵ A, 8.8·10⁻⁹ rad, 9.5·10⁻⁶ rad/s (test `extrapolated_is_fourth_order`); in the
 //!   closed loop one 100 µs sub-step per sample stays within 3.8·10⁻³ r/min and 3.5·10⁻⁶ rad of
 //!   the exponential method at 1 µs over S10 (test in `model::plant`).
-//! * **coupled** (the digital-10k profile's plant): one exponential step at the predicted speed
-//!   w, the *frozen* solution (subscript f: θ_f(t) = θ_e0 + w t, i_f, x_f = i_f e^{−jθ_f}), and
+//! * **coupled** (the digital-10k profile's plant): one exponential step at the speed
+//!   w = p (ω_m0 + ½ dt dω_m/dt(0)) (first order suffices: the deviation below corrects it), the
+//!   *frozen* solution (subscript f: θ_f(t) = θ_e0 + w t, i_f, x_f = i_f e^{−jθ_f}), and
 //!   then the true angle θ_e = θ_f + φ, with φ to second order in the coupling of speed and
 //!   current, so that no Richardson step is needed. With the stator flux Ψ = L_s i + ψ_f e^{jθ_e}
 //!   the stator equation is dΨ/dt = u − a (Ψ − ψ_f e^{jθ_e}) (a = R_s/L_s) and
@@ -83,7 +84,7 @@
 //!   * along the frozen solution i_q,f ≈ q₀ + q₁τ + q₂τ², the quadratic through its start, its
 //!     (exact) mean and its end, so p dω_m/dt ≈ a₀ + a₁τ + a₂τ² (friction at the speed ramp
 //!     ω_m0 + t dω_m/dt(0)); integrated twice, φ₀ = c₁τ + c₂τ² + c₃τ³ + c₄τ⁴ with
-//!     c₁ = (ω_e0 − w) dt, c₂ = a₀dt²/2, c₃ = a₁dt²/6, c₄ = a₂dt²/12;
+//!     c₁ = (ω_e0 − w) dt = −c₂, c₂ = a₀dt²/2, c₃ = a₁dt²/6, c₄ = a₂dt²/12;
 //!   * the coupling: φ moves i_q by −φ (ψ_f/L_s + ī_d) + a (ψ_f/L_s) ∫φ dt (the line above,
 //!     i_d at its mean over the sub-step, D to first order in (a + jw)t), so the acceleration by
 //!     −K_d φ + K_a ∫φ dt with K_d = P (ψ_f/L_s + ī_d), K_a = P a ψ_f/L_s, P = 1.5 p² ψ_f/J.
@@ -104,11 +105,13 @@
 //!   second order in φ (|φ| ≲ 10⁻³ rad at the current limit: ψ_f φ²/L_s and φ·D terms), the
 //!   second Picard step (relative (K_d dt²)²/144 ≈ 10⁻⁴ at 100 µs), the quadratic fit's error
 //!   (third derivative of i_q), |ρ|⁴/24 of the series (7·10⁻⁵ at 100 µs) and friction beyond the
-//!   speed ramp (B dt/J). Fourth order (local error O(dt⁵)); the e^{jθ} memo is rotated once
-//!   more, through φ(dt). In the V/f run at 100 µs: 1.1·10⁻⁵ A, 1.5·10⁻⁸ rad, 1.3·10⁻⁵ rad/s
-//!   (test `coupled_is_fourth_order`); over S10 one 100 µs sub-step per sample stays within
-//!   1.1·10⁻³ r/min and 1.1·10⁻⁶ rad of the exponential method at 1 µs (test in `model::plant`),
-//!   at about the cost of one exponential sub-step.
+//!   speed ramp (B dt/J). Fourth order (local error O(dt⁵)). The e^{jθ} memo is rotated twice:
+//!   through w dt by the series of ∫e^{−jω_e t} dt that the torque integral needs anyway (for
+//!   |w dt| ≤ 0.05, one term longer), then through φ(dt). In the V/f run at 100 µs:
+//!   1.2·10⁻⁵ A, 1.4·10⁻⁸ rad, 1.3·10⁻⁵ rad/s (test `coupled_is_fourth_order`); over S10 one
+//!   100 µs sub-step per sample stays within 1.0·10⁻³ r/min and 1.0·10⁻⁶ rad of the exponential
+//!   method at 1 µs (test in `model::plant`), at 567 instructions per step against 1392 for the
+//!   extrapolated method (`packaging/perf-count`); docs/plant.md has the same derivation.
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;
