@@ -154,9 +154,9 @@ fn core_step(c: &mut Criterion) {
     };
     plant_row(&mut g, "plant_rk4_1us", paper, rk4);
     plant_row(&mut g, "plant_exp_1us", paper, paper.plant);
-    // digital-10k: its one extrapolated 100 µs sub-step, and for comparison ten exponential
-    // sub-steps of 10 µs (the profile's plant before) and one exponential 100 µs sub-step
-    plant_row(&mut g, "plant_extrap_100us", digital, digital.plant);
+    // digital-10k: its one coupled 100 µs sub-step, and for comparison ten exponential
+    // sub-steps of 10 µs and one exponential 100 µs sub-step
+    plant_row(&mut g, "plant_coupled_100us", digital, digital.plant);
     let exp = |h_int| PlantParams {
         h_int,
         method: IntegrationMethod::Exponential,

@@ -139,7 +139,8 @@ fn main() {
         }
         "plant_100us_10us" => {
             let tr = digital();
-            // the profile's plant before the extrapolated method: ten exponential sub-steps
+            // for comparison, the profile's plant before the one-step methods: ten exponential
+            // sub-steps
             let p = PlantParams {
                 h_int: 10e-6,
                 method: IntegrationMethod::Exponential,

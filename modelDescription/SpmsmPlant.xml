@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{4ffae881-294a-ba17-a956-4cebcc93ff7c}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{86c53b8b-13c8-6837-0f2e-36b0b7df2e4e}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -173,7 +173,7 @@
       <Real unit="s" displayUnit="us" min="1e-9" max="0.001" start="1e-6"/>
     </ScalarVariable>
     <!-- index 26 -->
-    <ScalarVariable name="integration_method" valueReference="109" description="integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step) or extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="integration_method" valueReference="109" description="integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step), extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated) or coupled (exponential with the speed change within the sub-step to second order)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="IntegrationMethod" start="2"/>
     </ScalarVariable>
     <!-- index 27 -->

@@ -402,7 +402,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         None,
         None,
-        "integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step) or extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated)",
+        "integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step), extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated) or coupled (exponential with the speed change within the sub-step to second order)",
         params.method
     ),
     param!(
@@ -999,11 +999,12 @@ pub(crate) mod step_accuracy {
         (dn, da)
     }
 
-    /// The extrapolated method with one sub-step per 100 µs controller sample stays within
-    /// 0.01 r/min and 10⁻⁵ rad of the 1 µs reference over S10; the plain exponential method at
-    /// that sub-step does not (it needs 20 µs), so the check can fail.
+    /// The coupled method (digital-10k's) and the extrapolated one with one sub-step per 100 µs
+    /// controller sample stay within 0.01 r/min and 10⁻⁵ rad of the 1 µs reference over S10;
+    /// the plain exponential method at that sub-step does not (it needs 20 µs), so the check
+    /// can fail.
     #[test]
-    fn one_extrapolated_substep_per_sample_matches_the_1us_reference_over_s10() {
+    fn one_100us_substep_per_sample_matches_the_1us_reference_over_s10() {
         let (dn, da) = s10_error(IntegrationMethod::Extrapolated, 100e-6);
         let (dn_c, da_c) = s10_error(IntegrationMethod::Coupled, 100e-6);
         let (dn_exp, da_exp) = s10_error(IntegrationMethod::Exponential, 100e-6);
