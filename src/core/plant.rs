@@ -112,6 +112,8 @@
 //!   100 µs sub-step per sample stays within 1.0·10⁻³ r/min and 1.0·10⁻⁶ rad of the exponential
 //!   method at 1 µs (test in `model::plant`), at 567 instructions per step against 1392 for the
 //!   extrapolated method (`packaging/perf-count`); docs/plant.md has the same derivation.
+//!   Beyond 100 µs |ρ| is no longer small (2 at 1 ms), yet the method stays as accurate as the
+//!   extrapolated one (test `coupled_stays_accurate_at_long_sub_steps`).
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;
@@ -1376,6 +1378,38 @@ pub(crate) mod tests {
             di < 1e-9 && dth < 1e-12 && dw < 1e-12,
             "locked: {di:e} A, {dth:e} rad, {dw:e} rad/s"
         );
+    }
+
+    /// Beyond 100 µs the series in ρ = (R_s/L_s + jw) dt is no longer short (|ρ| = 2 at 1 ms), but
+    /// the coupled method stays as accurate as the extrapolated one: the V/f start in
+    /// communication steps of one sub-step of 0.5 and 1 ms against rk4 at 0.1 µs. Measured
+    /// 2.6·10⁻² A, 8·10⁻³ rad/s at 0.5 ms; 1.1 A, 1.0 rad/s at 1 ms (extrapolated 2.4·10⁻² A,
+    /// 3·10⁻² rad/s; 1.3 A, 1.4 rad/s; the exponential method 0.32 A, 0.77 rad/s at 0.5 ms and
+    /// unstable at 1 ms); bounds about 3× those.
+    #[test]
+    fn coupled_stays_accurate_at_long_sub_steps() {
+        let run = |method, h: f64, h_int| {
+            let mut pl = Plant::new(PlantParams {
+                method,
+                h_int,
+                ..Default::default()
+            })
+            .unwrap();
+            let steps = (0.08 / h).round() as usize;
+            (0..steps)
+                .map(|k| {
+                    let (u, t_load) = vf_command(k as f64 * h, pl.params.psi_f);
+                    pl.step_ab(u, t_load, h);
+                    *pl.state()
+                })
+                .collect::<Vec<_>>()
+        };
+        for (h, tol_i, tol_w) in [(0.5e-3, 0.1, 0.03), (1e-3, 3.0, 3.0)] {
+            let reference = run(IntegrationMethod::Rk4, h, 0.1e-6);
+            let (di, _, dw) = max_err(&run(IntegrationMethod::Coupled, h, h), &reference);
+            eprintln!("coupled, one sub-step of {h:e} s: {di:.2e} A, {dw:.2e} rad/s");
+            assert!(di < tol_i && dw < tol_w, "{h:e}: {di} A, {dw} rad/s");
+        }
     }
 
     /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
