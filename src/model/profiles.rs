@@ -259,7 +259,8 @@ mod tests {
 
     /// The digital-10k plant's sub-step is converged for what a controller test measures:
     /// closed-loop traces (S7a start to 1000 r/min, S10 reversals) within 0.01 r/min and 10⁻⁴
-    /// rad of rk4 at 0.1 µs (measured 4·10⁻⁴ / 5.3·10⁻³ r/min, 8·10⁻⁷ / 7·10⁻⁶ rad).
+    /// rad of rk4 at 0.1 µs (measured with the coupled method: 1.1·10⁻³ / 1.0·10⁻³ r/min,
+    /// 1.9·10⁻⁶ / 1.0·10⁻⁶ rad).
     #[test]
     fn digital_10k_plant_matches_the_rk4_reference() {
         use crate::core::{IntegrationMethod, ObserverKind};
