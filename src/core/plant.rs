@@ -9,7 +9,7 @@
 //!
 //! Inputs are held constant over a call of [`Plant::step`] (zero-order hold); the interval is
 //! divided into the smallest number of equal sub-steps no longer than `h_int`, each integrated
-//! with one of three methods ([`IntegrationMethod`]):
+//! with one of four methods ([`IntegrationMethod`]):
 //!
 //! * **rk4**: the classical fourth-order Runge–Kutta method on all four states (four `sin_cos`
 //!   per sub-step).
@@ -64,8 +64,56 @@
 //!   term). Fourth order, at three exponential sub-steps' cost. In the V/f run at 100 µs:
 //!   1.5·10⁻⁵ A, 8.8·10⁻⁹ rad, 9.5·10⁻⁶ rad/s (test `extrapolated_is_fourth_order`); in the
 //!   closed loop one 100 µs sub-step per sample stays within 3.8·10⁻³ r/min and 3.5·10⁻⁶ rad of
-//!   the exponential method at 1 µs over S10 (test in `model::plant`). The digital-10k profile's
-//!   plant.
+//!   the exponential method at 1 µs over S10 (test in `model::plant`).
+//! * **coupled** (the digital-10k profile's plant): one exponential step at the speed
+//!   w = p (ω_m0 + ½ dt dω_m/dt(0)) (first order suffices: the deviation below corrects it), the
+//!   *frozen* solution (subscript f: θ_f(t) = θ_e0 + w t, i_f, x_f = i_f e^{−jθ_f}), and
+//!   then the true angle θ_e = θ_f + φ, with φ to second order in the coupling of speed and
+//!   current, so that no Richardson step is needed. With the stator flux Ψ = L_s i + ψ_f e^{jθ_e}
+//!   the stator equation is dΨ/dt = u − a (Ψ − ψ_f e^{jθ_e}) (a = R_s/L_s) and
+//!   i_q = Im(Ψ e^{−jθ_e})/L_s: the speed enters only through the angle. To first order in φ the
+//!   flux deviation in the frozen frame, D = (Ψ − Ψ_f) e^{−jθ_f}, obeys
+//!   dD/dt = −(a + jw) D + j a ψ_f φ, D(0) = 0, and
+//!
+//!   ```text
+//!   i_q  = i_q,f − φ (ψ_f/L_s + i_d,f) + Im D/L_s
+//!   i_1  = i_1,f + e^{jθ_f(dt)} (D(dt) − ψ_f (e^{jφ(dt)} − 1))/L_s,   θ_e1 = θ_f(dt) + φ(dt)
+//!   ```
+//!
+//!   The deviation obeys d²φ/dt² = p dω_m/dt, φ(0) = 0, dφ/dt(0) = ω_e0 − w. In τ = t/dt:
+//!   * along the frozen solution i_q,f ≈ q₀ + q₁τ + q₂τ², the quadratic through its start, its
+//!     (exact) mean and its end, so p dω_m/dt ≈ a₀ + a₁τ + a₂τ² (friction at the speed ramp
+//!     ω_m0 + t dω_m/dt(0)); integrated twice, φ₀ = c₁τ + c₂τ² + c₃τ³ + c₄τ⁴ with
+//!     c₁ = (ω_e0 − w) dt = −c₂, c₂ = a₀dt²/2, c₃ = a₁dt²/6, c₄ = a₂dt²/12;
+//!   * the coupling: φ moves i_q by −φ (ψ_f/L_s + ī_d) + a (ψ_f/L_s) ∫φ dt (the line above,
+//!     i_d at its mean over the sub-step, D to first order in (a + jw)t), so the acceleration by
+//!     −K_d φ + K_a ∫φ dt with K_d = P (ψ_f/L_s + ī_d), K_a = P a ψ_f/L_s, P = 1.5 p² ψ_f/J.
+//!     One Picard step, ∫₀^τ (τ − s) s^k ds = τ^{k+2}/((k+1)(k+2)), adds
+//!     −K_d dt² c_k/((k+1)(k+2)) to c_{k+2} and K_a dt³ c_k/((k+1)(k+2)(k+3)) to c_{k+3}:
+//!     φ = c₁τ + … + c₇τ⁷.
+//!
+//!   With ρ = (a + jw) dt and the moments Φ_m = ∫₀¹ φ (1 − τ)^m/m! dτ = Σ_k c_k k!/(k+m+1)!,
+//!   expanding e^{−ρ(1−τ)} in D(t) = j a ψ_f ∫₀^t e^{−(a+jw)(t−s)} φ(s) ds gives
+//!
+//!   ```text
+//!   D(dt)       = j a ψ_f dt Σ_{m=0..3} (−ρ)^m Φ_m
+//!   mean Im D/L_s = a (ψ_f/L_s) dt Re Σ_{m=0..2} (−ρ)^m Φ_{m+1}
+//!   mean i_q    = mean i_q,f − (ψ_f/L_s + ī_d) Φ₀ + mean Im D/L_s,   mean φ = Φ₀
+//!   ```
+//!
+//!   and the mechanics are those of the exponential method with that mean i_q. Left out:
+//!   second order in φ (|φ| ≲ 10⁻³ rad at the current limit: ψ_f φ²/L_s and φ·D terms), the
+//!   second Picard step (relative (K_d dt²)²/144 ≈ 10⁻⁴ at 100 µs), the quadratic fit's error
+//!   (third derivative of i_q), |ρ|⁴/24 of the series (7·10⁻⁵ at 100 µs) and friction beyond the
+//!   speed ramp (B dt/J). Fourth order (local error O(dt⁵)). The e^{jθ} memo is rotated twice:
+//!   through w dt by the series of ∫e^{−jω_e t} dt that the torque integral needs anyway (for
+//!   |w dt| ≤ 0.05, one term longer), then through φ(dt). In the V/f run at 100 µs:
+//!   1.2·10⁻⁵ A, 1.4·10⁻⁸ rad, 1.3·10⁻⁵ rad/s (test `coupled_is_fourth_order`); over S10 one
+//!   100 µs sub-step per sample stays within 1.0·10⁻³ r/min and 1.0·10⁻⁶ rad of the exponential
+//!   method at 1 µs (test in `model::plant`), at 567 instructions per step against 1392 for the
+//!   extrapolated method (`packaging/perf-count`); docs/plant.md has the same derivation.
+//!   Beyond 100 µs |ρ| is no longer small (2 at 1 ms), yet the method stays as accurate as the
+//!   extrapolated one (test `coupled_stays_accurate_at_long_sub_steps`).
 
 use super::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta, CosSin};
 use super::params::ParamError;
@@ -83,6 +131,10 @@ pub enum IntegrationMethod {
     /// extrapolation: fourth order (see the module documentation). Three times the cost of one
     /// exponential sub-step, and accurate over one controller sample of 100 µs.
     Extrapolated = 3,
+    /// The exponential sub-step with the speed change within it coupled to second order
+    /// (mechanical and electrical): fourth order at about one exponential sub-step's cost, and
+    /// accurate over one controller sample of 100 µs (see the module documentation).
+    Coupled = 4,
 }
 
 impl IntegrationMethod {
@@ -92,6 +144,7 @@ impl IntegrationMethod {
         match v as i32 {
             1 => Self::Rk4,
             3 => Self::Extrapolated,
+            4 => Self::Coupled,
             _ => Self::Exponential,
         }
     }
@@ -270,6 +323,21 @@ struct ExpCoef {
     kt: f64,
     /// ψ_f (R_s/L_s) dt³/(12 L_s) (A per rad/s²), of the end-current correction.
     corr_i: f64,
+    /// Of the coupled method, with P = 1.5 p² ψ_f/J, the electrical acceleration per ampere of
+    /// i_q (rad/s² per A): the factors of c₂ = p dt²/2 · dω_m/dt(0) (s²·p), of c₃ = P dt² μ −
+    /// P dt²/3 δ − p B dt³/(6J) dω_m/dt(0) and of c₄ = P dt²/4 δ − P dt²/2 μ (module docs);
+    /// K_d dt²/(ψ_f/L_s + ī_d) = P dt² (rad per A), K_a dt³ = P (R_s/L_s)(ψ_f/L_s) dt³ (1);
+    /// (R_s/L_s) dt (1); (R_s/L_s)(ψ_f/L_s) dt (A per rad).
+    k2: f64,
+    k3_mu: f64,
+    k3_d: f64,
+    k3_b: f64,
+    k4_d: f64,
+    k4_mu: f64,
+    kd: f64,
+    ka: f64,
+    adt: f64,
+    g_d: f64,
 }
 
 impl ExpCoef {
@@ -287,6 +355,16 @@ impl ExpCoef {
         psi_l: 0.0,
         kt: 0.0,
         corr_i: 0.0,
+        k2: 0.0,
+        k3_mu: 0.0,
+        k3_d: 0.0,
+        k3_b: 0.0,
+        k4_d: 0.0,
+        k4_mu: 0.0,
+        kd: 0.0,
+        ka: 0.0,
+        adt: 0.0,
+        g_d: 0.0,
     };
 
     fn new(p: &PlantParams, dt: f64) -> Self {
@@ -298,6 +376,9 @@ impl ExpCoef {
             dt / p.l_s
         };
         let b = p.b * dt / p.j;
+        let pp = p.pole_pairs as f64;
+        let acc = pp * 1.5 * pp * p.psi_f / p.j;
+        let psi_l = p.psi_f / p.l_s;
         Self {
             dt,
             decay: 1.0 + em1,
@@ -312,6 +393,16 @@ impl ExpCoef {
             psi_l: p.psi_f / p.l_s,
             kt: 1.5 * p.pole_pairs as f64 * p.psi_f,
             corr_i: p.psi_f * a * dt * dt * dt / (12.0 * p.l_s),
+            k2: pp * dt * dt * 0.5,
+            k3_mu: acc * dt * dt,
+            k3_d: acc * dt * dt / 3.0,
+            k3_b: pp * b * dt * dt / 6.0,
+            k4_d: acc * dt * dt / 4.0,
+            k4_mu: acc * dt * dt / 2.0,
+            kd: acc * dt * dt,
+            ka: acc * dt * dt * a * psi_l * dt,
+            adt: a * dt,
+            g_d: a * psi_l * dt,
         }
     }
 }
@@ -326,13 +417,67 @@ pub struct Plant {
     coef: ExpCoef,
     /// The extrapolated method's constants for the whole sub-step.
     coef_whole: ExpCoef,
-    /// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `cs_theta` (bit-exact key), so
-    /// that a sub-step reuses the previous one's end angle and `torque()` costs no `sin_cos`.
-    cs_theta: f64,
+    /// Memo of e^{jθ}, so that a sub-step reuses the previous one's end angle and `torque()`
+    /// costs no `sin_cos`.
+    unit: UnitMemo,
+}
+
+/// Memo of (cos θ, sin θ) as a complex e^{jθ} for the angle `theta` (bit-exact key).
+#[derive(Clone, Copy, Debug)]
+struct UnitMemo {
+    theta: f64,
     cs: Cx,
     /// Sub-steps since e^{jθ} was last computed with `sin_cos`: in between it is carried by
     /// rotating through each sub-step's angle increment (a short series), see [`Plant::memo`].
-    cs_rotations: u32,
+    rotations: u32,
+}
+
+impl UnitMemo {
+    /// e^{jθ1} at the end of a sub-step that starts at θ0 with e^{jθ0} = `c0`: `c0` rotated by
+    /// the increment θ1 − θ0 (exact: the two are close), or `sin_cos` every `RESYNC` sub-steps and
+    /// for increments beyond the series' range.
+    #[inline]
+    fn advance(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
+        let d = theta1 - theta0;
+        self.rotations += 1;
+        if self.rotations >= RESYNC || d.abs() > 0.25 || d.is_nan() {
+            self.rotations = 0;
+            let (sin, cos) = theta1.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.theta = theta1;
+            return self.cs;
+        }
+        let r = CosSin::small(d);
+        self.cs = c0.mul(Cx::new(r.cos, r.sin));
+        self.theta = theta1;
+        self.cs
+    }
+
+    /// As [`UnitMemo::advance`] with the rotation e^{j(θ1 − θ0)} = `r` given (|θ1 − θ0| ≤ 0.05).
+    #[inline]
+    fn advance_by(&mut self, c0: Cx, theta1: f64, r: Cx) -> Cx {
+        self.rotations += 1;
+        if self.rotations >= RESYNC {
+            self.rotations = 0;
+            let (sin, cos) = theta1.sin_cos();
+            self.cs = Cx::new(cos, sin);
+        } else {
+            self.cs = c0.mul(r);
+        }
+        self.theta = theta1;
+        self.cs
+    }
+
+    /// e^{jθ} through the memo.
+    #[inline]
+    fn get(&mut self, theta: f64) -> Cx {
+        if theta.to_bits() != self.theta.to_bits() {
+            let (sin, cos) = theta.sin_cos();
+            self.cs = Cx::new(cos, sin);
+            self.theta = theta;
+        }
+        self.cs
+    }
 }
 
 /// The exponential method's e^{jθ} memo, part of an FMU state so that a restored run repeats
@@ -363,12 +508,14 @@ impl Plant {
             coef: ExpCoef::NONE,
             coef_whole: ExpCoef::NONE,
             // the memo starts valid (finite, so that it serialises like any other number)
-            cs_theta: params.theta0,
-            cs: {
-                let (sin, cos) = params.theta0.sin_cos();
-                Cx::new(cos, sin)
+            unit: UnitMemo {
+                theta: params.theta0,
+                cs: {
+                    let (sin, cos) = params.theta0.sin_cos();
+                    Cx::new(cos, sin)
+                },
+                rotations: 0,
             },
-            cs_rotations: 0,
         })
     }
 
@@ -406,8 +553,8 @@ impl Plant {
     /// Electromagnetic torque T_e = 1.5 p ψ_f i_q (N·m).
     pub fn torque(&self) -> f64 {
         let th = self.state.theta_e;
-        let cs = if th.to_bits() == self.cs_theta.to_bits() {
-            self.cs
+        let cs = if th.to_bits() == self.unit.theta.to_bits() {
+            self.unit.cs
         } else {
             let (sin, cos) = th.sin_cos();
             Cx::new(cos, sin)
@@ -419,49 +566,20 @@ impl Plant {
     /// The e^{jθ} memo (for FMU states).
     pub fn memo(&self) -> PlantMemo {
         PlantMemo {
-            theta: self.cs_theta,
-            cos: self.cs.re,
-            sin: self.cs.im,
-            rotations: self.cs_rotations,
+            theta: self.unit.theta,
+            cos: self.unit.cs.re,
+            sin: self.unit.cs.im,
+            rotations: self.unit.rotations,
         }
     }
 
     /// Restore the memo saved with a state (after [`Plant::set_state`]).
     pub fn set_memo(&mut self, m: PlantMemo) {
-        self.cs_theta = m.theta;
-        self.cs = Cx::new(m.cos, m.sin);
-        self.cs_rotations = m.rotations;
-    }
-
-    /// e^{jθ1} at the end of a sub-step that starts at θ0 with e^{jθ0} = `c0`: `c0` rotated by
-    /// the increment θ1 − θ0 (exact: the two are close), or `sin_cos` every `RESYNC` sub-steps and
-    /// for increments beyond the series' range.
-    #[inline]
-    fn advance_unit(&mut self, c0: Cx, theta0: f64, theta1: f64) -> Cx {
-        let d = theta1 - theta0;
-        self.cs_rotations += 1;
-        if self.cs_rotations >= RESYNC || d.abs() > 0.25 || d.is_nan() {
-            self.cs_rotations = 0;
-            let (sin, cos) = theta1.sin_cos();
-            self.cs = Cx::new(cos, sin);
-            self.cs_theta = theta1;
-            return self.cs;
-        }
-        let r = CosSin::small(d);
-        self.cs = c0.mul(Cx::new(r.cos, r.sin));
-        self.cs_theta = theta1;
-        self.cs
-    }
-
-    /// e^{jθ} through the memo.
-    #[inline]
-    fn unit(&mut self, theta: f64) -> Cx {
-        if theta.to_bits() != self.cs_theta.to_bits() {
-            let (sin, cos) = theta.sin_cos();
-            self.cs = Cx::new(cos, sin);
-            self.cs_theta = theta;
-        }
-        self.cs
+        self.unit = UnitMemo {
+            theta: m.theta,
+            cs: Cx::new(m.cos, m.sin),
+            rotations: m.rotations,
+        };
     }
 
     fn deriv(&self, s: &PlantState, u: AlphaBeta, t_load: f64) -> Deriv {
@@ -499,8 +617,14 @@ impl Plant {
         if h <= 0.0 {
             return;
         }
-        let n = (h / self.params.h_int).ceil().max(1.0);
-        let dt = h / n;
+        // One sub-step when h fits (then ceil(h/h_int) = 1 and h/1 = h: the same numbers,
+        // without the division and the call of ceil).
+        let (n, dt) = if h <= self.params.h_int {
+            (1.0, h)
+        } else {
+            let n = (h / self.params.h_int).ceil().max(1.0);
+            (n, h / n)
+        };
         match self.params.method {
             IntegrationMethod::Rk4 => {
                 for _ in 0..n as u64 {
@@ -511,8 +635,23 @@ impl Plant {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
+                let (p, k) = (&self.params, &self.coef);
+                if n == 1.0 {
+                    self.exponential_once(Cx::of(u), t_load);
+                } else {
+                    // inlined into the loop: its constants are loaded once for all sub-steps
+                    for _ in 0..n as u64 {
+                        exponential(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
+                    }
+                }
+            }
+            IntegrationMethod::Coupled => {
+                if dt.to_bits() != self.coef.dt.to_bits() {
+                    self.coef = ExpCoef::new(&self.params, dt);
+                }
                 for _ in 0..n as u64 {
-                    self.exponential(self.coef, Cx::of(u), t_load);
+                    let (p, k) = (&self.params, &self.coef);
+                    coupled(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
                 }
             }
             IntegrationMethod::Extrapolated => {
@@ -529,6 +668,19 @@ impl Plant {
         if self.state.theta_e.abs() > 1e6 {
             self.state.theta_e = wrap_2pi(self.state.theta_e);
         }
+    }
+
+    /// One exponential sub-step out of line (a step of one sub-step: the paper profile's).
+    #[inline(never)]
+    fn exponential_once(&mut self, u: Cx, t_load: f64) {
+        exponential(
+            &self.params,
+            &self.coef,
+            &mut self.state,
+            &mut self.unit,
+            u,
+            t_load,
+        );
     }
 
     /// One classical RK4 sub-step of length `dt` (s).
@@ -552,127 +704,304 @@ impl Plant {
     /// its leading term. e^{jθ} of the extrapolated angle is B's rotated through the (small)
     /// difference.
     fn extrapolated(&mut self, u: Cx, t_load: f64) {
-        let (s0, m0) = (self.state, self.memo());
-        self.exponential(self.coef_whole, u, t_load);
+        let (s0, m0) = (self.state, self.unit);
+        let (p, whole, half) = (&self.params, &self.coef_whole, &self.coef);
+        exponential(p, whole, &mut self.state, &mut self.unit, u, t_load);
         let a = self.state;
         self.state = s0;
-        self.set_memo(m0);
-        self.exponential(self.coef, u, t_load);
-        self.exponential(self.coef, u, t_load);
+        self.unit = m0;
+        exponential(p, half, &mut self.state, &mut self.unit, u, t_load);
+        exponential(p, half, &mut self.state, &mut self.unit, u, t_load);
         let b = self.state;
         let x = |b: f64, a: f64| b + (b - a) * (1.0 / 7.0);
         let theta_e = x(b.theta_e, a.theta_e);
-        self.advance_unit(self.cs, b.theta_e, theta_e);
+        self.unit.advance(self.unit.cs, b.theta_e, theta_e);
         self.state = PlantState {
             i_ab: AlphaBeta::new(x(b.i_ab.alpha, a.i_ab.alpha), x(b.i_ab.beta, a.i_ab.beta)),
             theta_e,
             omega_m: x(b.omega_m, a.omega_m),
         };
     }
+}
 
-    /// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
-    /// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
-    /// Returns the mean i_q over the sub-step (A).
-    fn exponential(&mut self, k: ExpCoef, u: Cx, t_load: f64) -> f64 {
-        let p = self.params;
-        let dt = k.dt;
-        let pp = p.pole_pairs as f64;
-        let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
-        let s0 = self.state;
-        let i0 = Cx::of(s0.i_ab);
-        let c0 = self.unit(s0.theta_e); // e^{jθ_e0}
-        let x0 = i0.mul_conj(c0); // i_d + j i_q at the start (A)
-        let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
+/// The exponential solution of a sub-step of the length `k.dt` (s) from the state `s0` at the
+/// frozen speed (equations in the module documentation), before any correction for the speed
+/// change: sets the e^{jθ} memo to the frozen end angle and returns what the corrections need.
+#[inline(always)]
+fn frozen<const FOR_COUPLED: bool>(
+    p: &PlantParams,
+    k: &ExpCoef,
+    s0: &PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) -> Frozen {
+    let dt = k.dt;
+    let pp = p.pole_pairs as f64;
+    let (a, kt) = (k.a, k.kt); // 1/τ (1/s), torque constant (N·m/A)
+    let i0 = Cx::of(s0.i_ab);
+    let c0 = m.get(s0.theta_e); // e^{jθ_e0}
+    let x0 = i0.mul_conj(c0); // i_d + j i_q at the start (A)
+    let u0 = u.mul_conj(c0); // u e^{−jθ_e0} (V)
 
-        // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
-        // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation).
-        let we0 = pp * s0.omega_m;
-        let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
+    // Predictor: the mean electrical speed over the sub-step from ω_m, dω_m/dt and
+    // d²ω_m/dt² at its start (the last through di_q/dt of the stator equation); without the
+    // last for the coupled method (FOR_COUPLED: it corrects the angle anyway).
+    let we0 = pp * s0.omega_m;
+    let dw0 = (kt * x0.im - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
+    let w = if !FOR_COUPLED {
         let diq0 = -a * x0.im - we0 * x0.re + u0.im * k.inv_l - k.psi_l * we0; // A/s
         let ddw0 = (kt * diq0 - p.b * dw0) * k.inv_j; // rad/s³
-        let w = pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)));
-        let theta1 = s0.theta_e + w * dt;
-        let c1 = self.advance_unit(c0, s0.theta_e, theta1); // e^{jθ_e1}, by rotation
+        pp * (s0.omega_m + dt * (0.5 * dw0 + dt * ddw0 * (1.0 / 6.0)))
+    } else {
+        pp * (s0.omega_m + dt * 0.5 * dw0)
+    };
+    let theta1 = s0.theta_e + w * dt;
+    // e^{jθ_e1}, by rotation. The coupled method takes the rotation e^{jx}, x = ω_e dt, from
+    // the series of ∫₀^dt e^{−jω_e t} dt below (one term longer, so exact to rounding for
+    // |x| ≤ 0.05: the first omitted terms are below 3·10⁻²⁰ relative), not from CosSin::small.
+    // (x is the increment of the rounded angles, so that e^{jθ_e1} stays that of θ_e1.)
+    let x = if FOR_COUPLED {
+        theta1 - s0.theta_e
+    } else {
+        w * dt
+    };
+    let (c1, phi_series) = if FOR_COUPLED && x.abs() <= 0.05 {
+        let x2 = x * x;
+        // sin x/x and (1 − cos x)/x
+        let s1 = 1.0
+            - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0 - x2 * (1.0 / 362880.0))));
+        let s2 = x
+            * (0.5
+                - x2 * (1.0 / 24.0
+                    - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0 - x2 * (1.0 / 3628800.0)))));
+        let c1 = m.advance_by(c0, theta1, Cx::new(1.0 - x * s2, x * s1));
+        (c1, Some(Cx::new(s1, -s2).scale(dt)))
+    } else {
+        (m.advance(c0, s0.theta_e, theta1), None)
+    };
 
-        // Electrical: exact at the frozen speed w.
-        let wl = w * p.l_s; // ω_e L_s (Ω)
-        let den = p.r_s * p.r_s + wl * wl; // |R_s + jω_e L_s|² (Ω²)
-        let inv_den = if den > 0.0 { 1.0 / den } else { 0.0 };
-        // C = −jψ_f ω_e (R_s − jω_e L_s)/den (A); 0 (no forcing) when R_s = ω_e = 0.
-        let cc = Cx::new(-p.psi_f * w * wl, -p.psi_f * w * p.r_s).scale(inv_den);
-        let i1 = i0
-            .sub(cc.mul(c0))
-            .scale(k.decay)
-            .add(cc.mul(c1))
-            .add(u.scale(k.gain));
-        let x1 = i1.mul_conj(c1);
+    // Electrical: exact at the frozen speed w.
+    let wl = w * p.l_s; // ω_e L_s (Ω)
+    let den = p.r_s * p.r_s + wl * wl; // |R_s + jω_e L_s|² (Ω²)
+    let inv_den = if den > 0.0 { 1.0 / den } else { 0.0 };
+    // C = −jψ_f ω_e (R_s − jω_e L_s)/den (A); 0 (no forcing) when R_s = ω_e = 0.
+    let cc = Cx::new(-p.psi_f * w * wl, -p.psi_f * w * p.r_s).scale(inv_den);
+    let i1 = i0
+        .sub(cc.mul(c0))
+        .scale(k.decay)
+        .add(cc.mul(c1))
+        .add(u.scale(k.gain));
+    let x1 = i1.mul_conj(c1);
 
-        // Mean i_q over the sub-step along that solution (A).
-        let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
-        let iq_frozen = if sigma2 > 1e-6 {
-            // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
-            let x = w * dt;
-            let phi = if x.abs() <= 0.05 {
-                let x2 = x * x;
-                Cx::new(
-                    1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
-                    -x * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0)))),
-                )
-                .scale(dt)
-            } else {
-                let d = c1.mul_conj(c0); // e^{jx}
-                Cx::new(d.im, d.re - 1.0).scale(1.0 / w)
-            };
-            let num = u0
-                .mul(phi)
-                .sub(x1.sub(x0).scale(p.l_s))
-                .sub(Cx::new(0.0, p.psi_f * w * dt));
-            // Im(num/(R_s + jω_e L_s))/dt
-            (num.im * p.r_s - num.re * wl) * inv_den * k.inv_dt
+    // Mean i_q over the sub-step along that solution (A).
+    let sigma2 = k.a2dt2 + w * w * dt * dt; // |R_s/L_s + jω_e|² dt²
+    let iq = if sigma2 > 1e-6 {
+        // ∫₀^dt e^{−jω_e t} dt = (sin x − j(1 − cos x))/ω_e, x = ω_e dt; a series when small.
+        let phi = if let Some(phi) = phi_series {
+            phi
+        } else if x.abs() <= 0.05 {
+            let x2 = x * x;
+            Cx::new(
+                1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0 - x2 * (1.0 / 5040.0))),
+                -x * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0 - x2 * (1.0 / 40320.0)))),
+            )
+            .scale(dt)
         } else {
-            // x' = −(a + jω_e) x + (u e^{−jθ_e} − jψ_f ω_e)/L_s; mean = (x0 + x1)/2 − dt (x1' − x0')/12.
-            let s = Cx::new(a, w);
-            let emf = Cx::new(0.0, p.psi_f * w);
-            let d0 = u0.sub(emf).scale(k.inv_l).sub(s.mul(x0));
-            let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
-            0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
+            let d = c1.mul_conj(c0); // e^{jx}
+            Cx::new(d.im, d.re - 1.0).scale(1.0 / w)
         };
-
-        // Corrections for the speed change within the sub-step (first order in the electrical
-        // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
-        // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
-        // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
-        // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
-        let ae = pp * (kt * iq_frozen - t_load - p.b * s0.omega_m) * k.inv_j; // rad/s²
-        let iq_mean = iq_frozen + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (x0.re + x1.re));
-        let cm = c0.add(c1).scale(0.5); // ≈ e^{jθ_e,mid}
-        let i1 = i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
-
-        // Mechanics: mean torque, trapezoidal friction.
-        let omega1 = k.fric * s0.omega_m + k.dt_j * (kt * iq_mean - t_load);
-        self.state = PlantState {
-            i_ab: i1.ab(),
-            theta_e: theta1,
-            omega_m: omega1,
-        };
-        iq_mean
+        let num = u0
+            .mul(phi)
+            .sub(x1.sub(x0).scale(p.l_s))
+            .sub(Cx::new(0.0, p.psi_f * w * dt));
+        // Im(num/(R_s + jω_e L_s))/dt
+        (num.im * p.r_s - num.re * wl) * inv_den * k.inv_dt
+    } else {
+        // x' = −(a + jω_e) x + (u e^{−jθ_e} − jψ_f ω_e)/L_s; mean = (x0 + x1)/2 − dt (x1' − x0')/12.
+        let s = Cx::new(a, w);
+        let emf = Cx::new(0.0, p.psi_f * w);
+        let d0 = u0.sub(emf).scale(k.inv_l).sub(s.mul(x0));
+        let d1 = u.mul_conj(c1).sub(emf).scale(k.inv_l).sub(s.mul(x1));
+        0.5 * (x0.im + x1.im) - dt / 12.0 * (d1.im - d0.im)
+    };
+    Frozen {
+        dw0,
+        w,
+        theta1,
+        c0,
+        c1,
+        x0,
+        i1,
+        x1,
+        iq,
     }
+}
+
+/// One exponential sub-step of the length `k.dt` (s) with the α-β voltage `u` (V,
+/// as α + jβ) and the load torque `t_load` (N·m); equations in the module documentation.
+/// Returns the mean i_q over the sub-step (A).
+#[inline(always)]
+fn exponential(
+    p: &PlantParams,
+    k: &ExpCoef,
+    st: &mut PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) -> f64 {
+    let dt = k.dt;
+    let pp = p.pole_pairs as f64;
+    let omega0 = st.omega_m;
+    let f = frozen::<false>(p, k, st, m, u, t_load);
+
+    // Corrections for the speed change within the sub-step (first order in the electrical
+    // acceleration α_e, from the mean torque): the EMF ψ_f ω_e(t) and the angle of the true
+    // trajectory differ from the frozen ones by ψ_f α_e (t − dt/2) and α_e t(t − dt)/2, which
+    // raises the mean i_q by α_e dt² (ψ_f/L_s + i_d)/12 and moves the end current by
+    // −j ψ_f α_e (R_s/L_s) dt³/(12 L_s) along e^{jθ_e,mid}.
+    let ae = pp * (k.kt * f.iq - t_load - p.b * omega0) * k.inv_j; // rad/s²
+    let iq_mean = f.iq + ae * dt * dt * (1.0 / 12.0) * (k.psi_l + 0.5 * (f.x0.re + f.x1.re));
+    let cm = f.c0.add(f.c1).scale(0.5); // ≈ e^{jθ_e,mid}
+    let i1 = f.i1.add(Cx::new(0.0, -k.corr_i * ae).mul(cm));
+
+    // Mechanics: mean torque, trapezoidal friction.
+    let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
+    *st = PlantState {
+        i_ab: i1.ab(),
+        theta_e: f.theta1,
+        omega_m: omega1,
+    };
+    iq_mean
+}
+
+/// One coupled sub-step of the length `k.dt` (s): the frozen exponential solution, then the
+/// speed change within the sub-step to second order, derived in the module documentation
+/// (section **coupled**): the angle's deviation φ(τ) from the frozen one is a polynomial
+/// in τ = t/dt with the coefficients c₁…c₇, and its moments Φ_m = Σ c_k k!/(k+m+1)! give
+/// the mean i_q, the end angle and the end current.
+#[inline(never)]
+fn coupled(
+    p: &PlantParams,
+    k: &ExpCoef,
+    st: &mut PlantState,
+    m: &mut UnitMemo,
+    u: Cx,
+    t_load: f64,
+) {
+    let dt = k.dt;
+    let omega0 = st.omega_m;
+    let f = frozen::<true>(p, k, st, m, u, t_load);
+    let (x0, x1) = (f.x0, f.x1);
+
+    // The frozen i_q as the quadratic q₀ + q₁τ + q₂τ² through its start, mean and end:
+    // q₁ = 6μ − 2δ, q₂ = 3δ − 6μ with δ = i_q,f(1) − i_q0 and μ = mean − i_q0.
+    let d = x1.im - x0.im;
+    let mu = f.iq - x0.im;
+    // φ₀ = c₁τ + c₂τ² + c₃τ³ + c₄τ⁴ from the acceleration a₀ + a₁τ + a₂τ² along it (a₀ = p dω_m/dt(0),
+    // a₁ = P q₁ − (B dt/J) a₀, a₂ = P q₂); with the first-order predictor c₁ = (ω_e0 − w) dt = −c₂.
+    let c2 = f.dw0 * k.k2;
+    let c3 = mu * k.k3_mu - d * k.k3_d - f.dw0 * k.k3_b;
+    let c4 = d * k.k4_d - mu * k.k4_mu;
+    // The coupling: φ moves i_q by −φ(ψ_f/L_s + ī_d) + (R_s/L_s)(ψ_f/L_s)∫φ, and that
+    // acceleration, integrated twice, moves φ (one Picard step).
+    let kl = k.psi_l + 0.5 * (x0.re + x1.re); // ψ_f/L_s + ī_d (A)
+    let kd = k.kd * kl;
+    let ka = k.ka;
+    let c5 = -kd * c3 * (1.0 / 20.0) + ka * c2 * (1.0 / 60.0);
+    let c6 = -kd * c4 * (1.0 / 30.0) + ka * c3 * (1.0 / 120.0);
+    let c7 = ka * c4 * (1.0 / 210.0);
+    let c3 = c3 + kd * c2 * (1.0 / 6.0); // −K_d dt² c₁/6
+    let c4 = c4 - (kd * (1.0 / 12.0) + ka * (1.0 / 24.0)) * c2; // −K_d dt² c₂/12 + K_a dt³ c₁/24
+                                                                // Moments Φ_m = ∫₀¹ φ(τ) (1 − τ)^m/m! dτ = Σ c_k k!/(k+m+1)! and the end value φ(1)
+                                                                // (c₁ = −c₂ folded into the c₂ weights).
+    let phi0 = c2 * (-1.0 / 6.0)
+        + c3 * (1.0 / 4.0)
+        + c4 * (1.0 / 5.0)
+        + c5 * (1.0 / 6.0)
+        + c6 * (1.0 / 7.0)
+        + c7 * (1.0 / 8.0);
+    let phi1 = c2 * (-1.0 / 12.0)
+        + c3 * (1.0 / 20.0)
+        + c4 * (1.0 / 30.0)
+        + c5 * (1.0 / 42.0)
+        + c6 * (1.0 / 56.0)
+        + c7 * (1.0 / 72.0);
+    let phi2 = c2 * (-1.0 / 40.0) + c3 * (1.0 / 120.0) + c4 * (1.0 / 210.0) + c5 * (1.0 / 336.0);
+    let phi3 = c2 * (-1.0 / 180.0) + c3 * (1.0 / 840.0);
+    let phi_end = c3 + c4 + c5 + c6 + c7;
+
+    // ρ = (R_s/L_s + jw) dt; the flux deviation in the frozen frame D = jaψ_f ∫e^{−ρ(1−τ)}φ.
+    let rho = Cx::new(k.adt, f.w * dt);
+    // By Horner: s_mean = Σ_{m=0..2} (−ρ)^m Φ_{m+1}, whose real part is the mean of Im D/L_s
+    // over the sub-step (over g_d), and s_end = Φ₀ − ρ s_mean = Σ_{m=0..3} (−ρ)^m Φ_m.
+    let s2 = Cx::new(phi2 - rho.re * phi3, -rho.im * phi3);
+    let s_mean = Cx::new(phi1, 0.0).sub(rho.mul(s2));
+    let s_end = Cx::new(phi0, 0.0).sub(rho.mul(s_mean));
+    let s_mean = s_mean.re;
+
+    let iq_mean = f.iq - kl * phi0 + k.g_d * s_mean;
+
+    // End angle and current: i₁ = i₁,f + e^{jθ_f(dt)} D(dt)/L_s − (ψ_f/L_s)(e^{jθ₁} − e^{jθ_f(dt)}).
+    let theta1 = f.theta1 + phi_end;
+    let c1f = f.c1;
+    let c1 = m.advance(c1f, f.theta1, theta1);
+    let d_end = Cx::new(-k.g_d * s_end.im, k.g_d * s_end.re); // D(dt)/L_s (A)
+    let i1 = f.i1.add(c1f.mul(d_end)).sub(c1.sub(c1f).scale(k.psi_l));
+
+    // Mechanics: mean torque, trapezoidal friction.
+    let omega1 = k.fric * omega0 + k.dt_j * (k.kt * iq_mean - t_load);
+    *st = PlantState {
+        i_ab: i1.ab(),
+        theta_e: theta1,
+        omega_m: omega1,
+    };
+}
+
+/// What the frozen exponential solution of a sub-step hands to its corrections.
+#[derive(Clone, Copy)]
+struct Frozen {
+    /// dω_m/dt at the start (rad/s²), the frozen ω_e (rad/s).
+    dw0: f64,
+    w: f64,
+    /// The frozen end angle θ_e0 + w dt (rad).
+    theta1: f64,
+    /// e^{jθ_e} at the start and at the frozen end.
+    c0: Cx,
+    c1: Cx,
+    /// The start current in the rotor frame, the end current (stator frame) and in the frozen
+    /// end frame (A).
+    x0: Cx,
+    i1: Cx,
+    x1: Cx,
+    /// The mean i_q along the frozen solution (A).
+    iq: f64,
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
 
-    const METHODS: [IntegrationMethod; 2] =
-        [IntegrationMethod::Rk4, IntegrationMethod::Exponential];
+    const METHODS: [IntegrationMethod; 3] = [
+        IntegrationMethod::Rk4,
+        IntegrationMethod::Exponential,
+        IntegrationMethod::Coupled,
+    ];
 
     /// The rotated e^{jθ} memo stays within rounding of sin_cos(θ) over a long spinning run,
-    /// at 1 µs and 10 µs sub-steps (200 and 2000 revolutions' worth of rotations).
+    /// at 1 µs and 10 µs exponential sub-steps (200 and 2000 revolutions' worth of rotations)
+    /// and at 100 µs coupled ones (20 000 revolutions; two rotations per sub-step, the first
+    /// from the mean-torque series).
     #[test]
     fn rotated_memo_of_the_angle_stays_exact() {
-        for h_int in [1e-6, 1e-5] {
+        for (method, h_int) in [
+            (IntegrationMethod::Exponential, 1e-6),
+            (IntegrationMethod::Exponential, 1e-5),
+            (IntegrationMethod::Coupled, 1e-4),
+        ] {
             let mut plant = Plant::new(PlantParams {
                 h_int,
+                method,
                 omega0: 104.72,
                 ..Default::default()
             })
@@ -689,7 +1018,10 @@ pub(crate) mod tests {
                 }
             }
             assert!(plant.state().omega_m > 50.0, "spinning");
-            assert!(worst < 1e-13, "h_int = {h_int}: memo off by {worst:e}");
+            assert!(
+                worst < 1e-13,
+                "{method:?}, h_int = {h_int}: memo off by {worst:e}"
+            );
         }
     }
 
@@ -996,8 +1328,92 @@ pub(crate) mod tests {
         assert!(di < 1e-9 && dw < 1e-12, "locked: {di:e} A, {dw:e} rad/s");
     }
 
+    /// The coupled method against the same reference: fourth order from 100 to 25 µs, at
+    /// 100 µs at least 30× more accurate than the exponential method (like the extrapolated
+    /// one; both are printed), and exact on the locked rotor.
+    #[test]
+    fn coupled_is_fourth_order() {
+        let p = PlantParams::default();
+        let reference = vf_run(rk4_reference(p));
+        let at = |method, dt| {
+            max_err(
+                &vf_run(PlantParams {
+                    method,
+                    ..exp_at(p, dt)
+                }),
+                &reference,
+            )
+        };
+        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
+            .iter()
+            .map(|&dt| at(IntegrationMethod::Coupled, dt))
+            .collect();
+        let exp = at(IntegrationMethod::Exponential, 100e-6);
+        let extra = at(IntegrationMethod::Extrapolated, 100e-6);
+        eprintln!(
+            "V/f at 100 us (|di| A, |dtheta| rad, |domega| rad/s): coupled {:?}, \
+             extrapolated {extra:?}, exponential {exp:?}",
+            e[0]
+        );
+        assert!(
+            e[0].0 * 30.0 < exp.0 && e[0].1 * 30.0 < exp.1 && e[0].2 * 30.0 < exp.2,
+            "{:?} vs {exp:?}",
+            e[0]
+        );
+        for w in e.windows(2) {
+            let order_w = (w[0].2 / w[1].2).log2();
+            let order_i = (w[0].0 / w[1].0).log2();
+            eprintln!("coupled order: speed {order_w:.2}, current {order_i:.2}");
+            assert!(
+                order_w > 3.5 && order_i > 3.5,
+                "speed {order_w}, current {order_i}"
+            );
+        }
+        let locked = locked_step_run(PlantParams {
+            method: IntegrationMethod::Coupled,
+            ..exp_at(p, 100e-6)
+        });
+        let (di, dth, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
+        assert!(
+            di < 1e-9 && dth < 1e-12 && dw < 1e-12,
+            "locked: {di:e} A, {dth:e} rad, {dw:e} rad/s"
+        );
+    }
+
+    /// Beyond 100 µs the series in ρ = (R_s/L_s + jw) dt is no longer short (|ρ| = 2 at 1 ms), but
+    /// the coupled method stays as accurate as the extrapolated one: the V/f start in
+    /// communication steps of one sub-step of 0.5 and 1 ms against rk4 at 0.1 µs. Measured
+    /// 2.6·10⁻² A, 8·10⁻³ rad/s at 0.5 ms; 1.1 A, 1.0 rad/s at 1 ms (extrapolated 2.4·10⁻² A,
+    /// 3·10⁻² rad/s; 1.3 A, 1.4 rad/s; the exponential method 0.32 A, 0.77 rad/s at 0.5 ms and
+    /// unstable at 1 ms); bounds about 3× those.
+    #[test]
+    fn coupled_stays_accurate_at_long_sub_steps() {
+        let run = |method, h: f64, h_int| {
+            let mut pl = Plant::new(PlantParams {
+                method,
+                h_int,
+                ..Default::default()
+            })
+            .unwrap();
+            let steps = (0.08 / h).round() as usize;
+            (0..steps)
+                .map(|k| {
+                    let (u, t_load) = vf_command(k as f64 * h, pl.params.psi_f);
+                    pl.step_ab(u, t_load, h);
+                    *pl.state()
+                })
+                .collect::<Vec<_>>()
+        };
+        for (h, tol_i, tol_w) in [(0.5e-3, 0.1, 0.03), (1e-3, 3.0, 3.0)] {
+            let reference = run(IntegrationMethod::Rk4, h, 0.1e-6);
+            let (di, _, dw) = max_err(&run(IntegrationMethod::Coupled, h, h), &reference);
+            eprintln!("coupled, one sub-step of {h:e} s: {di:.2e} A, {dw:.2e} rad/s");
+            assert!(di < tol_i && dw < tol_w, "{h:e}: {di} A, {dw} rad/s");
+        }
+    }
+
     /// At constant speed (J = 10¹² kg·m²) the exponential solution is the analytic one for any
-    /// sub-step: (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
+    /// sub-step, and so is the coupled one (at 100 µs): (a) a DC voltage from the periodic steady state i(t) = u/R + C e^{jθ_e(t)},
     /// with the mean i_q over a step; (b) a voltage vector turning with the rotor, held over
     /// each 100 µs step (ZOH), from the discrete periodic steady state
     /// i_k = I e^{jω_e t_k}, I = C e^{jθ_e0} + g_h U/(e^{jω_e h} − e^{−h/τ}).
@@ -1016,10 +1432,18 @@ pub(crate) mod tests {
         let c = Cx::new(-psi * we * we * l / den, -psi * we * r / den);
         let e_at = |th: f64| Cx::new(th.cos(), th.sin());
         let h = 100e-6;
-        for dt in [1e-6, 10e-6, 100e-6] {
+        let cases = [1e-6, 10e-6, 100e-6].map(|dt| (IntegrationMethod::Exponential, dt));
+        for (method, dt) in cases
+            .into_iter()
+            .chain([(IntegrationMethod::Coupled, 100e-6)])
+        {
             // (a)
             let u = Cx::new(3.0, -7.0);
-            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            let mut pl = Plant::new(PlantParams {
+                method,
+                ..exp_at(p0, dt)
+            })
+            .unwrap();
             let i_ss = |th: f64| u.scale(1.0 / r).add(c.mul(e_at(th)));
             pl.set_state(PlantState {
                 i_ab: i_ss(p0.theta0).ab(),
@@ -1044,7 +1468,7 @@ pub(crate) mod tests {
             // mean i_q over one sub-step: x(t) = u e^{−jθ(t)}/R + C
             pl.coef = ExpCoef::new(&pl.params, dt);
             let th0 = pl.state().theta_e;
-            let iq = pl.exponential(pl.coef, u, 0.0);
+            let iq = exponential(&pl.params, &pl.coef, &mut pl.state, &mut pl.unit, u, 0.0);
             let mean_rot = e_at(-th0)
                 .sub(e_at(-th0 - we * dt))
                 .mul(Cx::new(0.0, -1.0 / (we * dt)));
@@ -1061,7 +1485,11 @@ pub(crate) mod tests {
             let q = rot.sub(Cx::new(decay, 0.0));
             let qinv = Cx::new(q.re, -q.im).scale(1.0 / (q.re * q.re + q.im * q.im));
             let big_i = c.mul(e_at(p0.theta0)).add(u0.scale(g).mul(qinv));
-            let mut pl = Plant::new(exp_at(p0, dt)).unwrap();
+            let mut pl = Plant::new(PlantParams {
+                method,
+                ..exp_at(p0, dt)
+            })
+            .unwrap();
             pl.set_state(PlantState {
                 i_ab: big_i.ab(),
                 ..*pl.state()

@@ -25,7 +25,12 @@ pub static INTEGRATION_METHOD: EnumType = EnumType {
         (
             "extrapolated",
             3,
-            "an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order, one sub-step per 100 us controller sample",
+            "an exponential step of the sub-step and two of its halves, Richardson-extrapolated: fourth order",
+        ),
+        (
+            "coupled",
+            4,
+            "the exponential step with the speed change within it coupled to second order: fourth order at one step's cost, one sub-step per 100 us controller sample",
         ),
     ],
 };
@@ -438,7 +443,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         None,
         None,
-        "integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step) or extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated)",
+        "integration method of a sub-step: rk4, exponential (exact stator solution with the speed frozen at its predicted mean over the sub-step), extrapolated (exponential over the sub-step and over its two halves, Richardson-extrapolated) or coupled (exponential with the speed change within the sub-step to second order)",
         params.method
     ),
     param!(
@@ -1086,16 +1091,23 @@ pub(crate) mod step_accuracy {
         (dn, da)
     }
 
-    /// The extrapolated method with one sub-step per 100 µs controller sample stays within
-    /// 0.01 r/min and 10⁻⁵ rad of the 1 µs reference over S10; the plain exponential method at
-    /// that sub-step does not (it needs 20 µs), so the check can fail.
+    /// The coupled method (digital-10k's) and the extrapolated one with one sub-step per 100 µs
+    /// controller sample stay within 0.01 r/min and 10⁻⁵ rad of the 1 µs reference over S10;
+    /// the plain exponential method at that sub-step does not (it needs 20 µs), so the check
+    /// can fail.
     #[test]
-    fn one_extrapolated_substep_per_sample_matches_the_1us_reference_over_s10() {
+    fn one_100us_substep_per_sample_matches_the_1us_reference_over_s10() {
         let (dn, da) = s10_error(IntegrationMethod::Extrapolated, 100e-6);
+        let (dn_c, da_c) = s10_error(IntegrationMethod::Coupled, 100e-6);
         let (dn_exp, da_exp) = s10_error(IntegrationMethod::Exponential, 100e-6);
         eprintln!(
-            "S10, one 100 us sub-step: extrapolated {dn:.2e} r/min, {da:.2e} rad; \
+            "S10, one 100 us sub-step: coupled {dn_c:.2e} r/min, {da_c:.2e} rad; \
+             extrapolated {dn:.2e} r/min, {da:.2e} rad; \
              exponential {dn_exp:.2e} r/min, {da_exp:.2e} rad"
+        );
+        assert!(
+            dn_c < 0.01 && da_c < 1e-5,
+            "coupled: {dn_c} r/min, {da_c} rad"
         );
         assert!(dn < 0.01 && da < 1e-5, "extrapolated: {dn} r/min, {da} rad");
         assert!(
