@@ -1,5 +1,6 @@
 //! Speed and current controllers, voltage limit and space-vector modulation (the paper's Fig. 3).
 
+use super::fastmath::{clamp, max, min};
 use super::frames::{inv_clarke, AlphaBeta, Dq, FRAC_1_SQRT_3};
 use super::params::{CurrentCtrlParams, SpeedCtrlParams, SpeedErrorUnit};
 
@@ -18,23 +19,12 @@ pub struct SpeedPiState {
 /// start: at 1000 r/min the integrand is 0.2 % of the error), while a load droop larger than the
 /// band is still removed, slowly at first (a hard band would leave it uncorrected for ever).
 ///
-/// `speed_ref` is the mechanical speed reference ω_m* (rad/s), `omega_e_hat` the estimated
-/// electrical speed ω̂_e (rad/s), `p` the pole pairs. Returns i_q* (A).
+/// `x1` is the speed error in the unit of `c.error_unit` ([`speed_error`]), `ki_ts` = K₂·T_s.
+/// Returns i_q* (A).
 #[inline]
-pub fn speed_pi(
-    c: &SpeedCtrlParams,
-    st: &mut SpeedPiState,
-    speed_ref: f64,
-    omega_e_hat: f64,
-    p: f64,
-    t_s: f64,
-) -> f64 {
-    let x1 = match c.error_unit {
-        SpeedErrorUnit::Mechanical => speed_ref - omega_e_hat / p,
-        SpeedErrorUnit::Electrical => p * speed_ref - omega_e_hat,
-    };
+pub fn speed_pi(c: &SpeedCtrlParams, st: &mut SpeedPiState, x1: f64, ki_ts: f64) -> f64 {
     let unsat = c.kp * x1 + st.integral;
-    let out = unsat.clamp(-c.i_max, c.i_max);
+    let out = clamp(unsat, -c.i_max, c.i_max);
     let pushing_further = (unsat > c.i_max && x1 > 0.0) || (unsat < -c.i_max && x1 < 0.0);
     if !pushing_further {
         let b = c.int_band;
@@ -43,11 +33,28 @@ pub fn speed_pi(
             x1
         } else {
             let r = b / a;
-            b * r * r * x1.signum()
+            (b * r * r).copysign(x1)
         };
-        st.integral = (st.integral + c.ki * t_s * x_int).clamp(-c.i_max, c.i_max);
+        st.integral = clamp(st.integral + ki_ts * x_int, -c.i_max, c.i_max);
     }
     out
+}
+
+/// The speed PI's error x₁: ω_m* − ω̂_e/p (mechanical, rad/s) or p·ω_m* − ω̂_e (electrical), for
+/// the mechanical speed reference ω_m* `speed_ref`, the estimated electrical speed ω̂_e
+/// `omega_e_hat` (rad/s), the pole pairs p and `inv_p` = 1/p.
+#[inline]
+pub fn speed_error(
+    c: &SpeedCtrlParams,
+    speed_ref: f64,
+    omega_e_hat: f64,
+    p: f64,
+    inv_p: f64,
+) -> f64 {
+    match c.error_unit {
+        SpeedErrorUnit::Mechanical => speed_ref - omega_e_hat * inv_p,
+        SpeedErrorUnit::Electrical => p * speed_ref - omega_e_hat,
+    }
 }
 
 /// State of the two current PIs: integral parts of u_d and u_q (V).
@@ -59,7 +66,7 @@ pub struct CurrentPiState {
 /// Current PIs in the estimated d-q frame with voltage limit and conditional-integration
 /// anti-windup. `feedforward` is added to the PI output before limiting (V).
 /// `u_max` is the largest allowed |u_dq| (V), `f64::INFINITY` for no limit.
-/// Returns the limited voltage command u_dq* (V).
+/// `ki_ts` = ki·T_s. Returns the limited voltage command u_dq* (V).
 #[inline]
 pub fn current_pi(
     c: &CurrentCtrlParams,
@@ -68,7 +75,7 @@ pub fn current_pi(
     i: Dq,
     feedforward: Dq,
     u_max: f64,
-    t_s: f64,
+    ki_ts: f64,
 ) -> Dq {
     let e = Dq::new(i_ref.d - i.d, i_ref.q - i.q);
     let u = Dq::new(
@@ -77,16 +84,16 @@ pub fn current_pi(
     );
     let mag2 = u.d * u.d + u.q * u.q;
     if mag2 <= u_max * u_max {
-        st.integral.d += c.ki * t_s * e.d;
-        st.integral.q += c.ki * t_s * e.q;
+        st.integral.d += ki_ts * e.d;
+        st.integral.q += ki_ts * e.q;
         u
     } else {
         // Saturated: integrate only components that reduce the magnitude.
         if e.d * u.d < 0.0 {
-            st.integral.d += c.ki * t_s * e.d;
+            st.integral.d += ki_ts * e.d;
         }
         if e.q * u.q < 0.0 {
-            st.integral.q += c.ki * t_s * e.q;
+            st.integral.q += ki_ts * e.q;
         }
         let mag = mag2.sqrt();
         let k = if mag > 0.0 { u_max / mag } else { 0.0 };
@@ -97,7 +104,7 @@ pub fn current_pi(
 /// Largest |u_αβ| of linear SVPWM for a DC link of `u_dc` (V): u_dc/√3.
 #[inline]
 pub fn svpwm_limit(u_dc: f64) -> f64 {
-    u_dc.max(0.0) * FRAC_1_SQRT_3
+    max(u_dc, 0.0) * FRAC_1_SQRT_3
 }
 
 /// Phase voltages (star-point referenced) and centred SVPWM duty cycles for the command u_αβ.
@@ -108,14 +115,15 @@ pub fn svpwm_limit(u_dc: f64) -> f64 {
 #[inline]
 pub fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
     let u_abc = inv_clarke(u);
-    if u_dc.is_nan() || u_dc < 1e-6 {
+    // below 1 µV or NaN, in one comparison
+    if matches!(u_dc.partial_cmp(&1e-6), None | Some(core::cmp::Ordering::Less)) {
         return (u_abc, [0.5; 3]);
     }
-    let max = u_abc[0].max(u_abc[1]).max(u_abc[2]);
-    let min = u_abc[0].min(u_abc[1]).min(u_abc[2]);
-    let u0 = -0.5 * (max + min);
+    let hi = max(max(u_abc[0], u_abc[1]), u_abc[2]);
+    let lo = min(min(u_abc[0], u_abc[1]), u_abc[2]);
+    let u0 = -0.5 * (hi + lo);
     let inv = 1.0 / u_dc;
-    let d = u_abc.map(|x| (0.5 + (x + u0) * inv).clamp(0.0, 1.0));
+    let d = u_abc.map(|x| clamp(0.5 + (x + u0) * inv, 0.0, 1.0));
     (u_abc, d)
 }
 
@@ -216,7 +224,7 @@ mod tests {
         let mut st = SpeedPiState::default();
         // 1000 r/min step, speed stays 0 for 50 ms: the error is far outside the band.
         for _ in 0..50_000 {
-            speed_pi(&c, &mut st, 104.72, 0.0, 4.0, 1e-6);
+            speed_pi(&c, &mut st, 104.72, c.ki * 1e-6);
         }
         // soft band: the integrand is b³/x₁² (≈ 0.01 rad/s for b = 5) instead of 104.72
         let x_int = c.int_band.powi(3) / 104.72f64.powi(2);
@@ -229,7 +237,7 @@ mod tests {
         // Near the set-point the integral removes a constant error.
         let mut st = SpeedPiState::default();
         for _ in 0..100_000 {
-            speed_pi(&c, &mut st, 104.72, 4.0 * 104.72 - 4.0, 4.0, 1e-6);
+            speed_pi(&c, &mut st, 1.0, c.ki * 1e-6);
         }
         assert!((st.integral - c.ki * 0.1 * 1.0).abs() < 1e-9);
     }
@@ -245,13 +253,13 @@ mod tests {
         };
         let mut st = SpeedPiState::default();
         for _ in 0..1000 {
-            let out = speed_pi(&c, &mut st, 100.0, 0.0, 4.0, 1e-6);
+            let out = speed_pi(&c, &mut st, 100.0, c.ki * 1e-6);
             assert!(out.abs() <= 5.0);
         }
         // saturated from the P part alone: the integral stops growing
         assert!(st.integral <= 5.0);
         let i_before = st.integral;
-        speed_pi(&c, &mut st, 100.0, 0.0, 4.0, 1e-6);
+        speed_pi(&c, &mut st, 100.0, c.ki * 1e-6);
         assert_eq!(st.integral, i_before);
     }
 
@@ -268,7 +276,7 @@ mod tests {
                 Dq::new(0.0, 0.0),
                 Dq::new(0.0, 0.0),
                 u_max,
-                1e-6,
+                c.ki * 1e-6,
             );
             assert!(u.norm() <= u_max * (1.0 + 1e-12));
         }

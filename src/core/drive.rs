@@ -13,13 +13,14 @@
 //! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
 //! validates a new configuration and replaces the coefficients, never the state.
 
-use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
+use super::control::{
+    current_pi, speed_error, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState,
+};
+use super::fastmath::{clamp, min, sign};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{
-    DriveParams, Kernels, ObserverKind, ParamError, PllSelect, SpeedErrorUnit, StartupMode,
-};
+use super::params::{DriveParams, Kernels, ObserverKind, ParamError, PllSelect, StartupMode};
 use super::pll::{PllCoeffs, PllMode, PllState};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
@@ -223,6 +224,16 @@ struct Coeffs {
     observer: ObserverCoeffs,
     pll: PllCoeffs,
     p: f64,
+    /// 1/p.
+    inv_p: f64,
+    /// Speed PI K₂·T_s (A per unit of speed error), current PIs ki·T_s (V/A).
+    speed_ki_ts: f64,
+    current_ki_ts: f64,
+    /// The lock check's band of ê_q per unit of |ω̂|: (1 − tol)⁺·ψ_f and (1 + tol)·ψ_f (V·s/rad).
+    lock_lo: f64,
+    lock_hi: f64,
+    /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
+    need_half: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
     /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it
@@ -257,6 +268,12 @@ impl Coeffs {
             },
             libm,
             p: p.motor.pole_pairs as f64,
+            inv_p: 1.0 / p.motor.pole_pairs as f64,
+            speed_ki_ts: p.speed.ki * t_s,
+            current_ki_ts: p.current.ki * t_s,
+            lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
+            lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
+            need_half: p.pll.midpoint || p.control.delay_comp,
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
             sin_lock_tol: p
                 .startup
@@ -405,13 +422,18 @@ impl Drive {
     /// Process one sample. Non-finite inputs are rejected and leave the state untouched.
     #[inline]
     pub fn step(&mut self, inp: &DriveInputs) -> Result<&DriveOutputs, InputError> {
-        let inp = inp.checked()?;
-        Ok(self.step_checked(&inp))
+        inp.check()?;
+        Ok(self.step_finite(inp))
     }
 
     /// Process one sample with inputs checked beforehand (no per-sample validation).
+    #[inline]
     pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
-        let inp = inp.get();
+        self.step_finite(inp.get())
+    }
+
+    /// One sample with finite inputs.
+    fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
         let mut applied_event = None;
         if self.state.ident.result.level != self.state.ident.in_use.level
             && self.active.startup.mode == StartupMode::Identify
@@ -464,15 +486,10 @@ impl Drive {
                 speed_ref_in = w;
             }
         }
-        let inp = &DriveInputs {
-            speed_ref: speed_ref_in,
-            ..*inp
-        };
-
         // 0. start-up sequencer: what the current control does in this sample
         let if_ramp = prm.startup.mode == StartupMode::IfRamp || identify;
         let cmd = if if_ramp {
-            c.startup.pre(&mut st.startup, inp.speed_ref)
+            c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
             Command::Closed
         };
@@ -563,7 +580,7 @@ impl Drive {
                                 u0.d - kp * (i0.d - i_dq.d) - ff.d,
                                 u0.q - kp * (i0.q - i_dq.q) - ff.q,
                             );
-                            let x1 = speed_error(prm, speed_ref, omega_k, c.p);
+                            let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
                             st.speed_pi.integral = i0.q - prm.speed.kp * x1;
                         }
                         st.speed_cmd = speed_ref;
@@ -573,11 +590,11 @@ impl Drive {
                         let r = prm.speed.ramp_rate;
                         if r > 0.0 {
                             let dv = r * t_s;
-                            let step = (inp.speed_ref - st.speed_cmd).clamp(-dv, dv);
+                            let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
                             st.speed_cmd += step;
                             accel = step / t_s;
                         } else {
-                            st.speed_cmd = inp.speed_ref;
+                            st.speed_cmd = speed_ref_in;
                         }
                         (st.speed_cmd, 0.0)
                     }
@@ -590,11 +607,12 @@ impl Drive {
                 } else {
                     0.0
                 };
-                let i_q_ref =
-                    (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
-                        + i_accel)
-                        .clamp(-i_max, i_max);
-                let x1 = speed_error(prm, speed_ref, omega_k, c.p);
+                let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
+                let i_q_ref = clamp(
+                    speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
+                    -i_max,
+                    i_max,
+                );
                 saturated = i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
                 speed_err = x1.abs();
                 let i_ref = Dq::new(i_d_ref, i_q_ref);
@@ -605,7 +623,7 @@ impl Drive {
                     i_dq,
                     ff,
                     u_max,
-                    t_s,
+                    c.current_ki_ts,
                 );
                 (theta_k, omega_k, i_dq, i_ref, u)
             }
@@ -621,9 +639,12 @@ impl Drive {
         let (half, full) = if c.libm {
             let x = omega_k * t_s;
             (CosSin::of(0.5 * x), CosSin::of(x))
-        } else {
+        } else if c.need_half {
             let half = c.pll.half_sample(&st.pll);
             (half, half.double())
+        } else {
+            // (the half-sample rotation is not used)
+            (CosSin::IDENTITY, CosSin::small(omega_k * t_s))
         };
         let cs_inv = if prm.control.delay_comp {
             let x = omega_c * (0.5 + prm.control.n_delay) * t_s;
@@ -644,14 +665,18 @@ impl Drive {
         // 3. observer and PLL from t_k to t_k+1
         c.observer
             .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
-        let dir_cmd = if inp.speed_ref > 0.0 {
+        let dir_cmd = if speed_ref_in > 0.0 {
             1.0
-        } else if inp.speed_ref < 0.0 {
+        } else if speed_ref_in < 0.0 {
             -1.0
         } else {
             0.0
         };
-        let w_c = c.observer.lpf_cutoff(omega_k);
+        let w_c = if c.pll.mode == PllMode::Atan2 {
+            c.observer.lpf_cutoff(omega_k)
+        } else {
+            0.0 // not used
+        };
         c.pll.step(&mut st.pll, cs_k, half, e_hat_k, dir_cmd, w_c);
         st.u_applied = u_obs;
 
@@ -663,21 +688,17 @@ impl Drive {
         //    the drive commands has the wrong sign, and a speed loop runs away backwards.
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
-        let e_expected = prm.motor.psi_f * w_abs;
         let e_new = st.observer.e_hat;
         let cs_new = st.pll.cos_sin(c.libm);
-        let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * st.pll.omega.signum();
+        let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
         let e2 = e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
-        let (lo, hi) = (
-            (1.0 - s.lock_emf_tol).max(0.0) * e_expected,
-            (1.0 + s.lock_emf_tol) * e_expected,
-        );
+        let (lo, hi) = (c.lock_lo * w_abs, c.lock_hi * w_abs);
         let fast_enough = w_abs >= s.lock_omega_min;
         let ok = fast_enough
             && e_q >= lo
             && e_q <= hi
             && st.pll.sigma * st.pll.omega > 0.0
-            && st.pll.eps.abs().min(1.0) <= c.sin_lock_tol;
+            && min(st.pll.eps.abs(), 1.0) <= c.sin_lock_tol;
         st.lock_count = if ok {
             st.lock_count.saturating_add(1)
         } else {
@@ -721,7 +742,7 @@ impl Drive {
                 omega_hat: st.pll.omega,
                 e_mag: e2.sqrt(),
                 angle_err: st.pll.eps.abs().min(1.0).asin(),
-                speed_ref: inp.speed_ref,
+                speed_ref: speed_ref_in,
                 saturated,
                 speed_err,
             };
@@ -916,14 +937,6 @@ fn open_loop_voltage(prm: &DriveParams, i_ref: Dq, i: Dq, omega: f64, u_max: f64
         Dq::new(u.d * u_max / m, u.q * u_max / m)
     } else {
         u
-    }
-}
-
-/// The speed PI's error x₁ in its unit (see `control::speed_pi`).
-fn speed_error(prm: &DriveParams, speed_ref: f64, omega_e_hat: f64, p: f64) -> f64 {
-    match prm.speed.error_unit {
-        SpeedErrorUnit::Mechanical => speed_ref - omega_e_hat / p,
-        SpeedErrorUnit::Electrical => p * speed_ref - omega_e_hat,
     }
 }
 

@@ -124,6 +124,9 @@ pub struct CosSin {
 }
 
 impl CosSin {
+    /// The angle 0.
+    pub const IDENTITY: Self = Self { cos: 1.0, sin: 0.0 };
+
     #[inline]
     pub fn of(theta: f64) -> Self {
         let (sin, cos) = theta.sin_cos();

@@ -28,12 +28,11 @@
 //! ê + kΓ, and ê is a first-order low-pass of z with cut-off ω_c = max(r·|ω̂|, ω_c,min); its phase
 //! lag atan(|ω̂|/ω_c) is added back when the angle is taken with atan2.
 
-use super::fastmath::{self, PowGamma};
+use super::fastmath::{self, BoundaryLayer, PowGamma};
 use super::frames::{AlphaBeta, CosSin};
 use super::params::{
     FsmoSwitch, IfsmoSurface, IfsmoSwitch, MotorParams, ObserverKind, ObserverParams,
 };
-use core::f64::consts::PI;
 
 /// Sign with sgn(0) = 0.
 #[inline]
@@ -82,12 +81,24 @@ pub struct ObserverState {
     pub e_hat: AlphaBeta,
 }
 
+/// Which switching function Γ an observer applies (resolved once from the configuration).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Switch {
+    /// IFSMO: the prepared boundary layer on the power-law surface ([`BoundaryLayer`]).
+    Layer,
+    /// IFSMO with the libm reference kernels (`powf`, `tanh`).
+    LayerLibm,
+    /// sgn(ĩ): the FSMO's sign function, and the IFSMO's sign switch (sgn(s) = sgn(ĩ)).
+    Sign,
+    /// sat(ĩ/Δ): the saturated FSMO and the SMO+LPF.
+    Sat,
+}
+
 /// Precomputed per-sample coefficients of an observer (derived from parameters, never state).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ObserverCoeffs {
     kind: ObserverKind,
-    fsmo_switch: FsmoSwitch,
-    ifsmo_sign: bool,
+    switch: Switch,
     /// T_s/L_s (A/(V)).
     ts_over_l: f64,
     /// 1 − R_s·T_s/L_s.
@@ -95,48 +106,51 @@ pub struct ObserverCoeffs {
     k: f64,
     /// m·T_s/L_s (V per unit of Γ per sample).
     m_ts_over_l: f64,
-    chi: f64,
-    /// |x|^γ for the configured γ.
-    pow: PowGamma,
-    delta: f64,
+    /// Γ of the IFSMO: surface χ, γ and layer Δ prepared once.
+    layer: BoundaryLayer,
     inv_delta: f64,
-    pi_over_delta: f64,
     lpf_ratio: f64,
     lpf_min: f64,
     t_s: f64,
-    /// Reference kernels (`powf`, `tanh`) instead of the fast ones.
-    libm: bool,
 }
 
 impl ObserverCoeffs {
     pub fn new(p: &ObserverParams, motor: &MotorParams, t_s: f64) -> Self {
         let ts_over_l = t_s / motor.l_s;
+        let chi = match p.ifsmo_surface {
+            IfsmoSurface::Power => p.chi,
+            IfsmoSurface::Linear => 0.0,
+        };
+        let switch = match (p.kind, p.fsmo_switch) {
+            // sgn(s) = sgn(ĩ): the surface changes nothing without the layer
+            (ObserverKind::Ifsmo, _) if p.ifsmo_switch == IfsmoSwitch::Sign => Switch::Sign,
+            (ObserverKind::Ifsmo, _) => Switch::Layer,
+            (ObserverKind::Fsmo, FsmoSwitch::Sign) => Switch::Sign,
+            (ObserverKind::Fsmo, FsmoSwitch::Saturation) | (ObserverKind::SmoLpf, _) => Switch::Sat,
+        };
         Self {
             kind: p.kind,
-            fsmo_switch: p.fsmo_switch,
-            ifsmo_sign: p.ifsmo_switch == IfsmoSwitch::Sign,
+            switch,
             ts_over_l,
             decay: 1.0 - motor.r_s * ts_over_l,
             k: p.k,
             m_ts_over_l: p.m * ts_over_l,
-            chi: match p.ifsmo_surface {
-                IfsmoSurface::Power => p.chi,
-                IfsmoSurface::Linear => 0.0,
-            },
-            pow: PowGamma::new(p.gamma),
-            delta: p.delta,
+            layer: BoundaryLayer::new(chi, p.gamma, p.delta),
             inv_delta: 1.0 / p.delta,
-            pi_over_delta: PI / p.delta,
             lpf_ratio: p.lpf_ratio,
             lpf_min: p.lpf_min,
             t_s,
-            libm: false,
         }
     }
 
     /// The same coefficients with the libm reference kernels (`Kernels::Libm`).
     pub fn with_libm(self, libm: bool) -> Self {
-        Self { libm, ..self }
+        let switch = match self.switch {
+            Switch::Layer | Switch::LayerLibm if libm => Switch::LayerLibm,
+            Switch::LayerLibm => Switch::Layer,
+            s => s,
+        };
+        Self { switch, ..self }
     }
 
     pub fn kind(&self) -> ObserverKind {
@@ -146,26 +160,11 @@ impl ObserverCoeffs {
     /// Switching function Γ of one axis for the current error ĩ.
     #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
-        match self.kind {
-            // sgn(s) = sgn(ĩ): the surface changes nothing without the layer
-            ObserverKind::Ifsmo if self.ifsmo_sign => sgn(i_err),
-            ObserverKind::Ifsmo if self.libm => {
-                let s = i_err + self.chi * i_err.abs().powf(self.pow.gamma()) * sgn(i_err);
-                if s.abs() >= self.delta {
-                    sgn(s)
-                } else {
-                    (PI * s / self.delta).tanh()
-                }
-            }
-            ObserverKind::Ifsmo => {
-                let s = ifsmo_surface(i_err, self.chi, &self.pow);
-                boundary_layer(s, self.delta, self.pi_over_delta)
-            }
-            ObserverKind::Fsmo => match self.fsmo_switch {
-                FsmoSwitch::Saturation => sat(i_err * self.inv_delta),
-                FsmoSwitch::Sign => sgn(i_err),
-            },
-            ObserverKind::SmoLpf => sat(i_err * self.inv_delta),
+        match self.switch {
+            Switch::Layer => self.layer.eval(i_err),
+            Switch::LayerLibm => self.layer.reference(i_err),
+            Switch::Sign => sgn(i_err),
+            Switch::Sat => sat(i_err * self.inv_delta),
         }
     }
 
@@ -222,6 +221,7 @@ impl ObserverCoeffs {
 mod tests {
     use super::*;
     use crate::core::frames::wrap_pi;
+    use core::f64::consts::PI;
 
     #[test]
     fn surface_is_odd_monotone_and_steeper_than_identity() {

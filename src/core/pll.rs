@@ -31,6 +31,7 @@
 //! Angle tracker (SMO+LPF): a type-2 loop with the same dynamics on the angle error
 //! wrap(θ_atan − θ̂), where θ_atan = atan2(−ê_α, ê_β) + σ·atan(|ω̂|/ω_c) compensates the low-pass lag.
 
+use super::fastmath::max;
 use super::frames::{wrap_2pi, wrap_pi, AlphaBeta, CosSin};
 use super::params::{PllParams, PllShaping};
 
@@ -128,7 +129,7 @@ pub fn scheduled_lambda(p: &PllParams, omega_abs: f64) -> f64 {
     if omega_abs >= p.omega_crit {
         p.lambda0
     } else {
-        (p.lambda0 * omega_abs / p.omega_crit).max(p.lambda_min)
+        max(p.lambda0 * omega_abs / p.omega_crit, p.lambda_min)
     }
 }
 
@@ -214,7 +215,7 @@ impl PllCoeffs {
         self.update_sigma(st, e_hat, cos_t, sin_t, dir_cmd);
         let (dtheta, lambda) = match self.mode {
             PllMode::Normalised => {
-                let e_n = self.psi_f * st.sigma * st.omega.abs().max(p.omega_crit);
+                let e_n = self.psi_f * st.sigma * max(st.omega.abs(), p.omega_crit);
                 let eps = phase_detector(e_hat, cos_t, sin_t) / e_n;
                 st.eps = eps;
                 let dtheta = if self.libm && p.shaping == PllShaping::Asin {
