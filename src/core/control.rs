@@ -116,7 +116,10 @@ pub fn svpwm_limit(u_dc: f64) -> f64 {
 pub fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
     let u_abc = inv_clarke(u);
     // below 1 µV or NaN, in one comparison
-    if matches!(u_dc.partial_cmp(&1e-6), None | Some(core::cmp::Ordering::Less)) {
+    if matches!(
+        u_dc.partial_cmp(&1e-6),
+        None | Some(core::cmp::Ordering::Less)
+    ) {
         return (u_abc, [0.5; 3]);
     }
     let hi = max(max(u_abc[0], u_abc[1]), u_abc[2]);

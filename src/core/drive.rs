@@ -21,7 +21,7 @@ use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, Alpha
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{DriveParams, Kernels, ObserverKind, ParamError, PllSelect, StartupMode};
-use super::pll::{PllCoeffs, PllMode, PllState};
+use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use super::tuning::{self, Design};
@@ -512,19 +512,21 @@ impl Drive {
         // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
         let cs_k = st.pll.cos_sin(c.libm || st.k % RESYNC == 0);
         let e_hat_k = st.observer.e_hat;
+        // ê_k in the estimated frame: the feedforward and the PLL's phase detector
+        let e_dq_k = park(e_hat_k, cs_k);
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
         } else {
             f64::INFINITY
         };
-        let mut saturated = false;
-        let mut speed_err = 0.0;
+        // closed loop: i_q* and the speed error x₁, for the start-up supervision
+        let mut speed_loop = None;
         // acceleration of the ramped speed reference (rad/s² mechanical)
         let mut accel = 0.0;
 
         // 2. control in the frame of the command → u_dq*, then inverse Park at the angle of the
         //    interval the command is applied in
-        let (theta_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
+        let (cs_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
             Command::Align { theta, i: i_mag }
             | Command::OpenLoop {
                 theta, i: i_mag, ..
@@ -533,17 +535,17 @@ impl Drive {
                     Command::OpenLoop { omega, .. } => omega,
                     _ => 0.0,
                 };
-                let i_dq = park(i_ab, CosSin::of(theta));
+                let cs = CosSin::of(theta);
+                let i_dq = park(i_ab, cs);
                 let i_ref = Dq::new(i_mag, 0.0);
                 let u = open_loop_voltage(prm, i_ref, i_dq, omega, u_max);
-                (theta, omega, i_dq, i_ref, u)
+                (cs, omega, i_dq, i_ref, u)
             }
             Command::Handover { .. } | Command::Closed => {
                 let i_dq = park(i_ab, cs_k);
                 let ff = if prm.current.emf_feedforward {
-                    let e_dq = park(e_hat_k, cs_k);
                     let w_l = omega_k * prm.motor.l_s;
-                    Dq::new(e_dq.d - w_l * i_dq.q, e_dq.q + w_l * i_dq.d)
+                    Dq::new(e_dq_k.d - w_l * i_dq.q, e_dq_k.q + w_l * i_dq.d)
                 } else {
                     Dq::default()
                 };
@@ -613,8 +615,7 @@ impl Drive {
                     -i_max,
                     i_max,
                 );
-                saturated = i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
-                speed_err = x1.abs();
+                speed_loop = Some((i_q_ref, x1));
                 let i_ref = Dq::new(i_d_ref, i_q_ref);
                 let u = current_pi(
                     &prm.current,
@@ -625,14 +626,9 @@ impl Drive {
                     u_max,
                     c.current_ki_ts,
                 );
-                (theta_k, omega_k, i_dq, i_ref, u)
+                (cs_k, omega_k, i_dq, i_ref, u)
             }
             Command::Off => unreachable!("handled above"),
-        };
-        let cs_c = if theta_c == theta_k {
-            cs_k
-        } else {
-            CosSin::of(theta_c)
         };
         // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
         // EMF model and (closed loop, one sample of delay) the delay compensation.
@@ -661,24 +657,24 @@ impl Drive {
         };
         let u_cmd = inv_park(u_dq, cs_inv);
         let (u_abc, duty, u_obs) = modulate(prm, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
+        // the outputs known so far (the rest below)
+        st.out.u_abc = u_abc;
+        st.out.u_ab = u_cmd;
+        st.out.duty = duty;
+        st.out.i_dq = i_dq;
+        st.out.i_dq_ref = i_ref;
 
         // 3. observer and PLL from t_k to t_k+1
         c.observer
             .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
-        let dir_cmd = if speed_ref_in > 0.0 {
-            1.0
-        } else if speed_ref_in < 0.0 {
-            -1.0
-        } else {
-            0.0
-        };
         let w_c = if c.pll.mode == PllMode::Atan2 {
             c.observer.lpf_cutoff(omega_k)
         } else {
             0.0 // not used
         };
-        c.pll.step(&mut st.pll, cs_k, half, e_hat_k, dir_cmd, w_c);
-        st.u_applied = u_obs;
+        let rot = Rotations { half, full };
+        c.pll
+            .step(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
         //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude
@@ -691,7 +687,8 @@ impl Drive {
         let e_new = st.observer.e_hat;
         let cs_new = st.pll.cos_sin(c.libm);
         let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
-        let e2 = e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
+        // |ê|², where it is needed
+        let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
         let (lo, hi) = (c.lock_lo * w_abs, c.lock_hi * w_abs);
         let fast_enough = w_abs >= s.lock_omega_min;
         let ok = fast_enough
@@ -709,7 +706,7 @@ impl Drive {
         // then far below ψ_f|ω̂|, so this does not fire.) Corrected by turning the estimated
         // frame by π: θ̂ + π, σ = sgn ω̂; the current PIs' integrators change sign with the
         // frame so that the voltage command is continuous.
-        let mirrored = fast_enough && e_q <= -lo && e2 <= hi * hi;
+        let mirrored = fast_enough && e_q <= -lo && e2() <= hi * hi;
         st.mirror_count = if mirrored {
             st.mirror_count.saturating_add(1)
         } else {
@@ -740,17 +737,21 @@ impl Drive {
                 angle_vs_forced: wrap_pi(st.pll.theta - st.startup.theta_f),
                 locked,
                 omega_hat: st.pll.omega,
-                e_mag: e2.sqrt(),
+                e_mag: e2().sqrt(),
                 angle_err: st.pll.eps.abs().min(1.0).asin(),
                 speed_ref: speed_ref_in,
-                saturated,
-                speed_err,
+                saturated: speed_loop
+                    .is_some_and(|(i_q, x1)| i_q.abs() >= prm.speed.i_max && i_q * x1 > 0.0),
+                speed_err: speed_loop.map_or(0.0, |(_, x1)| x1.abs()),
             };
             let phase = st.startup.phase;
             let event = c.startup.post(&mut st.startup, &o);
             if event.is_some() {
-                // restart or stop: the estimate is not trusted any more
+                // restart or stop: the estimate is not trusted any more (the outputs written
+                // so far stay)
+                let out = st.out;
                 st.reset_estimator();
+                st.out = out;
                 locked = false;
             }
             if identify && event.is_none() {
@@ -765,20 +766,14 @@ impl Drive {
         };
 
         st.k += 1;
-        st.out = DriveOutputs {
-            u_abc,
-            u_ab: u_cmd,
-            duty,
-            theta_est: st.pll.theta,
-            omega_est: st.pll.omega,
-            speed_est: st.pll.omega / c.p,
-            e_ab_est: st.observer.e_hat,
-            i_dq,
-            i_dq_ref: i_ref,
-            observer_locked: locked,
-            startup_phase: phase,
-            event,
-        };
+        let out = &mut st.out;
+        out.theta_est = st.pll.theta;
+        out.omega_est = st.pll.omega;
+        out.speed_est = st.pll.omega * c.inv_p;
+        out.e_ab_est = st.observer.e_hat;
+        out.observer_locked = locked;
+        out.startup_phase = phase;
+        out.event = event;
         if identify {
             st.id_event = id_event.or(applied_event);
             if let Some(IdEvent::Failed(_)) = st.id_event {

@@ -134,8 +134,8 @@ impl CosSin {
     }
 
     /// cos and sin of a small angle (the advance of one sample, ω·T_s) by their Taylor series,
-    /// to full double precision: for |x| ≤ 10⁻³ to x⁵/x⁶ (the first omitted terms are below
-    /// 2·10⁻²⁵), for |x| ≤ 0.05 to x¹¹/x¹², for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger
+    /// to full double precision: for |x| ≤ 10⁻³ to x⁵/x⁴ (the first omitted terms, x⁶/720 ≤
+    /// 1.4·10⁻²¹ and x⁷/5040, are far below half an ulp of the results), for |x| ≤ 0.05 to x¹¹/x¹², for |x| ≤ 0.25 to x¹⁵/x¹⁶ (below 2·10⁻²⁵ too); larger
     /// angles are computed with `sin_cos`. A few multiply-adds instead of an argument reduction
     /// and two kernels.
     #[inline(always)]
@@ -143,11 +143,27 @@ impl CosSin {
         let x2 = x * x;
         if x.abs() <= 1e-3 {
             Self {
-                cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0 - x2 * (1.0 / 720.0))),
+                cos: 1.0 - x2 * (0.5 - x2 * (1.0 / 24.0)),
                 sin: x * (1.0 - x2 * (1.0 / 6.0 - x2 * (1.0 / 120.0))),
             }
         } else {
             Self::small_longer(x)
+        }
+    }
+
+    /// cos and sin of an angle near zero (a PLL's correction of one sample): for |x| ≤ 10⁻⁴
+    /// 1 − x²/2 and x − x³/6 (the first omitted terms, x⁴/24 ≤ 4.2·10⁻¹⁸ and x⁵/120, are below
+    /// half an ulp of the results), otherwise [`CosSin::small`].
+    #[inline(always)]
+    pub fn near_zero(x: f64) -> Self {
+        if x.abs() <= 1e-4 {
+            let x2 = x * x;
+            Self {
+                cos: 1.0 - 0.5 * x2,
+                sin: x - x * x2 * (1.0 / 6.0),
+            }
+        } else {
+            Self::small(x)
         }
     }
 
@@ -354,6 +370,18 @@ mod tests {
             check(x);
             check(-x);
         }
+        // the two-term series of `near_zero` on its range and across the switch to `small`
+        let mut x: f64 = 1e-12;
+        while x < 3e-4 {
+            for x in [x, -x] {
+                let (s, c) = x.sin_cos();
+                let r = CosSin::near_zero(x);
+                worst_sin = worst_sin.max(((r.sin - s) / s).abs());
+                worst_cos = worst_cos.max((r.cos - c).abs());
+            }
+            x *= 1.0001;
+        }
+        assert_eq!(CosSin::near_zero(0.0), CosSin::IDENTITY);
         assert!(
             worst_sin <= 3.4e-16,
             "largest relative difference of sin {worst_sin:e}"

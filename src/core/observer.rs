@@ -160,6 +160,10 @@ impl ObserverCoeffs {
     /// Switching function Γ of one axis for the current error ĩ.
     #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
+        if self.switch == Switch::Layer {
+            // the common case first, one comparison
+            return self.layer.eval(i_err);
+        }
         match self.switch {
             Switch::Layer => self.layer.eval(i_err),
             Switch::LayerLibm => self.layer.reference(i_err),

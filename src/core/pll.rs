@@ -32,7 +32,7 @@
 //! wrap(θ_atan − θ̂), where θ_atan = atan2(−ê_α, ê_β) + σ·atan(|ω̂|/ω_c) compensates the low-pass lag.
 
 use super::fastmath::max;
-use super::frames::{wrap_2pi, wrap_pi, AlphaBeta, CosSin};
+use super::frames::{park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::params::{PllParams, PllShaping};
 
 /// PLL state: the estimates themselves.
@@ -157,24 +157,18 @@ impl PllCoeffs {
     /// σ changes only once σ·ê_q < −ψ_f·ω_Δ/10 (hysteresis against noise at standstill). While
     /// |ê| is below ψ_f·ω_Δ and |ω̂| < ω_Δ (standstill, nothing to observe) σ follows the
     /// commanded direction (sign of the speed reference), and keeps its value when that is zero.
+    /// `e_q` is ê_q in the detector's frame, `speed_ref` the speed reference (its sign is the
+    /// commanded direction, 0 none).
     #[inline]
-    fn update_sigma(
-        &self,
-        st: &mut PllState,
-        e_hat: AlphaBeta,
-        cos_t: f64,
-        sin_t: f64,
-        dir_cmd: f64,
-    ) {
+    fn update_sigma(&self, st: &mut PllState, e_hat: AlphaBeta, e_q: f64, speed_ref: f64) {
         let e_floor = self.psi_f * self.params.omega_crit;
-        let e_q = -e_hat.alpha * sin_t + e_hat.beta * cos_t;
         if st.sigma * e_q < -0.1 * e_floor {
             st.sigma = -st.sigma;
-        } else if dir_cmd != 0.0
+        } else if st.omega.abs() < self.params.omega_crit
+            && speed_ref != 0.0
             && e_hat.alpha * e_hat.alpha + e_hat.beta * e_hat.beta < e_floor * e_floor
-            && st.omega.abs() < self.params.omega_crit
         {
-            st.sigma = dir_cmd;
+            st.sigma = 1.0f64.copysign(speed_ref);
         }
     }
 
@@ -185,38 +179,42 @@ impl PllCoeffs {
     }
 
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
-    #[inline]
     ///
-    /// `cs_theta` is cos/sin of `st.theta` (the caller has it already for the Park transform),
-    /// `half` the rotation by ½·ω̂·T_s ([`PllCoeffs::half_sample`], shared with the caller).
+    /// `cs_theta` is cos/sin of `st.theta` and `e_dq` = park(ê_k, cs_theta) (the caller has both
+    /// for its Park transforms); `rot` the rotations by ½·ω̂·T_s ([`PllCoeffs::half_sample`], used
+    /// with `midpoint`) and ω̂·T_s; `speed_ref` the speed reference (its sign is the commanded
+    /// direction at standstill, 0 none).
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &self,
         st: &mut PllState,
         cs_theta: CosSin,
-        half: CosSin,
+        rot: Rotations,
         e_hat: AlphaBeta,
-        dir_cmd: f64,
+        e_dq: Dq,
+        speed_ref: f64,
         lpf_cutoff: f64,
     ) {
         let p = &self.params;
         // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
         // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
-        let cs_pd = if p.midpoint {
-            cs_theta.plus(half)
+        // ê in the detector's frame: Δe = −ê_d = Ê·sin(θ − θ̂) (eq. 25), and ê_q
+        let e_pd = if p.midpoint {
+            park(e_hat, cs_theta.plus(rot.half))
         } else {
-            cs_theta
+            e_dq
         };
         let theta_pd = if p.midpoint {
             st.theta + 0.5 * st.omega * self.t_s
         } else {
             st.theta
         };
-        let (sin_t, cos_t) = (cs_pd.sin, cs_pd.cos);
-        self.update_sigma(st, e_hat, cos_t, sin_t, dir_cmd);
+        self.update_sigma(st, e_hat, e_pd.q, speed_ref);
         let (dtheta, lambda) = match self.mode {
             PllMode::Normalised => {
                 let e_n = self.psi_f * st.sigma * max(st.omega.abs(), p.omega_crit);
-                let eps = phase_detector(e_hat, cos_t, sin_t) / e_n;
+                let eps = -e_pd.d / e_n;
                 st.eps = eps;
                 let dtheta = if self.libm && p.shaping == PllShaping::Asin {
                     eps.clamp(-1.0, 1.0).asin()
@@ -226,8 +224,7 @@ impl PllCoeffs {
                 (dtheta, scheduled_lambda(p, st.omega.abs()))
             }
             PllMode::Fixed => {
-                let eps =
-                    st.sigma * phase_detector(e_hat, cos_t, sin_t) / (self.psi_f * p.omega_design);
+                let eps = st.sigma * -e_pd.d / (self.psi_f * p.omega_design);
                 st.eps = eps;
                 (eps, p.lambda0)
             }
@@ -251,11 +248,31 @@ impl PllCoeffs {
         };
         let omega_k = st.omega;
         st.omega += self.t_s * lambda * lambda * dtheta;
-        let advance = self.t_s * (omega_k + 2.0 * lambda * dtheta);
-        st.theta = wrap_2pi(st.theta + advance);
-        // cos/sin of the new θ̂ by rotating those of the old one (a short series, no sin_cos)
-        st.cs = cs_theta.plus(CosSin::small(advance));
+        let correction = self.t_s * 2.0 * lambda * dtheta;
+        st.theta = wrap_2pi(st.theta + (self.t_s * omega_k + correction));
+        // cos/sin of the new θ̂ by rotating those of the old one by ω̂_k·T_s (the rotation the
+        // caller has) and the correction (near zero while locked: two terms of the series)
+        st.cs = cs_theta.plus(rot.full.plus(CosSin::near_zero(correction)));
         st.cs_of = st.theta;
+    }
+}
+
+/// The rotations by ½·ω̂_k·T_s and ω̂_k·T_s of one sample.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Rotations {
+    pub half: CosSin,
+    pub full: CosSin,
+}
+
+impl Rotations {
+    /// Both rotations for the electrical speed `omega` (rad/s) and the sample period `t_s` (s),
+    /// from the series (tests and callers without their own).
+    pub fn of(omega: f64, t_s: f64) -> Self {
+        let half = CosSin::small(0.5 * omega * t_s);
+        Self {
+            half,
+            full: half.double(),
+        }
     }
 }
 
@@ -336,8 +353,8 @@ mod tests {
                 for _ in 0..n {
                     let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                     let cs = CosSin::of(st.theta);
-                    let half = c.half_sample(&st);
-                    c.step(&mut st, cs, half, e, omega.signum(), 0.0);
+                    let rot = Rotations::of(st.omega, t_s);
+                    c.step(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
                     theta += omega * t_s;
                 }
                 let err = wrap_pi(st.theta - theta);
@@ -382,8 +399,8 @@ mod tests {
                 let t = k as f64 * t_s;
                 let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                 let cs = CosSin::of(st.theta);
-                let half = c.half_sample(&st);
-                c.step(&mut st, cs, half, e, -w0.signum(), 0.0);
+                let rot = Rotations::of(st.omega, t_s);
+                c.step(&mut st, cs, rot, e, park(e, cs), -w0.signum(), 0.0);
                 if t < 2.0 * w0.abs() / 1.2e5 {
                     omega += alpha * t_s;
                 }
