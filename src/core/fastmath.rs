@@ -612,7 +612,7 @@ impl BoundaryLayer {
             let z = y * y;
             y + y * z * (-1.0 / 3.0 + z * (2.0 / 15.0 + z * (-17.0 / 315.0 + z * (62.0 / 2835.0))))
         } else {
-            tanh(y)
+            tanh_off_manifold(y)
         };
         g.copysign(i_err)
     }
@@ -633,6 +633,12 @@ impl BoundaryLayer {
 }
 
 const PI_F: f64 = core::f64::consts::PI;
+
+/// [`tanh`] out of line, for [`BoundaryLayer::eval`]'s arguments beyond the series (y ≥ 0.02).
+#[inline(never)]
+fn tanh_off_manifold(y: f64) -> f64 {
+    tanh(y)
+}
 
 /// Monomial coefficients in t of the degree-(BL_NC − 1) polynomial interpolating `f` at the
 /// Chebyshev nodes of [−1, 1].

@@ -216,10 +216,9 @@ impl PllCoeffs {
                 let e_n = self.psi_f * st.sigma * max(st.omega.abs(), p.omega_crit);
                 let eps = -e_pd.d / e_n;
                 st.eps = eps;
-                let dtheta = if self.libm && p.shaping == PllShaping::Asin {
-                    eps.clamp(-1.0, 1.0).asin()
-                } else {
-                    shape(p.shaping, eps)
+                let dtheta = match p.shaping {
+                    PllShaping::Asin if self.libm => eps.clamp(-1.0, 1.0).asin(),
+                    shaping => shape(shaping, eps),
                 };
                 (dtheta, scheduled_lambda(p, st.omega.abs()))
             }
