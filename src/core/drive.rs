@@ -234,6 +234,10 @@ struct Coeffs {
     lock_hi: f64,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
+    /// None of the optional stages is configured (start-up sequencer, identification, libm
+    /// kernels, half-sample rotation, delay compensation, blanking time, atan2 tracker): the
+    /// step is compiled without their branches.
+    plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
     /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it
@@ -274,6 +278,11 @@ impl Coeffs {
             lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
             lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
             need_half: p.pll.midpoint || p.control.delay_comp,
+            plain: p.startup.mode == StartupMode::Direct
+                && !libm
+                && !(p.pll.midpoint || p.control.delay_comp)
+                && p.control.dead_time <= 0.0
+                && mode != PllMode::Atan2,
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
             sin_lock_tol: p
                 .startup
@@ -433,9 +442,20 @@ impl Drive {
     }
 
     /// One sample with finite inputs.
+    #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
+        if self.coeffs.plain {
+            self.step_in::<true>(inp)
+        } else {
+            self.step_in::<false>(inp)
+        }
+    }
+
+    /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out.
+    fn step_in<const PLAIN: bool>(&mut self, inp: &DriveInputs) -> &DriveOutputs {
         let mut applied_event = None;
-        if self.state.ident.result.level != self.state.ident.in_use.level
+        if !PLAIN
+            && self.state.ident.result.level != self.state.ident.in_use.level
             && self.active.startup.mode == StartupMode::Identify
         {
             applied_event = self.apply_identified();
@@ -445,6 +465,10 @@ impl Drive {
         let c = &self.coeffs;
         let prm = &self.active;
         let t_s = prm.control.t_s;
+        // the settings `PLAIN` excludes
+        let libm = !PLAIN && c.libm;
+        let need_half = !PLAIN && c.need_half;
+        let delay_comp = !PLAIN && prm.control.delay_comp;
 
         if !inp.enable {
             st.hold_in_reset();
@@ -454,7 +478,7 @@ impl Drive {
 
         // 0. identification (startup.mode = identify): at standstill and in its own I/f spin
         //    it commands the voltage; later it holds the speeds of its tests in closed loop
-        let identify = prm.startup.mode == StartupMode::Identify;
+        let identify = !PLAIN && prm.startup.mode == StartupMode::Identify;
         let mut speed_ref_in = inp.speed_ref;
         if identify {
             let id = &mut st.ident;
@@ -487,7 +511,7 @@ impl Drive {
             }
         }
         // 0. start-up sequencer: what the current control does in this sample
-        let if_ramp = prm.startup.mode == StartupMode::IfRamp || identify;
+        let if_ramp = !PLAIN && (prm.startup.mode == StartupMode::IfRamp || identify);
         let cmd = if if_ramp {
             c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
@@ -510,7 +534,7 @@ impl Drive {
         // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector: carried
         // over from the PLL's last step by rotation, recomputed exactly every RESYNC samples
         // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
-        let cs_k = st.pll.cos_sin(c.libm || st.k % RESYNC == 0);
+        let cs_k = st.pll.cos_sin(libm || st.k % RESYNC == 0);
         let e_hat_k = st.observer.e_hat;
         // ê_k in the estimated frame: the feedforward and the PLL's phase detector
         let e_dq_k = park(e_hat_k, cs_k);
@@ -632,19 +656,19 @@ impl Drive {
         };
         // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
         // EMF model and (closed loop, one sample of delay) the delay compensation.
-        let (half, full) = if c.libm {
+        let (half, full) = if libm {
             let x = omega_k * t_s;
             (CosSin::of(0.5 * x), CosSin::of(x))
-        } else if c.need_half {
+        } else if need_half {
             let half = c.pll.half_sample(&st.pll);
             (half, half.double())
         } else {
             // (the half-sample rotation is not used)
             (CosSin::IDENTITY, CosSin::small(omega_k * t_s))
         };
-        let cs_inv = if prm.control.delay_comp {
+        let cs_inv = if delay_comp {
             let x = omega_c * (0.5 + prm.control.n_delay) * t_s;
-            let rot = if c.libm {
+            let rot = if libm {
                 CosSin::of(x)
             } else if omega_c == omega_k && prm.control.n_delay == 1.0 {
                 full.plus(half)
@@ -656,7 +680,8 @@ impl Drive {
             cs_c
         };
         let u_cmd = inv_park(u_dq, cs_inv);
-        let (u_abc, duty, u_obs) = modulate(prm, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
+        let (u_abc, duty, u_obs) =
+            modulate(prm, !PLAIN, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
         // the outputs known so far (the rest below)
         st.out.u_abc = u_abc;
         st.out.u_ab = u_cmd;
@@ -667,7 +692,7 @@ impl Drive {
         // 3. observer and PLL from t_k to t_k+1
         c.observer
             .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
-        let w_c = if c.pll.mode == PllMode::Atan2 {
+        let w_c = if !PLAIN && c.pll.mode == PllMode::Atan2 {
             c.observer.lpf_cutoff(omega_k)
         } else {
             0.0 // not used
@@ -685,7 +710,7 @@ impl Drive {
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
         let e_new = st.observer.e_hat;
-        let cs_new = st.pll.cos_sin(c.libm);
+        let cs_new = st.pll.cos_sin(libm);
         let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
         // |ê|², where it is needed
         let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
@@ -795,7 +820,7 @@ impl Drive {
     ) -> &'a DriveOutputs {
         let i_ab = clarke(inp.i_abc);
         let (cmd, ev) = c.ident.step(&mut st.ident, i_ab, inp.u_dc);
-        let (u_abc, duty, _) = modulate(prm, cmd.u, || cmd.i_ref, inp.u_dc);
+        let (u_abc, duty, _) = modulate(prm, true, cmd.u, || cmd.i_ref, inp.u_dc);
         st.reset_estimator();
         st.k += 1;
         let failed = st.ident.stage == IdStage::Failed;
@@ -885,17 +910,19 @@ fn identification_fault(st: &DriveState) -> FaultEvent {
 /// current's sign sets the leg voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s
 /// (carrier period = T_s). The sign is that of the current reference in the interval the
 /// command is applied in (`i_next`: noise-free, and already one sample ahead), softened over
-/// ±dead_time_band. Returns the phase voltages, the duties and the voltage the observer is fed.
+/// ±dead_time_band (only when `blanking`: false where the configuration has none). Returns the
+/// phase voltages, the duties and the voltage the observer is fed.
 #[inline]
 fn modulate(
     prm: &DriveParams,
+    blanking: bool,
     u_cmd: AlphaBeta,
     i_next: impl FnOnce() -> AlphaBeta,
     u_dc: f64,
 ) -> ([f64; 3], [f64; 3], AlphaBeta) {
     let (u_abc, mut duty) = svpwm(u_cmd, u_dc);
     let mut u_obs = u_cmd;
-    if prm.control.dead_time > 0.0 {
+    if blanking && prm.control.dead_time > 0.0 {
         let d = prm.control.dead_time / prm.control.t_s;
         let band = prm.control.dead_time_band;
         let sign = inv_clarke(i_next()).map(|i| (i / band).clamp(-1.0, 1.0));

@@ -617,6 +617,47 @@ impl BoundaryLayer {
         g.copysign(i_err)
     }
 
+    /// Γ of both axes' errors at once: the same values as [`eval`](Self::eval) each, with the two
+    /// lanes' arithmetic side by side (paired as SIMD by the compiler where the target has it).
+    #[inline(always)]
+    pub fn eval2(&self, e: [f64; 2]) -> [f64; 2] {
+        let a = e.map(f64::abs);
+        let bits = a.map(f64::to_bits);
+        let ex = bits.map(|b| (b.wrapping_sub(self.lo_bits) >> 52) as usize);
+        if !(a[0] < self.a_sat && a[1] < self.a_sat && ex[0] < BL_BINADES && ex[1] < BL_BINADES) {
+            // saturated, tiny, zero or NaN on either axis
+            return [self.eval(e[0]), self.eval(e[1])];
+        }
+        let p = bits.map(|b| &self.poly[((b >> 49) & 7) as usize]);
+        let t = bits.map(|b| {
+            2.0 * f64::from_bits(((b << 3) & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000) - 3.0
+        });
+        let mut m_g = [p[0][BL_NC - 1], p[1][BL_NC - 1]];
+        for k in (0..BL_NC - 1).rev() {
+            m_g = [m_g[0] * t[0] + p[0][k], m_g[1] * t[1] + p[1][k]];
+        }
+        let y = [
+            self.c_lin * a[0] + self.scale[ex[0]] * m_g[0],
+            self.c_lin * a[1] + self.scale[ex[1]] * m_g[1],
+        ];
+        let series = |y: f64| {
+            let z = y * y;
+            y + y * z * (-1.0 / 3.0 + z * (2.0 / 15.0 + z * (-17.0 / 315.0 + z * (62.0 / 2835.0))))
+        };
+        let g = if y[0] < 0.02 && y[1] < 0.02 {
+            [series(y[0]), series(y[1])]
+        } else {
+            y.map(|y| {
+                if y < 0.02 {
+                    series(y)
+                } else {
+                    tanh_off_manifold(y)
+                }
+            })
+        };
+        [g[0].copysign(e[0]), g[1].copysign(e[1])]
+    }
+
     /// The libm reference: s with `powf`, sgn(s) for |s| ≥ Δ, `tanh` inside.
     #[cold]
     #[inline(never)]
@@ -1001,6 +1042,15 @@ mod tests {
                 for _ in 0..600 {
                     check(x);
                     x = f64::from_bits(x.to_bits() + 1);
+                }
+            }
+            // both axes at once: the same values
+            for x in geom(1e-12, 2.0 * a_sat, 20_000) {
+                for pair in [[x, -0.37 * x], [-x, 1e-30], [x, 3.0 * a_sat], [x, f64::NAN]] {
+                    let g = bl.eval2(pair);
+                    for (g, e) in g.into_iter().zip(pair) {
+                        assert!(g.to_bits() == bl.eval(e).to_bits() || g.is_nan() && e.is_nan());
+                    }
                 }
             }
             println!(

@@ -160,10 +160,6 @@ impl ObserverCoeffs {
     /// Switching function Γ of one axis for the current error ĩ.
     #[inline(always)]
     fn gamma_fn(&self, i_err: f64) -> f64 {
-        if self.switch == Switch::Layer {
-            // the common case first, one comparison
-            return self.layer.eval(i_err);
-        }
         match self.switch {
             Switch::Layer => self.layer.eval(i_err),
             Switch::LayerLibm => self.layer.reference(i_err),
@@ -191,7 +187,7 @@ impl ObserverCoeffs {
 
     /// [`step`](Self::step) with the rotation by ω̂·T_s of the EMF model supplied by the caller
     /// (the drive derives it from the half-sample rotation it needs anyway).
-    #[inline]
+    #[inline(always)]
     pub fn step_rot(
         &self,
         st: &mut ObserverState,
@@ -201,7 +197,12 @@ impl ObserverCoeffs {
         rot: CosSin,
     ) {
         let i_err = st.i_hat - i;
-        let g = AlphaBeta::new(self.gamma_fn(i_err.alpha), self.gamma_fn(i_err.beta));
+        let g = if self.switch == Switch::Layer {
+            let [a, b] = self.layer.eval2([i_err.alpha, i_err.beta]);
+            AlphaBeta::new(a, b)
+        } else {
+            AlphaBeta::new(self.gamma_fn(i_err.alpha), self.gamma_fn(i_err.beta))
+        };
         match self.kind {
             ObserverKind::Ifsmo | ObserverKind::Fsmo => {
                 // î_{k+1} = î_k + T_s/L·(−R î_k + u − ê_k − kΓ)

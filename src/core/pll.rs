@@ -184,7 +184,7 @@ impl PllCoeffs {
     /// for its Park transforms); `rot` the rotations by ½·ω̂·T_s ([`PllCoeffs::half_sample`], used
     /// with `midpoint`) and ω̂·T_s; `speed_ref` the speed reference (its sign is the commanded
     /// direction at standstill, 0 none).
-    #[inline]
+    #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     pub fn step(
         &self,

@@ -299,6 +299,7 @@ impl StartupCoeffs {
 
     /// Decide the command of this sample (and make the time-driven transitions).
     /// `speed_ref` is the user's mechanical speed reference (rad/s).
+    #[inline(always)]
     pub fn pre(&self, st: &mut StartupState, speed_ref: f64) -> Command {
         let s = &self.params;
         loop {
@@ -421,6 +422,7 @@ impl StartupCoeffs {
     /// Supervision after the sample: convergence check, loss of lock, stall. Returns the fault
     /// of this sample, if any, after applying the reaction to the phase (the drive resets the
     /// estimator on a restart).
+    #[inline(always)]
     pub fn post(&self, st: &mut StartupState, o: &Observation) -> Option<FaultEvent> {
         let s = &self.params;
         st.n = st.n.saturating_add(1);
