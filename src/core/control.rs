@@ -25,7 +25,8 @@ pub struct SpeedPiState {
 pub fn speed_pi(c: &SpeedCtrlParams, st: &mut SpeedPiState, x1: f64, ki_ts: f64) -> f64 {
     let unsat = c.kp * x1 + st.integral;
     let out = clamp(unsat, -c.i_max, c.i_max);
-    let pushing_further = (unsat > c.i_max && x1 > 0.0) || (unsat < -c.i_max && x1 < 0.0);
+    // saturated with the error pushing further in the same direction
+    let pushing_further = unsat.abs() > c.i_max && unsat * x1 > 0.0;
     if !pushing_further {
         let b = c.int_band;
         let a = x1.abs();

@@ -234,9 +234,10 @@ struct Coeffs {
     lock_hi: f64,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
-    /// None of the optional stages is configured (start-up sequencer, identification, libm
-    /// kernels, half-sample rotation, delay compensation, blanking time, atan2 tracker): the
-    /// step is compiled without their branches.
+    /// The paper's configuration, none of the optional stages (start-up sequencer,
+    /// identification, libm kernels, half-sample rotation, delay compensation, blanking time),
+    /// the IFSMO with the boundary layer and the normalised PLL with `asin` shaping: the step
+    /// is compiled without the other branches.
     plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
@@ -260,16 +261,18 @@ impl Coeffs {
             (ObserverKind::Ifsmo, PllSelect::ByObserver) => PllMode::Normalised,
             (ObserverKind::Fsmo, PllSelect::ByObserver) => PllMode::Fixed,
         };
+        let observer = ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm);
+        let pll = PllCoeffs::new(
+            p.pll,
+            mode,
+            p.motor.psi_f,
+            t_s,
+            p.observer.k / (p.observer.delta * p.motor.l_s),
+            libm,
+        );
         Self {
-            observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm),
-            pll: PllCoeffs {
-                params: p.pll,
-                mode,
-                psi_f: p.motor.psi_f,
-                t_s,
-                smo_corner: p.observer.k / (p.observer.delta * p.motor.l_s),
-                libm,
-            },
+            observer,
+            pll,
             libm,
             p: p.motor.pole_pairs as f64,
             inv_p: 1.0 / p.motor.pole_pairs as f64,
@@ -282,7 +285,9 @@ impl Coeffs {
                 && !libm
                 && !(p.pll.midpoint || p.control.delay_comp)
                 && p.control.dead_time <= 0.0
-                && mode != PllMode::Atan2,
+                && mode != PllMode::Atan2
+                && observer.is_ifsmo_layer()
+                && pll.is_paper(),
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
             sin_lock_tol: p
                 .startup
@@ -545,8 +550,8 @@ impl Drive {
         };
         // closed loop: i_q* and the speed error x₁, for the start-up supervision
         let mut speed_loop = None;
-        // acceleration of the ramped speed reference (rad/s² mechanical)
-        let mut accel = 0.0;
+        // the current for the acceleration of the ramped speed reference (A)
+        let mut i_accel = 0.0;
 
         // 2. control in the frame of the command → u_dq*, then inverse Park at the angle of the
         //    interval the command is applied in
@@ -618,21 +623,19 @@ impl Drive {
                             let dv = r * t_s;
                             let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
                             st.speed_cmd += step;
-                            accel = step / t_s;
+                            // the current the ramp's acceleration needs, while the estimate
+                            // is trusted (through zero speed it is not, and the PI alone acts)
+                            if st.out.observer_locked {
+                                i_accel = prm.speed.accel_ff * (step / t_s);
+                            }
                         } else {
                             st.speed_cmd = speed_ref_in;
                         }
                         (st.speed_cmd, 0.0)
                     }
                 };
-                // PI on the speed error plus the current the ramp's acceleration needs, while
-                // the estimate is trusted (through zero speed it is not, and the PI alone acts)
+                // PI on the speed error plus the ramp's acceleration current
                 let i_max = prm.speed.i_max;
-                let i_accel = if st.out.observer_locked {
-                    prm.speed.accel_ff * accel
-                } else {
-                    0.0
-                };
                 let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
                 let i_q_ref = clamp(
                     speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
@@ -691,7 +694,7 @@ impl Drive {
 
         // 3. observer and PLL from t_k to t_k+1
         c.observer
-            .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
+            .step_rot::<PLAIN>(&mut st.observer, i_ab, st.u_applied, omega_k, full);
         let w_c = if !PLAIN && c.pll.mode == PllMode::Atan2 {
             c.observer.lpf_cutoff(omega_k)
         } else {
@@ -699,7 +702,7 @@ impl Drive {
         };
         let rot = Rotations { half, full };
         c.pll
-            .step(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
+            .step::<PLAIN>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
         //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude
@@ -710,7 +713,12 @@ impl Drive {
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
         let e_new = st.observer.e_hat;
-        let cs_new = st.pll.cos_sin(libm);
+        // (the PLL step has just rotated cs to the new θ̂; libm: recomputed)
+        let cs_new = if PLAIN {
+            st.pll.cs
+        } else {
+            st.pll.cos_sin(libm)
+        };
         let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
         // |ê|², where it is needed
         let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
@@ -1007,6 +1015,35 @@ mod tests {
                 "T_s = {t_s}: rotated cos/sin off by {worst:e}"
             );
         }
+    }
+
+    /// The instance of the sample compiled for the paper's configuration (`coeffs.plain`) gives
+    /// the same states and outputs, bit for bit, as the general one through a closed-loop start
+    /// to 1000 r/min and a reversal.
+    #[test]
+    fn plain_instance_matches_the_general_one() {
+        use crate::core::{Plant, PlantParams};
+        let p = DriveParams::default();
+        let t_s = p.control.t_s;
+        let mut plain = Drive::new(p).unwrap();
+        assert!(plain.coeffs.plain);
+        let mut general = plain.clone();
+        general.coeffs.plain = false;
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        let mut u = AlphaBeta::ZERO;
+        for k in 0..60_000 {
+            let inp = DriveInputs {
+                i_abc: plant.i_abc(),
+                speed_ref: if k < 40_000 { 104.72 } else { -52.36 },
+                ..Default::default()
+            };
+            let out = *plain.step(&inp).unwrap();
+            assert_eq!(general.step(&inp).unwrap(), &out, "sample {k}");
+            plant.step_ab(u, 0.0, t_s);
+            u = out.u_ab;
+        }
+        assert_eq!(plain.state(), general.state());
+        assert!(plain.outputs().observer_locked, "the loop ran");
     }
 
     #[test]

@@ -182,13 +182,21 @@ impl ObserverCoeffs {
     #[inline]
     pub fn step(&self, st: &mut ObserverState, i: AlphaBeta, u: AlphaBeta, omega_e_hat: f64) {
         let rot = CosSin::small(omega_e_hat * self.t_s);
-        self.step_rot(st, i, u, omega_e_hat, rot);
+        self.step_rot::<false>(st, i, u, omega_e_hat, rot);
+    }
+
+    /// The IFSMO with the prepared boundary layer: what [`step_rot`](Self::step_rot) with
+    /// `IFSMO = true` assumes.
+    pub fn is_ifsmo_layer(&self) -> bool {
+        self.kind == ObserverKind::Ifsmo && self.switch == Switch::Layer
     }
 
     /// [`step`](Self::step) with the rotation by ω̂·T_s of the EMF model supplied by the caller
-    /// (the drive derives it from the half-sample rotation it needs anyway).
+    /// (the drive derives it from the half-sample rotation it needs anyway). `IFSMO = true`
+    /// only where [`is_ifsmo_layer`](Self::is_ifsmo_layer) holds: the other observers' branches
+    /// are compiled out.
     #[inline(always)]
-    pub fn step_rot(
+    pub fn step_rot<const IFSMO: bool>(
         &self,
         st: &mut ObserverState,
         i: AlphaBeta,
@@ -196,21 +204,17 @@ impl ObserverCoeffs {
         omega_e_hat: f64,
         rot: CosSin,
     ) {
+        debug_assert!(!IFSMO || self.is_ifsmo_layer());
         let i_err = st.i_hat - i;
-        let g = if self.switch == Switch::Layer {
+        let g = if IFSMO || self.switch == Switch::Layer {
             let [a, b] = self.layer.eval2([i_err.alpha, i_err.beta]);
             AlphaBeta::new(a, b)
         } else {
             AlphaBeta::new(self.gamma_fn(i_err.alpha), self.gamma_fn(i_err.beta))
         };
         match self.kind {
-            ObserverKind::Ifsmo | ObserverKind::Fsmo => {
-                // î_{k+1} = î_k + T_s/L·(−R î_k + u − ê_k − kΓ)
-                let drive = u - st.e_hat - g * self.k;
-                st.i_hat = st.i_hat * self.decay + drive * self.ts_over_l;
-                // ê_{k+1} = R(ω̂ T_s)·ê_k + (m T_s/L)·Γ
-                st.e_hat = st.e_hat.rotate(rot) + g * self.m_ts_over_l;
-            }
+            _ if IFSMO => self.full_order(st, u, g, rot),
+            ObserverKind::Ifsmo | ObserverKind::Fsmo => self.full_order(st, u, g, rot),
             ObserverKind::SmoLpf => {
                 let z = g * self.k;
                 st.i_hat = st.i_hat * self.decay + (u - z) * self.ts_over_l;
@@ -219,6 +223,16 @@ impl ObserverCoeffs {
                 st.e_hat = st.e_hat + (z - st.e_hat) * a;
             }
         }
+    }
+
+    /// The full-order observers' update with the switching function's values `g`.
+    #[inline(always)]
+    fn full_order(&self, st: &mut ObserverState, u: AlphaBeta, g: AlphaBeta, rot: CosSin) {
+        // î_{k+1} = î_k + T_s/L·(−R î_k + u − ê_k − kΓ)
+        let drive = u - st.e_hat - g * self.k;
+        st.i_hat = st.i_hat * self.decay + drive * self.ts_over_l;
+        // ê_{k+1} = R(ω̂ T_s)·ê_k + (m T_s/L)·Γ
+        st.e_hat = st.e_hat.rotate(rot) + g * self.m_ts_over_l;
     }
 }
 

@@ -100,16 +100,18 @@ pub fn phase_detector(e_hat: AlphaBeta, cos_t: f64, sin_t: f64) -> f64 {
 /// Error shaping Δθ = f(ε) (docs/paper.md §7). ε is clamped to [−1, 1] first.
 #[inline]
 pub fn shape(shaping: PllShaping, eps: f64) -> f64 {
-    let e = eps.clamp(-1.0, 1.0);
+    let e = || eps.clamp(-1.0, 1.0);
     match shaping {
-        PllShaping::Paper => e + e * e * e / 3.0,
-        PllShaping::Asin => asin_near_lock(e),
-        PllShaping::Linear => e,
+        PllShaping::Paper => e() + e() * e() * e() / 3.0,
+        // (clamped inside, beyond the series)
+        PllShaping::Asin => asin_near_lock(eps),
+        PllShaping::Linear => e(),
     }
 }
 
 /// asin(ε): near lock (|ε| ≤ 0.05, where the PLL spends its time) by its series to ε¹¹ (the
-/// first omitted term, 231ε¹³/13312, is below 3·10⁻¹⁹), beyond with `asin`.
+/// first omitted term, 231ε¹³/13312, is below 3·10⁻¹⁹), beyond with `asin` of ε clamped to
+/// [−1, 1].
 #[inline]
 fn asin_near_lock(e: f64) -> f64 {
     if e.abs() <= 0.05 {
@@ -119,7 +121,7 @@ fn asin_near_lock(e: f64) -> f64 {
                 + e2 * (3.0 / 40.0
                     + e2 * (5.0 / 112.0 + e2 * (35.0 / 1152.0 + e2 * (63.0 / 2816.0))))))
     } else {
-        e.asin()
+        e.clamp(-1.0, 1.0).asin()
     }
 }
 
@@ -145,9 +147,48 @@ pub struct PllCoeffs {
     pub smo_corner: f64,
     /// Reference kernels (`asin`) instead of the series near lock (`Kernels::Libm`).
     pub libm: bool,
+    /// The loop gains per sample at λ = λ0: (T_s·λ0², 2·T_s·λ0).
+    gains0: (f64, f64),
 }
 
 impl PllCoeffs {
+    /// The coefficients of `params` with the detector `mode` for the flux ψ_f `psi_f` (V·s),
+    /// the sample period `t_s` (s), the SMO+LPF corner `smo_corner` (rad/s) and the kernels.
+    pub fn new(
+        params: PllParams,
+        mode: PllMode,
+        psi_f: f64,
+        t_s: f64,
+        smo_corner: f64,
+        libm: bool,
+    ) -> Self {
+        Self {
+            params,
+            mode,
+            psi_f,
+            t_s,
+            smo_corner,
+            libm,
+            gains0: Self::gains_of(t_s, params.lambda0),
+        }
+    }
+
+    /// (T_s·λ², 2·T_s·λ): the speed and angle gains per sample of the bandwidth λ.
+    #[inline(always)]
+    fn gains_of(t_s: f64, lambda: f64) -> (f64, f64) {
+        (t_s * lambda * lambda, t_s * 2.0 * lambda)
+    }
+
+    /// The gains per sample of λ(|ω̂|) (eqs. 29–31), the precomputed ones at and above ω_Δ.
+    #[inline(always)]
+    fn scheduled_gains(&self, p: &PllParams, omega_abs: f64) -> (f64, f64) {
+        if omega_abs >= p.omega_crit && p.lambda0 == self.params.lambda0 {
+            self.gains0
+        } else {
+            Self::gains_of(self.t_s, scheduled_lambda(p, omega_abs))
+        }
+    }
+
     /// Update σ, the direction of rotation the phase detector assumes (docs/paper.md §9, robust
     /// at zero speed): the sign of ê_q = −ê_α sin θ̂ + ê_β cos θ̂, the EMF estimate projected on the
     /// estimated q axis. While the angle error is below 90° this is the sign of the EMF the PLL
@@ -172,10 +213,39 @@ impl PllCoeffs {
         }
     }
 
+    /// The normalised detector (Δe = −ê_d) and its shaping: Δθ and the scheduled gains.
+    #[inline(always)]
+    fn normalised(
+        &self,
+        st: &mut PllState,
+        e_d: f64,
+        shaping: PllShaping,
+        libm: bool,
+    ) -> (f64, (f64, f64)) {
+        let p = &self.params;
+        let e_n = self.psi_f * st.sigma * max(st.omega.abs(), p.omega_crit);
+        let eps = -e_d / e_n;
+        st.eps = eps;
+        let dtheta = match shaping {
+            PllShaping::Asin if libm => eps.clamp(-1.0, 1.0).asin(),
+            shaping => shape(shaping, eps),
+        };
+        (dtheta, self.scheduled_gains(p, st.omega.abs()))
+    }
+
     /// The rotation by ½·ω̂_k·T_s of the state's speed estimate.
     #[inline]
     pub fn half_sample(&self, st: &PllState) -> CosSin {
         CosSin::small(0.5 * st.omega * self.t_s)
+    }
+
+    /// The paper's PLL: normalised, `asin` shaping with the fast kernel, no mid-interval
+    /// detector — what [`step`](Self::step) with `PAPER = true` assumes.
+    pub fn is_paper(&self) -> bool {
+        self.mode == PllMode::Normalised
+            && self.params.shaping == PllShaping::Asin
+            && !self.params.midpoint
+            && !self.libm
     }
 
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
@@ -183,10 +253,11 @@ impl PllCoeffs {
     /// `cs_theta` is cos/sin of `st.theta` and `e_dq` = park(ê_k, cs_theta) (the caller has both
     /// for its Park transforms); `rot` the rotations by ½·ω̂·T_s ([`PllCoeffs::half_sample`], used
     /// with `midpoint`) and ω̂·T_s; `speed_ref` the speed reference (its sign is the commanded
-    /// direction at standstill, 0 none).
+    /// direction at standstill, 0 none). `PAPER = true` only where [`is_paper`](Self::is_paper)
+    /// holds: the other detectors' branches are compiled out.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn step(
+    pub fn step<const PAPER: bool>(
         &self,
         st: &mut PllState,
         cs_theta: CosSin,
@@ -196,36 +267,30 @@ impl PllCoeffs {
         speed_ref: f64,
         lpf_cutoff: f64,
     ) {
+        debug_assert!(!PAPER || self.is_paper());
         let p = &self.params;
+        let midpoint = !PAPER && p.midpoint;
         // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
         // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
         // ê in the detector's frame: Δe = −ê_d = Ê·sin(θ − θ̂) (eq. 25), and ê_q
-        let e_pd = if p.midpoint {
+        let e_pd = if midpoint {
             park(e_hat, cs_theta.plus(rot.half))
         } else {
             e_dq
         };
-        let theta_pd = if p.midpoint {
+        let theta_pd = if midpoint {
             st.theta + 0.5 * st.omega * self.t_s
         } else {
             st.theta
         };
         self.update_sigma(st, e_hat, e_pd.q, speed_ref);
-        let (dtheta, lambda) = match self.mode {
-            PllMode::Normalised => {
-                let e_n = self.psi_f * st.sigma * max(st.omega.abs(), p.omega_crit);
-                let eps = -e_pd.d / e_n;
-                st.eps = eps;
-                let dtheta = match p.shaping {
-                    PllShaping::Asin if self.libm => eps.clamp(-1.0, 1.0).asin(),
-                    shaping => shape(shaping, eps),
-                };
-                (dtheta, scheduled_lambda(p, st.omega.abs()))
-            }
+        let (dtheta, (gain_w, gain_t)) = match self.mode {
+            _ if PAPER => self.normalised(st, e_pd.d, PllShaping::Asin, false),
+            PllMode::Normalised => self.normalised(st, e_pd.d, p.shaping, self.libm),
             PllMode::Fixed => {
                 let eps = st.sigma * -e_pd.d / (self.psi_f * p.omega_design);
                 st.eps = eps;
-                (eps, p.lambda0)
+                (eps, self.gains0)
             }
             PllMode::Atan2 => {
                 let w_abs = st.omega.abs();
@@ -242,12 +307,12 @@ impl PllCoeffs {
                     lambda_min: p.lambda_min.min(p.lambda_atan),
                     ..*p
                 };
-                (err, scheduled_lambda(&sched, st.omega.abs()))
+                (err, self.scheduled_gains(&sched, st.omega.abs()))
             }
         };
         let omega_k = st.omega;
-        st.omega += self.t_s * lambda * lambda * dtheta;
-        let correction = self.t_s * 2.0 * lambda * dtheta;
+        st.omega += gain_w * dtheta;
+        let correction = gain_t * dtheta;
         st.theta = wrap_2pi(st.theta + (self.t_s * omega_k + correction));
         // cos/sin of the new θ̂ by rotating those of the old one by ω̂_k·T_s (the rotation the
         // caller has) and the correction (near zero while locked: two terms of the series)
@@ -332,17 +397,17 @@ mod tests {
         let psi = 0.25;
         for &omega in &[418.9, -418.9, 41.89, -41.89] {
             for &shaping in &[PllShaping::Paper, PllShaping::Asin, PllShaping::Linear] {
-                let c = PllCoeffs {
-                    params: PllParams {
+                let c = PllCoeffs::new(
+                    PllParams {
                         shaping,
                         ..Default::default()
                     },
-                    mode: PllMode::Normalised,
-                    psi_f: psi,
+                    PllMode::Normalised,
+                    psi,
                     t_s,
-                    smo_corner: f64::INFINITY,
-                    libm: false,
-                };
+                    f64::INFINITY,
+                    false,
+                );
                 let mut st = PllState {
                     theta: 1.0,
                     ..Default::default()
@@ -353,7 +418,12 @@ mod tests {
                     let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                     let cs = CosSin::of(st.theta);
                     let rot = Rotations::of(st.omega, t_s);
-                    c.step(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
+                    // (both instances: the paper's configuration has its own)
+                    if c.is_paper() {
+                        c.step::<true>(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
+                    } else {
+                        c.step::<false>(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
+                    }
                     theta += omega * t_s;
                 }
                 let err = wrap_pi(st.theta - theta);
@@ -375,17 +445,17 @@ mod tests {
         let t_s = 1e-6;
         let psi = 0.25;
         for &w0 in &[209.4f64, -209.4] {
-            let c = PllCoeffs {
-                params: PllParams {
+            let c = PllCoeffs::new(
+                PllParams {
                     lambda0: 2000.0,
                     ..Default::default()
                 },
-                mode: PllMode::Normalised,
-                psi_f: psi,
+                PllMode::Normalised,
+                psi,
                 t_s,
-                smo_corner: f64::INFINITY,
-                libm: false,
-            };
+                f64::INFINITY,
+                false,
+            );
             let alpha = -w0.signum() * 1.2e5;
             let mut st = PllState {
                 omega: w0,
@@ -399,7 +469,7 @@ mod tests {
                 let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                 let cs = CosSin::of(st.theta);
                 let rot = Rotations::of(st.omega, t_s);
-                c.step(&mut st, cs, rot, e, park(e, cs), -w0.signum(), 0.0);
+                c.step::<false>(&mut st, cs, rot, e, park(e, cs), -w0.signum(), 0.0);
                 if t < 2.0 * w0.abs() / 1.2e5 {
                     omega += alpha * t_s;
                 }
