@@ -16,7 +16,7 @@
 use super::control::{
     current_pi, speed_error, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState,
 };
-use super::fastmath::{clamp, min, sign};
+use super::fastmath::{clamp, sign};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
@@ -96,8 +96,10 @@ impl DriveInputs {
     #[inline]
     pub fn check(&self) -> Result<(), InputError> {
         let [a, b, c] = self.i_abc;
-        // one branch for the common case; the slow path names the input
-        if (a + b + c + self.u_dc + self.speed_ref).is_finite() {
+        // one branch for the common case (the sum is finite iff every term is: s·0 = 0 then,
+        // NaN otherwise); the slow path names the input
+        let sum = a + b + c + self.u_dc + self.speed_ref;
+        if sum * 0.0 == 0.0 {
             return Ok(());
         }
         self.check_named()
@@ -241,9 +243,9 @@ struct Coeffs {
     plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
-    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it
-    /// (1 when the tolerance is π/2 or more).
-    sin_lock_tol: f64,
+    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it; +∞
+    /// when the tolerance is π/2 or more (any angle error passes; |ε| may exceed 1).
+    eps_lock_tol: f64,
     startup: StartupCoeffs,
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
@@ -289,11 +291,18 @@ impl Coeffs {
                 && observer.is_ifsmo_layer()
                 && pll.is_paper(),
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
-            sin_lock_tol: p
-                .startup
-                .lock_angle_tol
-                .min(core::f64::consts::FRAC_PI_2)
-                .sin(),
+            eps_lock_tol: {
+                let sin_tol = p
+                    .startup
+                    .lock_angle_tol
+                    .min(core::f64::consts::FRAC_PI_2)
+                    .sin();
+                if sin_tol >= 1.0 {
+                    f64::INFINITY
+                } else {
+                    sin_tol
+                }
+            },
             startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
             ident: IdentCoeffs::new(
                 t_s,
@@ -728,7 +737,7 @@ impl Drive {
             && e_q >= lo
             && e_q <= hi
             && st.pll.sigma * st.pll.omega > 0.0
-            && min(st.pll.eps.abs(), 1.0) <= c.sin_lock_tol;
+            && st.pll.eps.abs() <= c.eps_lock_tol;
         st.lock_count = if ok {
             st.lock_count.saturating_add(1)
         } else {

@@ -626,7 +626,7 @@ impl BoundaryLayer {
         let ex = bits.map(|b| (b.wrapping_sub(self.lo_bits) >> 52) as usize);
         if !(a[0] < self.a_sat && a[1] < self.a_sat && ex[0] < BL_BINADES && ex[1] < BL_BINADES) {
             // saturated, tiny, zero or NaN on either axis
-            return [self.eval(e[0]), self.eval(e[1])];
+            return self.eval_each(e);
         }
         let p = bits.map(|b| &self.poly[((b >> 49) & 7) as usize]);
         let t = bits.map(|b| {
@@ -656,6 +656,13 @@ impl BoundaryLayer {
             })
         };
         [g[0].copysign(e[0]), g[1].copysign(e[1])]
+    }
+
+    /// [`eval`](Self::eval) of each axis, out of line (the hot path keeps its registers).
+    #[cold]
+    #[inline(never)]
+    fn eval_each(&self, e: [f64; 2]) -> [f64; 2] {
+        e.map(|e| self.eval(e))
     }
 
     /// The libm reference: s with `powf`, sgn(s) for |s| ≥ Δ, `tanh` inside.
