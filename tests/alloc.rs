@@ -153,10 +153,13 @@ fn no_allocation_per_step_and_small_instances() {
     // use (2 × 424 B), and 32 more variables (the tuned.* outputs) in its dispatch tables (it was
     // 3778 B before, docs/performance.md); self-commissioning adds its state to the drive's
     // (about 0.55 KiB: the injection's 16 current bins, the measurement windows, the values
-    // identified and the ones in use) and 8 outputs: 5146 B
+    // identified and the ones in use) and 8 outputs: 5146 B. 5.5 KiB: the IFSMO's switching
+    // function prepared per parameter set (core::fastmath::BoundaryLayer, 752 B of tables in
+    // place of PowGamma's 560 B) and the per-sample products and quotients of parameters held in
+    // the drive's coefficients (+120 B), for 0.58 x the core step's instructions: 5458 B
     assert!(
-        c_bytes <= 5376,
-        "controller instance holds {c_bytes} B of heap (budget 5.25 KiB)"
+        c_bytes <= 5632,
+        "controller instance holds {c_bytes} B of heap (budget 5.5 KiB)"
     );
     assert!(
         p_bytes <= 4096,

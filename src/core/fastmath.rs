@@ -2,8 +2,11 @@
 //!
 //! The observer evaluates, per sample and per axis, s = ĩ + χ·|ĩ|^γ·sgn(ĩ) (eq. 7) and
 //! Γ = tanh(π·s/Δ) inside the boundary layer (eq. 6). `f64::powf` and `f64::tanh` go through
-//! libm calls with general special-case handling; here γ is fixed between parameter changes, so
-//! the power is prepared once ([`PowGamma::new`]) and evaluated with inlined kernels:
+//! libm calls with general special-case handling; here χ, γ and Δ are fixed between parameter
+//! changes, so the whole switching function Γ(ĩ) is prepared once ([`BoundaryLayer::new`]: the
+//! saturation point, 2^(γE) per binade and m^γ per mantissa sub-interval) and evaluated per
+//! sample without a call ([`BoundaryLayer::eval2`], both axes side by side). The general
+//! kernels below remain (|x|^γ prepared once in [`PowGamma::new`], `tanh` beyond the series):
 //!
 //! * [`ln`]: x = 2^e·m from the bits (subnormals normalised first), m ∈ [√½, √2);
 //!   f = m − 1, s = f/(2 + f), ln m = f − ½f² + s·(½f² + R(s²)) with the classic fdlibm minimax
@@ -510,7 +513,7 @@ const BL_BINADES: usize = 24;
 /// the doubles with the libm formula: the saturation decision is the reference's, bit for bit).
 ///
 /// Below a_sat, with a = 2^E·m, m ∈ [1, 2): a^γ = 2^(γE)·m^γ, 2^(γE)·πχ/Δ from a table of the
-/// [`BL_BINADES`] binades below a_sat's (included), and m^γ from a polynomial of degree 7 in
+/// 24 binades below a_sat's (included), and m^γ from a polynomial of degree 7 in
 /// t ∈ [−1, 1) on each of 8 sub-intervals of [1, 2) (Chebyshev interpolation of `powf`, so
 /// near-minimax; t is built exactly from the remaining 49 mantissa bits). Then y = π·a/Δ +
 /// πχ·a^γ/Δ and tanh(y) by its series when y < 0.02 (the sliding manifold), [`tanh`] otherwise.

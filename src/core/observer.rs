@@ -24,6 +24,11 @@
 //! rotation is applied exactly (rotation by ω̂·T_s), so the EMF amplitude is not inflated by Euler
 //! at coarse sampling.
 //!
+//! The IFSMO's Γ(ĩ) = Γ(s(ĩ)) is one odd function of the current error for a parameter set: it
+//! is prepared once per parameter change ([`BoundaryLayer`], within 2.5·10⁻¹⁴ relative of the
+//! libm formula) and evaluated for both axes at once; `Kernels::Libm` evaluates the formula with
+//! `powf` and `tanh`.
+//!
 //! SMO+LPF (Kim 2011, Microchip AN1078): the current model is driven by z = k·sat(ĩ/Δ) in place of
 //! ê + kΓ, and ê is a first-order low-pass of z with cut-off ω_c = max(r·|ω̂|, ω_c,min); its phase
 //! lag atan(|ω̂|/ω_c) is added back when the angle is taken with atan2.
