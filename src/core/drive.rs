@@ -13,14 +13,15 @@
 //! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
 //! validates a new configuration and replaces the coefficients, never the state.
 
-use super::control::{current_pi, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState};
+use super::control::{
+    current_pi, speed_error, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState,
+};
+use super::fastmath::{clamp, sign};
 use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{
-    DriveParams, Kernels, ObserverKind, ParamError, PllSelect, SpeedErrorUnit, StartupMode,
-};
-use super::pll::{PllCoeffs, PllMode, PllState};
+use super::params::{DriveParams, Kernels, ObserverKind, ParamError, PllSelect, StartupMode};
+use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use super::tuning::{self, Design};
@@ -95,8 +96,10 @@ impl DriveInputs {
     #[inline]
     pub fn check(&self) -> Result<(), InputError> {
         let [a, b, c] = self.i_abc;
-        // one branch for the common case; the slow path names the input
-        if (a + b + c + self.u_dc + self.speed_ref).is_finite() {
+        // one branch for the common case (the sum is finite iff every term is: s·0 = 0 then,
+        // NaN otherwise); the slow path names the input
+        let sum = a + b + c + self.u_dc + self.speed_ref;
+        if sum * 0.0 == 0.0 {
             return Ok(());
         }
         self.check_named()
@@ -223,11 +226,26 @@ struct Coeffs {
     observer: ObserverCoeffs,
     pll: PllCoeffs,
     p: f64,
+    /// 1/p.
+    inv_p: f64,
+    /// Speed PI K₂·T_s (A per unit of speed error), current PIs ki·T_s (V/A).
+    speed_ki_ts: f64,
+    current_ki_ts: f64,
+    /// The lock check's band of ê_q per unit of |ω̂|: (1 − tol)⁺·ψ_f and (1 + tol)·ψ_f (V·s/rad).
+    lock_lo: f64,
+    lock_hi: f64,
+    /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
+    need_half: bool,
+    /// The paper's configuration, none of the optional stages (start-up sequencer,
+    /// identification, libm kernels, half-sample rotation, delay compensation, blanking time),
+    /// the IFSMO with the boundary layer and the normalised PLL with `asin` shaping: the step
+    /// is compiled without the other branches.
+    plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
-    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it
-    /// (1 when the tolerance is π/2 or more).
-    sin_lock_tol: f64,
+    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it; +∞
+    /// when the tolerance is π/2 or more (any angle error passes; |ε| may exceed 1).
+    eps_lock_tol: f64,
     startup: StartupCoeffs,
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
@@ -245,24 +263,46 @@ impl Coeffs {
             (ObserverKind::Ifsmo, PllSelect::ByObserver) => PllMode::Normalised,
             (ObserverKind::Fsmo, PllSelect::ByObserver) => PllMode::Fixed,
         };
+        let observer = ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm);
+        let pll = PllCoeffs::new(
+            p.pll,
+            mode,
+            p.motor.psi_f,
+            t_s,
+            p.observer.k / (p.observer.delta * p.motor.l_s),
+            libm,
+        );
         Self {
-            observer: ObserverCoeffs::new(&p.observer, &p.motor, t_s).with_libm(libm),
-            pll: PllCoeffs {
-                params: p.pll,
-                mode,
-                psi_f: p.motor.psi_f,
-                t_s,
-                smo_corner: p.observer.k / (p.observer.delta * p.motor.l_s),
-                libm,
-            },
+            observer,
+            pll,
             libm,
             p: p.motor.pole_pairs as f64,
+            inv_p: 1.0 / p.motor.pole_pairs as f64,
+            speed_ki_ts: p.speed.ki * t_s,
+            current_ki_ts: p.current.ki * t_s,
+            lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
+            lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
+            need_half: p.pll.midpoint || p.control.delay_comp,
+            plain: p.startup.mode == StartupMode::Direct
+                && !libm
+                && !(p.pll.midpoint || p.control.delay_comp)
+                && p.control.dead_time <= 0.0
+                && mode != PllMode::Atan2
+                && observer.is_ifsmo_layer()
+                && pll.is_paper(),
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
-            sin_lock_tol: p
-                .startup
-                .lock_angle_tol
-                .min(core::f64::consts::FRAC_PI_2)
-                .sin(),
+            eps_lock_tol: {
+                let sin_tol = p
+                    .startup
+                    .lock_angle_tol
+                    .min(core::f64::consts::FRAC_PI_2)
+                    .sin();
+                if sin_tol >= 1.0 {
+                    f64::INFINITY
+                } else {
+                    sin_tol
+                }
+            },
             startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
             ident: IdentCoeffs::new(
                 t_s,
@@ -414,15 +454,31 @@ impl Drive {
     /// Process one sample. Non-finite inputs are rejected and leave the state untouched.
     #[inline]
     pub fn step(&mut self, inp: &DriveInputs) -> Result<&DriveOutputs, InputError> {
-        let inp = inp.checked()?;
-        Ok(self.step_checked(&inp))
+        inp.check()?;
+        Ok(self.step_finite(inp))
     }
 
     /// Process one sample with inputs checked beforehand (no per-sample validation).
+    #[inline]
     pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
-        let inp = inp.get();
+        self.step_finite(inp.get())
+    }
+
+    /// One sample with finite inputs.
+    #[inline]
+    fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
+        if self.coeffs.plain {
+            self.step_in::<true>(inp)
+        } else {
+            self.step_in::<false>(inp)
+        }
+    }
+
+    /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out.
+    fn step_in<const PLAIN: bool>(&mut self, inp: &DriveInputs) -> &DriveOutputs {
         let mut applied_event = None;
-        if self.state.ident.result.level != self.state.ident.in_use.level
+        if !PLAIN
+            && self.state.ident.result.level != self.state.ident.in_use.level
             && self.active.startup.mode == StartupMode::Identify
         {
             applied_event = self.apply_identified();
@@ -432,6 +488,10 @@ impl Drive {
         let c = &self.coeffs;
         let prm = &self.active;
         let t_s = prm.control.t_s;
+        // the settings `PLAIN` excludes
+        let libm = !PLAIN && c.libm;
+        let need_half = !PLAIN && c.need_half;
+        let delay_comp = !PLAIN && prm.control.delay_comp;
 
         if !inp.enable {
             st.hold_in_reset();
@@ -441,7 +501,7 @@ impl Drive {
 
         // 0. identification (startup.mode = identify): at standstill and in its own I/f spin
         //    it commands the voltage; later it holds the speeds of its tests in closed loop
-        let identify = prm.startup.mode == StartupMode::Identify;
+        let identify = !PLAIN && prm.startup.mode == StartupMode::Identify;
         let mut speed_ref_in = inp.speed_ref;
         if identify {
             let id = &mut st.ident;
@@ -473,15 +533,10 @@ impl Drive {
                 speed_ref_in = w;
             }
         }
-        let inp = &DriveInputs {
-            speed_ref: speed_ref_in,
-            ..*inp
-        };
-
         // 0. start-up sequencer: what the current control does in this sample
-        let if_ramp = prm.startup.mode == StartupMode::IfRamp || identify;
+        let if_ramp = !PLAIN && (prm.startup.mode == StartupMode::IfRamp || identify);
         let cmd = if if_ramp {
-            c.startup.pre(&mut st.startup, inp.speed_ref)
+            c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
             Command::Closed
         };
@@ -502,21 +557,23 @@ impl Drive {
         // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector: carried
         // over from the PLL's last step by rotation, recomputed exactly every RESYNC samples
         // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
-        let cs_k = st.pll.cos_sin(c.libm || st.k % RESYNC == 0);
+        let cs_k = st.pll.cos_sin(libm || st.k % RESYNC == 0);
         let e_hat_k = st.observer.e_hat;
+        // ê_k in the estimated frame: the feedforward and the PLL's phase detector
+        let e_dq_k = park(e_hat_k, cs_k);
         let u_max = if prm.control.voltage_limit {
             svpwm_limit(inp.u_dc)
         } else {
             f64::INFINITY
         };
-        let mut saturated = false;
-        let mut speed_err = 0.0;
-        // acceleration of the ramped speed reference (rad/s² mechanical)
-        let mut accel = 0.0;
+        // closed loop: i_q* and the speed error x₁, for the start-up supervision
+        let mut speed_loop = None;
+        // the current for the acceleration of the ramped speed reference (A)
+        let mut i_accel = 0.0;
 
         // 2. control in the frame of the command → u_dq*, then inverse Park at the angle of the
         //    interval the command is applied in
-        let (theta_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
+        let (cs_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
             Command::Align { theta, i: i_mag }
             | Command::OpenLoop {
                 theta, i: i_mag, ..
@@ -525,17 +582,17 @@ impl Drive {
                     Command::OpenLoop { omega, .. } => omega,
                     _ => 0.0,
                 };
-                let i_dq = park(i_ab, CosSin::of(theta));
+                let cs = CosSin::of(theta);
+                let i_dq = park(i_ab, cs);
                 let i_ref = Dq::new(i_mag, 0.0);
                 let u = open_loop_voltage(prm, i_ref, i_dq, omega, u_max);
-                (theta, omega, i_dq, i_ref, u)
+                (cs, omega, i_dq, i_ref, u)
             }
             Command::Handover { .. } | Command::Closed => {
                 let i_dq = park(i_ab, cs_k);
                 let ff = if prm.current.emf_feedforward {
-                    let e_dq = park(e_hat_k, cs_k);
                     let w_l = omega_k * prm.motor.l_s;
-                    Dq::new(e_dq.d - w_l * i_dq.q, e_dq.q + w_l * i_dq.d)
+                    Dq::new(e_dq_k.d - w_l * i_dq.q, e_dq_k.q + w_l * i_dq.d)
                 } else {
                     Dq::default()
                 };
@@ -572,7 +629,7 @@ impl Drive {
                                 u0.d - kp * (i0.d - i_dq.d) - ff.d,
                                 u0.q - kp * (i0.q - i_dq.q) - ff.q,
                             );
-                            let x1 = speed_error(prm, speed_ref, omega_k, c.p);
+                            let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
                             st.speed_pi.integral = i0.q - prm.speed.kp * x1;
                         }
                         st.speed_cmd = speed_ref;
@@ -582,30 +639,28 @@ impl Drive {
                         let r = prm.speed.ramp_rate;
                         if r > 0.0 {
                             let dv = r * t_s;
-                            let step = (inp.speed_ref - st.speed_cmd).clamp(-dv, dv);
+                            let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
                             st.speed_cmd += step;
-                            accel = step / t_s;
+                            // the current the ramp's acceleration needs, while the estimate
+                            // is trusted (through zero speed it is not, and the PI alone acts)
+                            if st.out.observer_locked {
+                                i_accel = prm.speed.accel_ff * (step / t_s);
+                            }
                         } else {
-                            st.speed_cmd = inp.speed_ref;
+                            st.speed_cmd = speed_ref_in;
                         }
                         (st.speed_cmd, 0.0)
                     }
                 };
-                // PI on the speed error plus the current the ramp's acceleration needs, while
-                // the estimate is trusted (through zero speed it is not, and the PI alone acts)
+                // PI on the speed error plus the ramp's acceleration current
                 let i_max = prm.speed.i_max;
-                let i_accel = if st.out.observer_locked {
-                    prm.speed.accel_ff * accel
-                } else {
-                    0.0
-                };
-                let i_q_ref =
-                    (speed_pi(&prm.speed, &mut st.speed_pi, speed_ref, omega_k, c.p, t_s)
-                        + i_accel)
-                        .clamp(-i_max, i_max);
-                let x1 = speed_error(prm, speed_ref, omega_k, c.p);
-                saturated = i_q_ref.abs() >= i_max && i_q_ref * x1 > 0.0;
-                speed_err = x1.abs();
+                let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
+                let i_q_ref = clamp(
+                    speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
+                    -i_max,
+                    i_max,
+                );
+                speed_loop = Some((i_q_ref, x1));
                 let i_ref = Dq::new(i_d_ref, i_q_ref);
                 let u = current_pi(
                     &prm.current,
@@ -614,29 +669,27 @@ impl Drive {
                     i_dq,
                     ff,
                     u_max,
-                    t_s,
+                    c.current_ki_ts,
                 );
-                (theta_k, omega_k, i_dq, i_ref, u)
+                (cs_k, omega_k, i_dq, i_ref, u)
             }
             Command::Off => unreachable!("handled above"),
         };
-        let cs_c = if theta_c == theta_k {
-            cs_k
-        } else {
-            CosSin::of(theta_c)
-        };
         // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
         // EMF model and (closed loop, one sample of delay) the delay compensation.
-        let (half, full) = if c.libm {
+        let (half, full) = if libm {
             let x = omega_k * t_s;
             (CosSin::of(0.5 * x), CosSin::of(x))
-        } else {
+        } else if need_half {
             let half = c.pll.half_sample(&st.pll);
             (half, half.double())
+        } else {
+            // (the half-sample rotation is not used)
+            (CosSin::IDENTITY, CosSin::small(omega_k * t_s))
         };
-        let cs_inv = if prm.control.delay_comp {
+        let cs_inv = if delay_comp {
             let x = omega_c * (0.5 + prm.control.n_delay) * t_s;
-            let rot = if c.libm {
+            let rot = if libm {
                 CosSin::of(x)
             } else if omega_c == omega_k && prm.control.n_delay == 1.0 {
                 full.plus(half)
@@ -648,21 +701,26 @@ impl Drive {
             cs_c
         };
         let u_cmd = inv_park(u_dq, cs_inv);
-        let (u_abc, duty, u_obs) = modulate(prm, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
+        let (u_abc, duty, u_obs) =
+            modulate(prm, !PLAIN, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
+        // the outputs known so far (the rest below)
+        st.out.u_abc = u_abc;
+        st.out.u_ab = u_cmd;
+        st.out.duty = duty;
+        st.out.i_dq = i_dq;
+        st.out.i_dq_ref = i_ref;
 
         // 3. observer and PLL from t_k to t_k+1
         c.observer
-            .step_rot(&mut st.observer, i_ab, st.u_applied, omega_k, full);
-        let dir_cmd = if inp.speed_ref > 0.0 {
-            1.0
-        } else if inp.speed_ref < 0.0 {
-            -1.0
+            .step_rot::<PLAIN>(&mut st.observer, i_ab, st.u_applied, omega_k, full);
+        let w_c = if !PLAIN && c.pll.mode == PllMode::Atan2 {
+            c.observer.lpf_cutoff(omega_k)
         } else {
-            0.0
+            0.0 // not used
         };
-        let w_c = c.observer.lpf_cutoff(omega_k);
-        c.pll.step(&mut st.pll, cs_k, half, e_hat_k, dir_cmd, w_c);
-        st.u_applied = u_obs;
+        let rot = Rotations { half, full };
+        c.pll
+            .step::<PLAIN>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
         //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude
@@ -672,21 +730,23 @@ impl Drive {
         //    the drive commands has the wrong sign, and a speed loop runs away backwards.
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
-        let e_expected = prm.motor.psi_f * w_abs;
         let e_new = st.observer.e_hat;
-        let cs_new = st.pll.cos_sin(c.libm);
-        let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * st.pll.omega.signum();
-        let e2 = e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
-        let (lo, hi) = (
-            (1.0 - s.lock_emf_tol).max(0.0) * e_expected,
-            (1.0 + s.lock_emf_tol) * e_expected,
-        );
+        // (the PLL step has just rotated cs to the new θ̂; libm: recomputed)
+        let cs_new = if PLAIN {
+            st.pll.cs
+        } else {
+            st.pll.cos_sin(libm)
+        };
+        let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
+        // |ê|², where it is needed
+        let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
+        let (lo, hi) = (c.lock_lo * w_abs, c.lock_hi * w_abs);
         let fast_enough = w_abs >= s.lock_omega_min;
         let ok = fast_enough
             && e_q >= lo
             && e_q <= hi
             && st.pll.sigma * st.pll.omega > 0.0
-            && st.pll.eps.abs().min(1.0) <= c.sin_lock_tol;
+            && st.pll.eps.abs() <= c.eps_lock_tol;
         st.lock_count = if ok {
             st.lock_count.saturating_add(1)
         } else {
@@ -697,7 +757,7 @@ impl Drive {
         // then far below ψ_f|ω̂|, so this does not fire.) Corrected by turning the estimated
         // frame by π: θ̂ + π, σ = sgn ω̂; the current PIs' integrators change sign with the
         // frame so that the voltage command is continuous.
-        let mirrored = fast_enough && e_q <= -lo && e2 <= hi * hi;
+        let mirrored = fast_enough && e_q <= -lo && e2() <= hi * hi;
         st.mirror_count = if mirrored {
             st.mirror_count.saturating_add(1)
         } else {
@@ -728,17 +788,21 @@ impl Drive {
                 angle_vs_forced: wrap_pi(st.pll.theta - st.startup.theta_f),
                 locked,
                 omega_hat: st.pll.omega,
-                e_mag: e2.sqrt(),
+                e_mag: e2().sqrt(),
                 angle_err: st.pll.eps.abs().min(1.0).asin(),
-                speed_ref: inp.speed_ref,
-                saturated,
-                speed_err,
+                speed_ref: speed_ref_in,
+                saturated: speed_loop
+                    .is_some_and(|(i_q, x1)| i_q.abs() >= prm.speed.i_max && i_q * x1 > 0.0),
+                speed_err: speed_loop.map_or(0.0, |(_, x1)| x1.abs()),
             };
             let phase = st.startup.phase;
             let event = c.startup.post(&mut st.startup, &o);
             if event.is_some() {
-                // restart or stop: the estimate is not trusted any more
+                // restart or stop: the estimate is not trusted any more (the outputs written
+                // so far stay)
+                let out = st.out;
                 st.reset_estimator();
+                st.out = out;
                 locked = false;
             }
             if identify && event.is_none() {
@@ -753,20 +817,14 @@ impl Drive {
         };
 
         st.k += 1;
-        st.out = DriveOutputs {
-            u_abc,
-            u_ab: u_cmd,
-            duty,
-            theta_est: st.pll.theta,
-            omega_est: st.pll.omega,
-            speed_est: st.pll.omega / c.p,
-            e_ab_est: st.observer.e_hat,
-            i_dq,
-            i_dq_ref: i_ref,
-            observer_locked: locked,
-            startup_phase: phase,
-            event,
-        };
+        let out = &mut st.out;
+        out.theta_est = st.pll.theta;
+        out.omega_est = st.pll.omega;
+        out.speed_est = st.pll.omega * c.inv_p;
+        out.e_ab_est = st.observer.e_hat;
+        out.observer_locked = locked;
+        out.startup_phase = phase;
+        out.event = event;
         if identify {
             st.id_event = id_event.or(applied_event);
             if let Some(IdEvent::Failed(_)) = st.id_event {
@@ -788,7 +846,7 @@ impl Drive {
     ) -> &'a DriveOutputs {
         let i_ab = clarke(inp.i_abc);
         let (cmd, ev) = c.ident.step(&mut st.ident, i_ab, inp.u_dc);
-        let (u_abc, duty, _) = modulate(prm, cmd.u, || cmd.i_ref, inp.u_dc);
+        let (u_abc, duty, _) = modulate(prm, true, cmd.u, || cmd.i_ref, inp.u_dc);
         st.reset_estimator();
         st.k += 1;
         let failed = st.ident.stage == IdStage::Failed;
@@ -878,17 +936,19 @@ fn identification_fault(st: &DriveState) -> FaultEvent {
 /// current's sign sets the leg voltage, so on average the leg loses sgn(i)·u_dc·t_d/T_s
 /// (carrier period = T_s). The sign is that of the current reference in the interval the
 /// command is applied in (`i_next`: noise-free, and already one sample ahead), softened over
-/// ±dead_time_band. Returns the phase voltages, the duties and the voltage the observer is fed.
+/// ±dead_time_band (only when `blanking`: false where the configuration has none). Returns the
+/// phase voltages, the duties and the voltage the observer is fed.
 #[inline]
 fn modulate(
     prm: &DriveParams,
+    blanking: bool,
     u_cmd: AlphaBeta,
     i_next: impl FnOnce() -> AlphaBeta,
     u_dc: f64,
 ) -> ([f64; 3], [f64; 3], AlphaBeta) {
     let (u_abc, mut duty) = svpwm(u_cmd, u_dc);
     let mut u_obs = u_cmd;
-    if prm.control.dead_time > 0.0 {
+    if blanking && prm.control.dead_time > 0.0 {
         let d = prm.control.dead_time / prm.control.t_s;
         let band = prm.control.dead_time_band;
         let sign = inv_clarke(i_next()).map(|i| (i / band).clamp(-1.0, 1.0));
@@ -925,14 +985,6 @@ fn open_loop_voltage(prm: &DriveParams, i_ref: Dq, i: Dq, omega: f64, u_max: f64
         Dq::new(u.d * u_max / m, u.q * u_max / m)
     } else {
         u
-    }
-}
-
-/// The speed PI's error x₁ in its unit (see `control::speed_pi`).
-fn speed_error(prm: &DriveParams, speed_ref: f64, omega_e_hat: f64, p: f64) -> f64 {
-    match prm.speed.error_unit {
-        SpeedErrorUnit::Mechanical => speed_ref - omega_e_hat / p,
-        SpeedErrorUnit::Electrical => p * speed_ref - omega_e_hat,
     }
 }
 
@@ -981,6 +1033,35 @@ mod tests {
                 "T_s = {t_s}: rotated cos/sin off by {worst:e}"
             );
         }
+    }
+
+    /// The instance of the sample compiled for the paper's configuration (`coeffs.plain`) gives
+    /// the same states and outputs, bit for bit, as the general one through a closed-loop start
+    /// to 1000 r/min and a reversal.
+    #[test]
+    fn plain_instance_matches_the_general_one() {
+        use crate::core::{Plant, PlantParams};
+        let p = DriveParams::default();
+        let t_s = p.control.t_s;
+        let mut plain = Drive::new(p).unwrap();
+        assert!(plain.coeffs.plain);
+        let mut general = plain.clone();
+        general.coeffs.plain = false;
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        let mut u = AlphaBeta::ZERO;
+        for k in 0..60_000 {
+            let inp = DriveInputs {
+                i_abc: plant.i_abc(),
+                speed_ref: if k < 40_000 { 104.72 } else { -52.36 },
+                ..Default::default()
+            };
+            let out = *plain.step(&inp).unwrap();
+            assert_eq!(general.step(&inp).unwrap(), &out, "sample {k}");
+            plant.step_ab(u, 0.0, t_s);
+            u = out.u_ab;
+        }
+        assert_eq!(plain.state(), general.state());
+        assert!(plain.outputs().observer_locked, "the loop ran");
     }
 
     #[test]
