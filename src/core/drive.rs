@@ -236,10 +236,12 @@ struct Coeffs {
     lock_hi: f64,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
-    /// The paper's configuration, none of the optional stages (start-up sequencer,
-    /// identification, libm kernels, half-sample rotation, delay compensation, blanking time),
-    /// the IFSMO with the boundary layer and the normalised PLL with `asin` shaping: the step
-    /// is compiled without the other branches.
+    /// A direct start with none of the other optional stages (start-up sequencer,
+    /// identification, libm kernels, blanking time, atan2 tracker), the IFSMO with the
+    /// boundary layer and the normalised PLL with `asin` shaping: the step is compiled without
+    /// the other branches, in two instances, without (the paper's configuration) and with the
+    /// half-sample rotation (`need_half`: the mid-interval detector and the delay compensation
+    /// of auto tuning, the FMU's defaults).
     plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
@@ -285,7 +287,6 @@ impl Coeffs {
             need_half: p.pll.midpoint || p.control.delay_comp,
             plain: p.startup.mode == StartupMode::Direct
                 && !libm
-                && !(p.pll.midpoint || p.control.delay_comp)
                 && p.control.dead_time <= 0.0
                 && mode != PllMode::Atan2
                 && observer.is_ifsmo_layer()
@@ -467,15 +468,16 @@ impl Drive {
     /// One sample with finite inputs.
     #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
-        if self.coeffs.plain {
-            self.step_in::<true>(inp)
-        } else {
-            self.step_in::<false>(inp)
+        match (self.coeffs.plain, self.coeffs.need_half) {
+            (true, false) => self.step_in::<true, false>(inp),
+            (true, true) => self.step_in::<true, true>(inp),
+            (false, _) => self.step_in::<false, false>(inp),
         }
     }
 
-    /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out.
-    fn step_in<const PLAIN: bool>(&mut self, inp: &DriveInputs) -> &DriveOutputs {
+    /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out; with
+    /// `PLAIN`, `HALF` is `coeffs.need_half` (in the other instance it is not used).
+    fn step_in<const PLAIN: bool, const HALF: bool>(&mut self, inp: &DriveInputs) -> &DriveOutputs {
         let mut applied_event = None;
         if !PLAIN
             && self.state.ident.result.level != self.state.ident.in_use.level
@@ -490,8 +492,8 @@ impl Drive {
         let t_s = prm.control.t_s;
         // the settings `PLAIN` excludes
         let libm = !PLAIN && c.libm;
-        let need_half = !PLAIN && c.need_half;
-        let delay_comp = !PLAIN && prm.control.delay_comp;
+        let need_half = if PLAIN { HALF } else { c.need_half };
+        let delay_comp = (!PLAIN || HALF) && prm.control.delay_comp;
 
         if !inp.enable {
             st.hold_in_reset();
@@ -720,7 +722,7 @@ impl Drive {
         };
         let rot = Rotations { half, full };
         c.pll
-            .step::<PLAIN>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
+            .step::<PLAIN, HALF>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
         //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude
@@ -1035,16 +1037,25 @@ mod tests {
         }
     }
 
-    /// The instance of the sample compiled for the paper's configuration (`coeffs.plain`) gives
-    /// the same states and outputs, bit for bit, as the general one through a closed-loop start
-    /// to 1000 r/min and a reversal.
+    /// The instances of the sample compiled for a plain configuration (`coeffs.plain`: the
+    /// paper's, and auto tuning's with the half-sample rotation) give the same states and
+    /// outputs, bit for bit, as the general one through a closed-loop start to 1000 r/min and a
+    /// reversal.
     #[test]
-    fn plain_instance_matches_the_general_one() {
+    fn plain_instances_match_the_general_one() {
+        let paper = DriveParams::default();
+        plain_matches_general(paper, false);
+        let mut auto = paper;
+        auto.tuning.mode = crate::core::TuningMode::Auto;
+        plain_matches_general(auto, true);
+    }
+
+    fn plain_matches_general(p: DriveParams, half: bool) {
         use crate::core::{Plant, PlantParams};
-        let p = DriveParams::default();
         let t_s = p.control.t_s;
         let mut plain = Drive::new(p).unwrap();
         assert!(plain.coeffs.plain);
+        assert_eq!(plain.coeffs.need_half, half);
         let mut general = plain.clone();
         general.coeffs.plain = false;
         let mut plant = Plant::new(PlantParams::default()).unwrap();

@@ -242,10 +242,7 @@ impl PllCoeffs {
     /// The paper's PLL: normalised, `asin` shaping with the fast kernel, no mid-interval
     /// detector — what [`step`](Self::step) with `PAPER = true` assumes.
     pub fn is_paper(&self) -> bool {
-        self.mode == PllMode::Normalised
-            && self.params.shaping == PllShaping::Asin
-            && !self.params.midpoint
-            && !self.libm
+        self.mode == PllMode::Normalised && self.params.shaping == PllShaping::Asin && !self.libm
     }
 
     /// Advance from t_k to t_k+1 with the EMF estimate ê_k; `lpf_cutoff` is ω_c for `Atan2`.
@@ -254,10 +251,11 @@ impl PllCoeffs {
     /// for its Park transforms); `rot` the rotations by ½·ω̂·T_s ([`PllCoeffs::half_sample`], used
     /// with `midpoint`) and ω̂·T_s; `speed_ref` the speed reference (its sign is the commanded
     /// direction at standstill, 0 none). `PAPER = true` only where [`is_paper`](Self::is_paper)
-    /// holds: the other detectors' branches are compiled out.
+    /// holds: the other detectors' branches are compiled out, and with `MID = false` the
+    /// mid-interval detector too (then `midpoint` must be off).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    pub fn step<const PAPER: bool>(
+    pub fn step<const PAPER: bool, const MID: bool>(
         &self,
         st: &mut PllState,
         cs_theta: CosSin,
@@ -268,8 +266,9 @@ impl PllCoeffs {
         lpf_cutoff: f64,
     ) {
         debug_assert!(!PAPER || self.is_paper());
+        debug_assert!(!PAPER || MID || !self.params.midpoint);
         let p = &self.params;
-        let midpoint = !PAPER && p.midpoint;
+        let midpoint = (!PAPER || MID) && p.midpoint;
         // ê_k is the EMF over [t_k, t_k+1] (forward-Euler observer): compare it with the angle at
         // the middle of the interval when `midpoint` is on, so that θ̂ itself has no T_s/2 offset.
         // ê in the detector's frame: Δe = −ê_d = Ê·sin(θ − θ̂) (eq. 25), and ê_q
@@ -420,9 +419,17 @@ mod tests {
                     let rot = Rotations::of(st.omega, t_s);
                     // (both instances: the paper's configuration has its own)
                     if c.is_paper() {
-                        c.step::<true>(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
+                        c.step::<true, true>(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
                     } else {
-                        c.step::<false>(&mut st, cs, rot, e, park(e, cs), omega.signum(), 0.0);
+                        c.step::<false, false>(
+                            &mut st,
+                            cs,
+                            rot,
+                            e,
+                            park(e, cs),
+                            omega.signum(),
+                            0.0,
+                        );
                     }
                     theta += omega * t_s;
                 }
@@ -469,7 +476,7 @@ mod tests {
                 let e = AlphaBeta::new(-theta.sin(), theta.cos()) * (psi * omega);
                 let cs = CosSin::of(st.theta);
                 let rot = Rotations::of(st.omega, t_s);
-                c.step::<false>(&mut st, cs, rot, e, park(e, cs), -w0.signum(), 0.0);
+                c.step::<false, false>(&mut st, cs, rot, e, park(e, cs), -w0.signum(), 0.0);
                 if t < 2.0 * w0.abs() / 1.2e5 {
                     omega += alpha * t_s;
                 }
