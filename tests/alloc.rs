@@ -156,10 +156,12 @@ fn no_allocation_per_step_and_small_instances() {
     // identified and the ones in use) and 8 outputs: 5146 B. 5.5 KiB: the IFSMO's switching
     // function prepared per parameter set (core::fastmath::BoundaryLayer, 752 B of tables in
     // place of PowGamma's 560 B) and the per-sample products and quotients of parameters held in
-    // the drive's coefficients (+120 B), for 0.58 x the core step's instructions: 5458 B
+    // the drive's coefficients (+120 B), for 0.58 x the core step's instructions: 5458 B. 5 KiB:
+    // the glue's copied table of read accessors dropped (the general path reads the static
+    // variable table) and its direct tables sized by the references they serve: 4746 B
     assert!(
-        c_bytes <= 5632,
-        "controller instance holds {c_bytes} B of heap (budget 5.5 KiB)"
+        c_bytes <= 5120,
+        "controller instance holds {c_bytes} B of heap (budget 5 KiB)"
     );
     assert!(
         p_bytes <= 4096,
