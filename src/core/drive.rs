@@ -74,20 +74,21 @@ impl fmt::Display for InputError {
 impl std::error::Error for InputError {}
 
 /// Inputs that passed [`DriveInputs::checked`]: all finite. A master that holds its inputs over
-/// many samples checks them once and steps with [`Drive::step_checked`].
+/// many samples checks them once and steps with [`Drive::step_checked`]. (A borrow: the check
+/// copies nothing.)
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct CheckedInputs(DriveInputs);
+pub struct CheckedInputs<'a>(&'a DriveInputs);
 
-impl CheckedInputs {
+impl CheckedInputs<'_> {
     pub fn get(&self) -> &DriveInputs {
-        &self.0
+        self.0
     }
 }
 
 impl DriveInputs {
     /// The inputs, once checked to be finite.
     #[inline]
-    pub fn checked(self) -> Result<CheckedInputs, InputError> {
+    pub fn checked(&self) -> Result<CheckedInputs<'_>, InputError> {
         self.check()?;
         Ok(CheckedInputs(self))
     }
@@ -461,7 +462,7 @@ impl Drive {
 
     /// Process one sample with inputs checked beforehand (no per-sample validation).
     #[inline]
-    pub fn step_checked(&mut self, inp: &CheckedInputs) -> &DriveOutputs {
+    pub fn step_checked(&mut self, inp: &CheckedInputs<'_>) -> &DriveOutputs {
         self.step_finite(inp.get())
     }
 
