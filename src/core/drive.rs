@@ -237,12 +237,13 @@ struct Coeffs {
     lock_hi: f64,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
-    /// A direct start with none of the other optional stages (start-up sequencer,
-    /// identification, libm kernels, blanking time, atan2 tracker), the IFSMO with the
-    /// boundary layer and the normalised PLL with `asin` shaping: the step is compiled without
-    /// the other branches, in two instances, without (the paper's configuration) and with the
-    /// half-sample rotation (`need_half`: the mid-interval detector and the delay compensation
-    /// of auto tuning, the FMU's defaults).
+    /// None of the optional stages but the start-up sequencer (no identification, libm
+    /// kernels, blanking time, atan2 tracker), the IFSMO with the boundary layer and the
+    /// normalised PLL with `asin` shaping: the step is compiled without the other branches, in
+    /// three instances. Without the half-sample rotation it is the paper's configuration
+    /// (direct start); with it (`need_half`: the mid-interval detector or the delay
+    /// compensation) the sampled drive's, with a direct start (auto tuning: the FMU's defaults)
+    /// or the I/f sequencer (the digital-10k profile).
     plain: bool,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
@@ -286,7 +287,9 @@ impl Coeffs {
             lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
             lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
             need_half: p.pll.midpoint || p.control.delay_comp,
-            plain: p.startup.mode == StartupMode::Direct
+            plain: (p.startup.mode == StartupMode::Direct
+                || (p.startup.mode == StartupMode::IfRamp
+                    && (p.pll.midpoint || p.control.delay_comp)))
                 && !libm
                 && p.control.dead_time <= 0.0
                 && mode != PllMode::Atan2
@@ -469,16 +472,22 @@ impl Drive {
     /// One sample with finite inputs.
     #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
-        match (self.coeffs.plain, self.coeffs.need_half) {
-            (true, false) => self.step_in::<true, false>(inp),
-            (true, true) => self.step_in::<true, true>(inp),
-            (false, _) => self.step_in::<false, false>(inp),
+        let seq = self.active.startup.mode == StartupMode::IfRamp;
+        match (self.coeffs.plain, self.coeffs.need_half, seq) {
+            (true, false, _) => self.step_in::<true, false, false>(inp),
+            (true, true, false) => self.step_in::<true, true, false>(inp),
+            (true, true, true) => self.step_in::<true, true, true>(inp),
+            (false, _, _) => self.step_in::<false, false, false>(inp),
         }
     }
 
     /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out; with
-    /// `PLAIN`, `HALF` is `coeffs.need_half` (in the other instance it is not used).
-    fn step_in<const PLAIN: bool, const HALF: bool>(&mut self, inp: &DriveInputs) -> &DriveOutputs {
+    /// `PLAIN`, `HALF` is `coeffs.need_half` and `SEQ` the I/f sequencer (`startup.mode =
+    /// if_ramp`, only with `HALF`); in the general instance both are unused.
+    fn step_in<const PLAIN: bool, const HALF: bool, const SEQ: bool>(
+        &mut self,
+        inp: &DriveInputs,
+    ) -> &DriveOutputs {
         let mut applied_event = None;
         if !PLAIN
             && self.state.ident.result.level != self.state.ident.in_use.level
@@ -537,7 +546,11 @@ impl Drive {
             }
         }
         // 0. start-up sequencer: what the current control does in this sample
-        let if_ramp = !PLAIN && (prm.startup.mode == StartupMode::IfRamp || identify);
+        let if_ramp = if PLAIN {
+            SEQ
+        } else {
+            prm.startup.mode == StartupMode::IfRamp || identify
+        };
         let cmd = if if_ramp {
             c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
@@ -1039,9 +1052,9 @@ mod tests {
     }
 
     /// The instances of the sample compiled for a plain configuration (`coeffs.plain`: the
-    /// paper's, and auto tuning's with the half-sample rotation) give the same states and
-    /// outputs, bit for bit, as the general one through a closed-loop start to 1000 r/min and a
-    /// reversal.
+    /// paper's; auto tuning's with the half-sample rotation; digital-10k's with it and the I/f
+    /// sequencer) give the same states and outputs, bit for bit, as the general one through a
+    /// closed-loop start to 1000 r/min and a reversal.
     #[test]
     fn plain_instances_match_the_general_one() {
         let paper = DriveParams::default();
@@ -1049,6 +1062,10 @@ mod tests {
         let mut auto = paper;
         auto.tuning.mode = crate::core::TuningMode::Auto;
         plain_matches_general(auto, true);
+        // the sampled drive with the I/f sequencer
+        let digital = DriveParams::digital_10k();
+        assert_eq!(digital.startup.mode, StartupMode::IfRamp);
+        plain_matches_general(digital, true);
     }
 
     fn plain_matches_general(p: DriveParams, half: bool) {
