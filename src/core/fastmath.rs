@@ -263,8 +263,8 @@ const TAB_RANGE: u64 = 128 << 52;
 /// * γ ∈ (0, 1), x ∈ [2^-64, 2^64) (the hot path; |ĩ| in A is always there unless it is below
 ///   5e-20): x = 2^e·m, m ∈ [1, 2), j = the top 5 fraction bits, r = m·inv_j − 1 computed
 ///   exactly up to one rounding (m split into 42 + 11 bits, inv_j of 10 bits, |r| ≤ 2^-6), and
-///   x^γ = (A[e mod 16]·B[e div 16])·(T[j]·(1+r)^γ) with A, B = 2^(γ·e) pieces and
-///   T[j] = inv_j^(−γ) computed with `powf` in [`PowGamma::new`] from exact bases, and (1+r)^γ
+///   x^γ = (A\[e mod 16\]·B\[e div 16\])·(T\[j\]·(1+r)^γ) with A, B = 2^(γ·e) pieces and
+///   T\[j\] = inv_j^(−γ) computed with `powf` in [`PowGamma::new`] from exact bases, and (1+r)^γ
 ///   the binomial series to degree 8 (truncation < 6e-18), Estrin's scheme. No division, no
 ///   libm call, ~25 flops.
 /// * otherwise (tiny/huge x, or γ outside (0, 1]): exp(γ·ln x) with γ·ln x in hi + lo form (see

@@ -52,7 +52,7 @@ pub(crate) fn sgn(x: f64) -> f64 {
 }
 
 /// IFSMO sliding variable s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7); `pow` is |x|^γ for the fixed γ
-/// (table-driven, within 1e-15 relative of `powf`, see [`fastmath`](super::fastmath)).
+/// (table-driven, within 1e-15 relative of `powf`, see [`super::fastmath`]).
 #[inline]
 pub fn ifsmo_surface(i_err: f64, chi: f64, pow: &PowGamma) -> f64 {
     // χ|ĩ|^γ·sgn(ĩ) without a branch on the sign (ĩ changes sign at random on the manifold);

@@ -1088,9 +1088,7 @@ pub unsafe fn get_real<M: Model>(
         // check per reference, one branch per call, then the loads; anything else goes to the
         // general path.
         let table = inst.real_get.as_slice();
-        let fast = vrs
-            .iter()
-            .fold(true, |ok, &r| ok & clamped(table, r).fast());
+        let fast = vrs.iter().all(|&r| clamped(table, r).fast());
         if fast & (inst.sim.state != State::InitializationMode) {
             let base = &inst.sim.model as *const M as *const u8;
             for (o, &r) in out.iter_mut().zip(vrs) {
@@ -1164,9 +1162,9 @@ pub unsafe fn set_real<M: Model>(
         // check per value (every other reference has an empty range), one branch per call,
         // then the stores; anything else goes to the general path, which names it.
         let table = inst.real_set.as_slice();
-        let fits = vrs.iter().zip(vals).fold(true, |ok, (&r, &x)| {
+        let fits = vrs.iter().zip(vals).all(|(&r, &x)| {
             let e = clamped(table, r);
-            ok & (x >= e.lo) & (x <= e.hi)
+            (x >= e.lo) & (x <= e.hi)
         });
         if fits {
             let base = &mut inst.sim.model as *mut M as *mut u8;
