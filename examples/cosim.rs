@@ -145,20 +145,6 @@ fn cosim_loop(
     steps(ctrl, plant, io, span, t_s, y, o)
 }
 
-/// The untimed steps before them (`--warm`), not counted.
-#[inline(never)]
-fn warm_loop(
-    ctrl: &Unit,
-    plant: &Unit,
-    io: &Io,
-    span: (u64, u64),
-    t_s: f64,
-    y: &mut [f64; 5],
-    o: &mut [f64; 5],
-) -> Result<(), String> {
-    steps(ctrl, plant, io, span, t_s, y, o)
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut profile = "paper".to_string();
     let mut duration = 0.1;
@@ -214,7 +200,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         speed_ref,
     };
     let n_warm = (warm / t_s).round() as u64;
-    warm_loop(&ctrl, &plant, &io, (0, n_warm), t_s, &mut y, &mut o)?;
+    // untimed, and outside the function callgrind counts
+    steps(&ctrl, &plant, &io, (0, n_warm), t_s, &mut y, &mut o)?;
     let start = Instant::now();
     cosim_loop(&ctrl, &plant, &io, (n_warm, n), t_s, &mut y, &mut o)?;
     let wall = start.elapsed().as_secs_f64();
