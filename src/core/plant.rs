@@ -1281,102 +1281,76 @@ pub(crate) mod tests {
         }
     }
 
+    /// The V/f run's errors against rk4 at 0.1 µs of `method` and of the exponential method, both
+    /// at 100 µs (|Δi| A, |Δθ| rad, |Δω| rad/s), measured also at 50 and 25 µs; asserts that `method` is
+    /// fourth order (speed and current) from 100 to 25 µs, at 100 µs at least 30× more accurate
+    /// than the exponential method in current and speed (and in angle with `angle`), and exact
+    /// on the locked rotor (current and speed, and angle with `angle`).
+    fn fourth_order(
+        method: IntegrationMethod,
+        name: &str,
+        angle: bool,
+    ) -> ((f64, f64, f64), (f64, f64, f64)) {
+        let p = PlantParams::default();
+        let reference = vf_run(rk4_reference(p));
+        let at = |method, dt| {
+            max_err(
+                &vf_run(PlantParams {
+                    method,
+                    ..exp_at(p, dt)
+                }),
+                &reference,
+            )
+        };
+        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
+            .iter()
+            .map(|&dt| at(method, dt))
+            .collect();
+        let exp = at(IntegrationMethod::Exponential, 100e-6);
+        assert!(
+            e[0].0 * 30.0 < exp.0 && (!angle || e[0].1 * 30.0 < exp.1) && e[0].2 * 30.0 < exp.2,
+            "{name}: {:?} vs {exp:?}",
+            e[0]
+        );
+        for w in e.windows(2) {
+            let order_w = (w[0].2 / w[1].2).log2();
+            let order_i = (w[0].0 / w[1].0).log2();
+            eprintln!("{name} order: speed {order_w:.2}, current {order_i:.2}");
+            assert!(
+                order_w > 3.5 && order_i > 3.5,
+                "{name}: speed {order_w}, current {order_i}"
+            );
+        }
+        let locked = locked_step_run(PlantParams {
+            method,
+            ..exp_at(p, 100e-6)
+        });
+        let (di, dth, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
+        assert!(
+            di < 1e-9 && (!angle || dth < 1e-12) && dw < 1e-12,
+            "{name} locked: {di:e} A, {dth:e} rad, {dw:e} rad/s"
+        );
+        (e[0], exp)
+    }
+
     /// The extrapolated method against the same reference: at 100 µs it removes the exponential
     /// method's leading error term (measured in the V/f run: see the output), so it is at least
     /// 30× more accurate there, fourth order from 100 to 25 µs, and exact on the locked rotor.
     #[test]
     fn extrapolated_is_fourth_order() {
-        let p = PlantParams::default();
-        let reference = vf_run(rk4_reference(p));
-        let at = |method, dt| {
-            max_err(
-                &vf_run(PlantParams {
-                    method,
-                    ..exp_at(p, dt)
-                }),
-                &reference,
-            )
-        };
-        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
-            .iter()
-            .map(|&dt| at(IntegrationMethod::Extrapolated, dt))
-            .collect();
-        let exp = at(IntegrationMethod::Exponential, 100e-6);
-        eprintln!(
-            "V/f at 100 us: extrapolated {:?}, exponential {exp:?}",
-            e[0]
-        );
-        assert!(
-            e[0].0 * 30.0 < exp.0 && e[0].2 * 30.0 < exp.2,
-            "{:?} vs {exp:?}",
-            e[0]
-        );
-        for w in e.windows(2) {
-            let order_w = (w[0].2 / w[1].2).log2();
-            let order_i = (w[0].0 / w[1].0).log2();
-            eprintln!("extrapolated order: speed {order_w:.2}, current {order_i:.2}");
-            assert!(
-                order_w > 3.5 && order_i > 3.5,
-                "speed {order_w}, current {order_i}"
-            );
-        }
-        let locked = locked_step_run(PlantParams {
-            method: IntegrationMethod::Extrapolated,
-            ..exp_at(p, 100e-6)
-        });
-        let (di, _, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
-        assert!(di < 1e-9 && dw < 1e-12, "locked: {di:e} A, {dw:e} rad/s");
+        let (e, exp) = fourth_order(IntegrationMethod::Extrapolated, "extrapolated", false);
+        eprintln!("V/f at 100 us: extrapolated {e:?}, exponential {exp:?}");
     }
 
     /// The coupled method against the same reference: fourth order from 100 to 25 µs, at
     /// 100 µs at least 30× more accurate than the exponential method (like the extrapolated
-    /// one; both are printed), and exact on the locked rotor.
+    /// one, whose test prints its figure), also in angle, and exact on the locked rotor.
     #[test]
     fn coupled_is_fourth_order() {
-        let p = PlantParams::default();
-        let reference = vf_run(rk4_reference(p));
-        let at = |method, dt| {
-            max_err(
-                &vf_run(PlantParams {
-                    method,
-                    ..exp_at(p, dt)
-                }),
-                &reference,
-            )
-        };
-        let e: Vec<_> = [100e-6, 50e-6, 25e-6]
-            .iter()
-            .map(|&dt| at(IntegrationMethod::Coupled, dt))
-            .collect();
-        let exp = at(IntegrationMethod::Exponential, 100e-6);
-        let extra = at(IntegrationMethod::Extrapolated, 100e-6);
+        let (e, exp) = fourth_order(IntegrationMethod::Coupled, "coupled", true);
         eprintln!(
-            "V/f at 100 us (|di| A, |dtheta| rad, |domega| rad/s): coupled {:?}, \
-             extrapolated {extra:?}, exponential {exp:?}",
-            e[0]
-        );
-        assert!(
-            e[0].0 * 30.0 < exp.0 && e[0].1 * 30.0 < exp.1 && e[0].2 * 30.0 < exp.2,
-            "{:?} vs {exp:?}",
-            e[0]
-        );
-        for w in e.windows(2) {
-            let order_w = (w[0].2 / w[1].2).log2();
-            let order_i = (w[0].0 / w[1].0).log2();
-            eprintln!("coupled order: speed {order_w:.2}, current {order_i:.2}");
-            assert!(
-                order_w > 3.5 && order_i > 3.5,
-                "speed {order_w}, current {order_i}"
-            );
-        }
-        let locked = locked_step_run(PlantParams {
-            method: IntegrationMethod::Coupled,
-            ..exp_at(p, 100e-6)
-        });
-        let (di, dth, dw) = max_err(&locked, &locked_step_run(rk4_reference(p)));
-        assert!(
-            di < 1e-9 && dth < 1e-12 && dw < 1e-12,
-            "locked: {di:e} A, {dth:e} rad, {dw:e} rad/s"
+            "V/f at 100 us (|di| A, |dtheta| rad, |domega| rad/s): coupled {e:?}, \
+             exponential {exp:?}"
         );
     }
 
