@@ -214,7 +214,7 @@ fn entry(by_vr: &[Slot], vr: u32) -> Slot {
     unsafe { *by_vr.get_unchecked(i) }
 }
 
-/// What SetXXX of a plain input needs: the accepted range (±f64::MAX where none is declared, so
+/// What fmi2SetInteger/fmi2SetBoolean of a plain input needs: the accepted range (±f64::MAX where none is declared, so
 /// that ±Inf and NaN fall outside) and the write accessor. The sentinel at index 0 has the
 /// empty range (+Inf, −Inf), which no value passes.
 struct InputSlot<M> {
@@ -259,8 +259,13 @@ fn resolve<M: Model>(inst: &mut Instance<M>) {
     let mut by_vr = vec![UNKNOWN; len];
     let mut inputs = vec![InputSlot::CLOSED];
     for (row, v) in vars.iter().enumerate() {
+        // (Real inputs are served by `real_set`, which covers each of them: test
+        // every_real_input_has_a_field)
         let plain = v.causality == Causality::Input
-            && !matches!(v.ty, crate::model::VarType::Enumeration(_))
+            && matches!(
+                v.ty,
+                crate::model::VarType::Integer | crate::model::VarType::Boolean
+            )
             && inputs.len() <= u8::MAX as usize;
         let input = match (plain, v.set) {
             (true, Some(set)) => {
@@ -284,12 +289,15 @@ fn resolve<M: Model>(inst: &mut Instance<M>) {
     // The direct tables, each one entry longer than the largest reference it serves (larger
     // references clamp to that last entry, which sends them to the general path). An entry
     // without a field is never read or written through.
-    let real = |v: &&Var<M>| v.ty == crate::model::VarType::Real && v.field.is_some();
-    let end = |input: bool| {
+    let fields = || {
         vars.iter()
-            .filter(real)
-            .filter(|v| !input || v.causality == Causality::Input)
-            .map(|v| v.vr as usize + 2)
+            .filter(|v| v.ty == crate::model::VarType::Real)
+            .filter_map(|v| Some((v, v.field?.offset() as u32)))
+    };
+    let end = |input: bool| {
+        fields()
+            .filter(|(v, _)| !input || v.causality == Causality::Input)
+            .map(|(v, _)| v.vr as usize + 2)
             .max()
             .unwrap_or(1)
     };
@@ -302,8 +310,7 @@ fn resolve<M: Model>(inst: &mut Instance<M>) {
         };
         end(true)
     ];
-    for v in vars.iter().filter(real) {
-        let offset = v.field.map_or(0, |f| f.offset() as u32);
+    for (v, offset) in fields() {
         real_get[v.vr as usize] = RealGet::at(offset);
         if v.causality == Causality::Input {
             real_set[v.vr as usize] = RealSet {
@@ -863,8 +870,7 @@ unsafe fn get<M: Model, T>(
 ) -> fmi2Status {
     unsafe {
         call::<M>(c, Func::Get, name, |inst| {
-            let vrs = slice(vr, n, "vr")?;
-            let out = slice_mut(value, n, "value")?;
+            let (vrs, out) = arrays_mut(vr, value, n)?;
             get_in(inst, ty, vrs, out, conv)
         })
     }
@@ -963,15 +969,15 @@ unsafe fn set<M: Model, T: Copy>(
 ) -> fmi2Status {
     unsafe {
         call::<M>(c, Func::Set, name, |inst| {
-            let vrs = slice(vr, n, "vr")?;
-            let vals = slice(value, n, "value")?;
+            let (vrs, vals) = arrays(vr, value, n)?;
             set_in(inst, name, ty, vrs, vals, conv)
         })
     }
 }
 
-/// fmi2SetXXX through the write accessors, on checked arrays (out of line for fmi2SetReal,
-/// whose per-sample case writes the fields directly).
+/// fmi2SetInteger/fmi2SetBoolean (and fmi2SetString, which has no variables) through the write
+/// accessors, on checked arrays (fmi2SetReal writes the fields of its inputs directly and
+/// takes [`set_checked`] for everything else).
 #[inline(never)]
 fn set_in<M: Model, T: Copy>(
     inst: &mut Instance<M>,
@@ -1180,7 +1186,7 @@ pub unsafe fn set_real<M: Model>(
             }
             return Ok(Status::Ok);
         }
-        set_in::<M, f64>(inst, NAME, AccessType::Real, vrs, vals, real_in)
+        set_checked::<M, f64>(inst, NAME, AccessType::Real, vrs, vals, real_in)
     };
     // SAFETY: the FMI 2.0 contract of the arguments.
     unsafe { call::<M>(c, Func::Set, NAME, body) }
