@@ -237,14 +237,8 @@ struct Coeffs {
     lock_hi: f64,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
-    /// None of the optional stages but the start-up sequencer (no identification, libm
-    /// kernels, blanking time, atan2 tracker), the IFSMO with the boundary layer and the
-    /// normalised PLL with `asin` shaping: the step is compiled without the other branches, in
-    /// three instances. Without the half-sample rotation it is the paper's configuration
-    /// (direct start); with it (`need_half`: the mid-interval detector or the delay
-    /// compensation) the sampled drive's, with a direct start (auto tuning: the FMU's defaults)
-    /// or the I/f sequencer (the digital-10k profile).
-    plain: bool,
+    /// Which compiled instance of the sample serves this configuration (see [`Instance`]).
+    instance: Instance,
     /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
     lock_samples: u32,
     /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it; +∞
@@ -256,10 +250,28 @@ struct Coeffs {
     libm: bool,
 }
 
+/// The compiled instances of the sample. The plain ones are for configurations with none of the
+/// optional stages but the I/f sequencer (no identification, libm kernels, blanking time, atan2
+/// tracker; the IFSMO with the boundary layer and the normalised PLL with `asin` shaping), where
+/// every other branch folds away.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Instance {
+    /// Plain, direct start, no half-sample rotation: the paper's configuration.
+    Paper,
+    /// Plain, direct start, with the half-sample rotation (the mid-interval detector or the
+    /// delay compensation): auto tuning's, the FMU's defaults.
+    Sampled,
+    /// As `Sampled` with the I/f sequencer: the digital-10k profile.
+    SampledIf,
+    /// Everything else.
+    General,
+}
+
 impl Coeffs {
     fn new(p: &DriveParams) -> Self {
         let t_s = p.control.t_s;
         let libm = p.control.kernels == Kernels::Libm;
+        let need_half = p.pll.midpoint || p.control.delay_comp;
         let mode = match (p.observer.kind, p.pll.select) {
             (ObserverKind::SmoLpf, _) => PllMode::Atan2,
             (_, PllSelect::Normalised) => PllMode::Normalised,
@@ -286,15 +298,20 @@ impl Coeffs {
             current_ki_ts: p.current.ki * t_s,
             lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
             lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
-            need_half: p.pll.midpoint || p.control.delay_comp,
-            plain: (p.startup.mode == StartupMode::Direct
-                || (p.startup.mode == StartupMode::IfRamp
-                    && (p.pll.midpoint || p.control.delay_comp)))
-                && !libm
-                && p.control.dead_time <= 0.0
-                && mode != PllMode::Atan2
-                && observer.is_ifsmo_layer()
-                && pll.is_paper(),
+            need_half,
+            instance: {
+                let plain = !libm
+                    && p.control.dead_time <= 0.0
+                    && mode != PllMode::Atan2
+                    && observer.is_ifsmo_layer()
+                    && pll.is_paper();
+                match (plain, need_half, p.startup.mode) {
+                    (true, false, StartupMode::Direct) => Instance::Paper,
+                    (true, true, StartupMode::Direct) => Instance::Sampled,
+                    (true, true, StartupMode::IfRamp) => Instance::SampledIf,
+                    _ => Instance::General,
+                }
+            },
             lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
             eps_lock_tol: {
                 let sin_tol = p
@@ -472,18 +489,17 @@ impl Drive {
     /// One sample with finite inputs.
     #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
-        let seq = self.active.startup.mode == StartupMode::IfRamp;
-        match (self.coeffs.plain, self.coeffs.need_half, seq) {
-            (true, false, _) => self.step_in::<true, false, false>(inp),
-            (true, true, false) => self.step_in::<true, true, false>(inp),
-            (true, true, true) => self.step_in::<true, true, true>(inp),
-            (false, _, _) => self.step_in::<false, false, false>(inp),
+        match self.coeffs.instance {
+            Instance::Paper => self.step_in::<true, false, false>(inp),
+            Instance::Sampled => self.step_in::<true, true, false>(inp),
+            Instance::SampledIf => self.step_in::<true, true, true>(inp),
+            Instance::General => self.step_in::<false, false, false>(inp),
         }
     }
 
-    /// One sample; `PLAIN` is `coeffs.plain`: the optional stages' branches compiled out; with
-    /// `PLAIN`, `HALF` is `coeffs.need_half` and `SEQ` the I/f sequencer (`startup.mode =
-    /// if_ramp`, only with `HALF`); in the general instance both are unused.
+    /// One sample; `PLAIN`: one of the plain [`Instance`]s, the optional stages' branches
+    /// compiled out; with `PLAIN`, `HALF` is `coeffs.need_half` and `SEQ` the I/f sequencer
+    /// (`startup.mode = if_ramp`, only with `HALF`); in the general instance both are unused.
     fn step_in<const PLAIN: bool, const HALF: bool, const SEQ: bool>(
         &mut self,
         inp: &DriveInputs,
@@ -1051,31 +1067,27 @@ mod tests {
         }
     }
 
-    /// The instances of the sample compiled for a plain configuration (`coeffs.plain`: the
-    /// paper's; auto tuning's with the half-sample rotation; digital-10k's with it and the I/f
-    /// sequencer) give the same states and outputs, bit for bit, as the general one through a
-    /// closed-loop start to 1000 r/min and a reversal.
+    /// The instances of the sample compiled for a plain configuration (the paper's; auto
+    /// tuning's with the half-sample rotation; digital-10k's with it and the I/f sequencer)
+    /// give the same states and outputs, bit for bit, as the general one through a closed-loop
+    /// start to 1000 r/min and a reversal.
     #[test]
     fn plain_instances_match_the_general_one() {
         let paper = DriveParams::default();
-        plain_matches_general(paper, false);
+        plain_matches_general(paper, Instance::Paper);
         let mut auto = paper;
         auto.tuning.mode = crate::core::TuningMode::Auto;
-        plain_matches_general(auto, true);
-        // the sampled drive with the I/f sequencer
-        let digital = DriveParams::digital_10k();
-        assert_eq!(digital.startup.mode, StartupMode::IfRamp);
-        plain_matches_general(digital, true);
+        plain_matches_general(auto, Instance::Sampled);
+        plain_matches_general(DriveParams::digital_10k(), Instance::SampledIf);
     }
 
-    fn plain_matches_general(p: DriveParams, half: bool) {
+    fn plain_matches_general(p: DriveParams, instance: Instance) {
         use crate::core::{Plant, PlantParams};
         let t_s = p.control.t_s;
         let mut plain = Drive::new(p).unwrap();
-        assert!(plain.coeffs.plain);
-        assert_eq!(plain.coeffs.need_half, half);
+        assert_eq!(plain.coeffs.instance, instance);
         let mut general = plain.clone();
-        general.coeffs.plain = false;
+        general.coeffs.instance = Instance::General;
         let mut plant = Plant::new(PlantParams::default()).unwrap();
         let mut u = AlphaBeta::ZERO;
         for k in 0..60_000 {
