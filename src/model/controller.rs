@@ -943,7 +943,6 @@ impl Model for Controller {
             .checked()
             .map_err(|e| StepError::Error(e.to_string()))?;
         while (self.drive.samples() as i64 as f64) < y {
-            let k = self.drive.samples();
             let before = self.drive.outputs().startup_phase;
             self.drive.step_checked(&inputs);
             let out = self.drive.outputs();
@@ -953,7 +952,8 @@ impl Model for Controller {
             }
             let (event, phase) = (out.event, out.startup_phase);
             let id_event = self.drive.id_event().copied();
-            let t_k = self.t_start + (k + 1) as f64 * t_s;
+            // the sample just processed ends at t_start + (its index + 1)·T_s
+            let t_k = self.t_start + self.drive.samples() as f64 * t_s;
             if let Some(ev) = id_event {
                 // one line per identification stage (value, uncertainty, time), and the reason
                 // when it fails (followed by the fault event below)
