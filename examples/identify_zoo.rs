@@ -11,14 +11,7 @@ fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let t_s: f64 = args.first().map_or(100e-6, |s| s.parse().unwrap());
     let only = args.get(1).cloned();
-    let mut files: Vec<_> = std::fs::read_dir("packaging/motors")
-        .unwrap()
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    files.sort();
-    for f in files {
-        let m = Motor::load(&f).unwrap();
+    for m in Motor::load_dir(std::path::Path::new("packaging/motors")).unwrap() {
         if only.as_ref().is_some_and(|o| !m.name.contains(o.as_str())) {
             continue;
         }

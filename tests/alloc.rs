@@ -9,11 +9,11 @@ use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::Model;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::ffi::{c_int, CString};
+use std::ffi::c_int;
 use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
 
 mod common;
-use common::callbacks;
+use common::{new_instance, vrs};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
@@ -41,35 +41,10 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static A: Counting = Counting;
 
-fn vrs<M: Model>(names: &[&str]) -> Vec<u32> {
-    names
-        .iter()
-        .map(|n| M::vars().iter().find(|v| v.name == *n).unwrap().vr)
-        .collect()
-}
-
 /// Instantiate and initialize; returns the instance and the heap bytes it holds.
 fn instance<M: Model>() -> (fmi2Component, usize) {
-    let cb = callbacks();
-    let guid = CString::new(M::guid()).unwrap();
     let before = BYTES.load(SeqCst);
-    // SAFETY: valid FMI 2.0 arguments.
-    let c = unsafe {
-        let c = glue::instantiate::<M>(
-            c"a".as_ptr(),
-            fmi2CoSimulation,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &cb,
-            fmi2False,
-            fmi2False,
-        );
-        assert!(!c.is_null());
-        assert_eq!(glue::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), 0);
-        assert_eq!(glue::enter_initialization_mode::<M>(c), 0);
-        assert_eq!(glue::exit_initialization_mode::<M>(c), 0);
-        c
-    };
+    let c = new_instance::<M>("a", &[]);
     (c, BYTES.load(SeqCst) - before)
 }
 

@@ -7,51 +7,15 @@ use ifsmo_fmu::fmi2::glue;
 use ifsmo_fmu::fmi2::types::*;
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
-use ifsmo_fmu::model::Model;
-use std::ffi::{c_int, CString};
+use std::ffi::c_int;
 use std::sync::Barrier;
 
 mod common;
-use common::callbacks;
+use common::{new_instance, vr};
 
 const T_S: f64 = 1e-6;
 const OK: c_int = Status::Ok as c_int;
 const ERROR: c_int = Status::Error as c_int;
-
-fn vr<M: Model>(name: &str) -> u32 {
-    M::vars()
-        .iter()
-        .find(|v| v.name == name)
-        .unwrap_or_else(|| panic!("no variable {name}"))
-        .vr
-}
-
-/// Instantiate and initialize an instance of `M` with the given Real start values.
-fn new_instance<M: Model>(name: &str, reals: &[(&str, f64)]) -> fmi2Component {
-    let cb = callbacks();
-    let name = CString::new(name).unwrap();
-    let guid = CString::new(M::guid()).unwrap();
-    // SAFETY: valid arguments per FMI 2.0; `cb` is copied by fmi2Instantiate.
-    unsafe {
-        let c = glue::instantiate::<M>(
-            name.as_ptr(),
-            fmi2CoSimulation,
-            guid.as_ptr(),
-            std::ptr::null(),
-            &cb,
-            fmi2False,
-            fmi2False,
-        );
-        assert!(!c.is_null());
-        assert_eq!(glue::setup_experiment::<M>(c, 0, 0.0, 0.0, 0, 0.0), OK);
-        assert_eq!(glue::enter_initialization_mode::<M>(c), OK);
-        for &(n, v) in reals {
-            assert_eq!(glue::set_real::<M>(c, &vr::<M>(n), 1, &v), OK, "{n}");
-        }
-        assert_eq!(glue::exit_initialization_mode::<M>(c), OK);
-        c
-    }
-}
 
 /// Shared Send wrapper for an instance pointer handed to one thread.
 struct Comp(fmi2Component);

@@ -4,10 +4,10 @@
 //! `cargo test --release --test realistic_auto -- --ignored --nocapture`.
 
 use ifsmo_fmu::core::frames::wrap_pi;
-use ifsmo_fmu::core::params::{LossOfLockAction, StartupMode, TuningMode};
 use ifsmo_fmu::core::{DriveParams, InverterModel, InverterParams, PlantParams, SensorParams};
 
 mod inverter_loop;
+use inverter_loop::{auto_paper_motor, switched};
 
 const RPM: f64 = 60.0 / (2.0 * std::f64::consts::PI);
 
@@ -63,24 +63,6 @@ fn run(
         100.0 * f.2
     );
     f
-}
-
-fn auto_paper_motor() -> DriveParams {
-    let mut p = DriveParams::default();
-    p.motor.j = 0.0015;
-    p.tuning.mode = TuningMode::Auto;
-    p.control.t_s = 100e-6;
-    p.startup.mode = StartupMode::IfRamp;
-    p.startup.on_loss_of_lock = LossOfLockAction::Restart;
-    p
-}
-
-fn switched(dead_time: f64) -> InverterParams {
-    InverterParams {
-        model: InverterModel::Switched,
-        dead_time,
-        ..Default::default()
-    }
 }
 
 /// With the blanking time compensated, the nameplate-tuned drive starts and runs through PWM,

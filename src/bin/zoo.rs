@@ -44,22 +44,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     std::fs::create_dir_all(&out)?;
-    let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+    let motors: Vec<Motor> = Motor::load_dir(&dir)?
+        .into_iter()
+        .filter(|m| only.is_empty() || only.contains(&m.name))
         .collect();
-    files.sort();
-    let mut motors = Vec::new();
-    for f in files {
-        let mut m = Motor::load(&f)?;
-        // a motor is known by its file name (a copied file keeps the original "name" inside)
-        if let Some(stem) = f.file_stem().and_then(|s| s.to_str()) {
-            m.name = stem.to_string();
-        }
-        if only.is_empty() || only.contains(&m.name) {
-            motors.push(m);
-        }
-    }
     let mut jobs = Vec::new();
     for m in &motors {
         let list = if ts_list.is_empty() {

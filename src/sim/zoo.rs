@@ -84,6 +84,27 @@ impl Motor {
         Self::from_json(&text).map_err(|e| format!("{}: {e}", path.display()))
     }
 
+    /// Every motor file (`*.json`) of a folder, in the order of their file names; a motor is
+    /// known by its file name (a copied file keeps the original "name" inside).
+    pub fn load_dir(dir: &std::path::Path) -> Result<Vec<Motor>, String> {
+        let mut files: Vec<std::path::PathBuf> = std::fs::read_dir(dir)
+            .map_err(|e| format!("{}: {e}", dir.display()))?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|e| e == "json"))
+            .collect();
+        files.sort();
+        files
+            .iter()
+            .map(|f| {
+                let mut m = Self::load(f)?;
+                if let Some(stem) = f.file_stem().and_then(|s| s.to_str()) {
+                    m.name = stem.to_string();
+                }
+                Ok(m)
+            })
+            .collect()
+    }
+
     /// The controller configuration a user gets from the nameplate: auto tuning, I/f start,
     /// restart on loss of lock, sample period `t_s`.
     pub fn drive_params(&self, t_s: f64, extra: &[(String, f64)]) -> Result<DriveParams, String> {

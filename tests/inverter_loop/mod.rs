@@ -3,9 +3,10 @@
 //! carrier, currents sampled at the period boundaries back, one sample of computation delay, as
 //! between the two FMUs.
 
+use ifsmo_fmu::core::params::{LossOfLockAction, StartupMode, TuningMode};
 use ifsmo_fmu::core::{
-    Drive, DriveInputs, DriveOutputs, DriveParams, InverterParams, InverterPlant, PlantParams,
-    SensorParams,
+    Drive, DriveInputs, DriveOutputs, DriveParams, InverterModel, InverterParams, InverterPlant,
+    PlantParams, SensorParams,
 };
 
 /// Run `samples` controller samples at `speed_ref` (rad/s) with the load torque `load(t)` (N·m); `each(k, out,
@@ -36,5 +37,28 @@ pub fn run(
         sys.step(u_abc, duty, load(k as f64 * t_s), t_s);
         (duty, u_abc) = (out.duty, out.u_abc);
         each(k, &out, &sys);
+    }
+}
+
+/// The paper's motor tuned from its nameplate at 100 µs: auto tuning, I/f start, restart on loss
+/// of lock.
+#[allow(dead_code)] // not every test that includes the loop uses it
+pub fn auto_paper_motor() -> DriveParams {
+    let mut p = DriveParams::default();
+    p.motor.j = 0.0015;
+    p.tuning.mode = TuningMode::Auto;
+    p.control.t_s = 100e-6;
+    p.startup.mode = StartupMode::IfRamp;
+    p.startup.on_loss_of_lock = LossOfLockAction::Restart;
+    p
+}
+
+/// The switched inverter with a blanking time (s).
+#[allow(dead_code)] // not every test that includes the loop uses it
+pub fn switched(dead_time: f64) -> InverterParams {
+    InverterParams {
+        model: InverterModel::Switched,
+        dead_time,
+        ..Default::default()
     }
 }
