@@ -1,5 +1,5 @@
 //! Cost per call of the IFSMO switching-function kernels (issue 7): std's `powf`/`tanh` against
-//! `core::fastmath`, over small arrays of realistic inputs (|ĩ| ≈ 1e-3..1 A, y = π·s/Δ ≈
+//! `numeric::math::fastmath`, over small arrays of realistic inputs (|ĩ| ≈ 1e-3..1 A, y = π·s/Δ ≈
 //! 1e-4..0.1), and one whole axis Γ(s(ĩ)) (eqs. 6, 7). Each row reports the time per call: an
 //! iteration evaluates the whole array (independent calls, as the α and β axes are) and the
 //! elapsed time is divided by its length.
@@ -7,7 +7,7 @@
 //! `cargo bench --bench fastmath -- fastmath`
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
-use ifsmo_fmu::core::fastmath::{tanh, PowGamma};
+use ifsmo_fmu::numeric::math::fastmath::{tanh, PowGamma};
 use std::f64::consts::PI;
 use std::time::{Duration, Instant};
 

@@ -18,8 +18,8 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2FMUstate, fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::core::{Drive, DriveParams, IntegrationMethod, ObserverKind, Plant, PlantParams};
 use ifsmo_fmu::model::profiles::digital_10k_plant;
+use ifsmo_fmu::numeric::{Drive, DriveParams, IntegrationMethod, ObserverKind, Plant, PlantParams};
 use std::path::Path;
 use std::sync::Arc;
 

@@ -205,7 +205,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let start = Instant::now();
     cosim_loop(&ctrl, &plant, &io, (n_warm, n), t_s, &mut y, &mut o)?;
     let wall = start.elapsed().as_secs_f64();
-    let err = ifsmo_fmu::core::frames::wrap_pi(o[4] - y[3]);
+    let err = ifsmo_fmu::numeric::math::frames::wrap_pi(o[4] - y[3]);
     println!(
         "profile {profile}, T_s = {t_s:e} s, {n} samples after {warm} s: {duration} s simulated in {wall:.3} s wall = {:.2} simulated s per wall s ({:.0} ns per sample)",
         duration / wall,

@@ -3,8 +3,8 @@
 //! prints each stage's log line and the identified values against the plant's.
 //!
 //! `cargo run --release --example identify_zoo -- [T_s] [motor name part]`
-use ifsmo_fmu::core::ident::IdStage;
-use ifsmo_fmu::core::{Drive, DriveInputs, Plant, PlantParams};
+use ifsmo_fmu::numeric::control::ident::IdStage;
+use ifsmo_fmu::numeric::{Drive, DriveInputs, Plant, PlantParams};
 use ifsmo_fmu::sim::zoo::Motor;
 
 fn main() {
@@ -27,14 +27,14 @@ fn main() {
         })
         .unwrap();
         let n = (3.0 / t_s) as usize;
-        let mut u = ifsmo_fmu::core::frames::AlphaBeta::ZERO;
+        let mut u = ifsmo_fmu::numeric::math::frames::AlphaBeta::ZERO;
         let w_ref = 0.5 * truth.n_rated;
         println!("== {} (T_s {t_s:e})", m.name);
         let mut done_at = None;
         let noise: f64 = std::env::var("NOISE")
             .ok()
             .map_or(0.0, |v| v.parse().unwrap());
-        let mut rng = ifsmo_fmu::core::Rng::seeded(1);
+        let mut rng = ifsmo_fmu::numeric::Rng::seeded(1);
         for k in 0..n {
             let mut i_abc = plant.i_abc();
             for x in &mut i_abc {

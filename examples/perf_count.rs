@@ -22,10 +22,10 @@
 mod common;
 
 use common::{plain_sample, RawFmu, Trace, INPUTS, RING, SPEED_REF};
-use ifsmo_fmu::core::{Drive, DriveParams, IntegrationMethod, Plant, PlantParams};
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::profiles::digital_10k_plant;
 use ifsmo_fmu::model::{var_by_name, Model, VarType};
+use ifsmo_fmu::numeric::{Drive, DriveParams, IntegrationMethod, Plant, PlantParams};
 use std::hint::black_box;
 use std::path::Path;
 

@@ -2,12 +2,12 @@
 //! and through the FMI glue, with the Set/DoStep/Get calls a master makes every sample), and the
 //! heap an instance holds.
 
-use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
 use ifsmo_fmu::fmi2::glue;
 use ifsmo_fmu::fmi2::types::*;
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::Model;
+use ifsmo_fmu::numeric::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::ffi::c_int;
 use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};

@@ -7,12 +7,12 @@
 //! `packaging/behaviour-digest` runs it (and compares with a file of earlier lines); by hand:
 //! `cargo test --release --test behaviour_digest -- --ignored --nocapture`.
 
-use ifsmo_fmu::core::{DriveOutputs, DriveParams, InverterParams, PlantParams, SensorParams};
 use ifsmo_fmu::fmi2::glue;
 use ifsmo_fmu::fmi2::types::*;
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::{doc::index_html, profiles, xml::model_description, Model, VarType};
+use ifsmo_fmu::numeric::{DriveOutputs, DriveParams, InverterParams, PlantParams, SensorParams};
 use ifsmo_fmu::sim::scenario::{NAMES, S8_ANGLES_DEG};
 use ifsmo_fmu::sim::zoo::{run_one, runs, runs_identify, Motor};
 use ifsmo_fmu::sim::{self, Scenario, Trace};
@@ -121,7 +121,7 @@ fn scenario_job(name: String, sc: Scenario) -> Job {
 
 /// Every scenario of docs/design.md §7 with each observer; the S8 family with the IFSMO.
 fn scenario_jobs() -> Vec<Job> {
-    use ifsmo_fmu::core::ObserverKind::*;
+    use ifsmo_fmu::numeric::ObserverKind::*;
     let mut jobs = Vec::new();
     for &name in NAMES.iter().filter(|&&n| n != "S8") {
         for kind in [Ifsmo, Fsmo, SmoLpf] {
@@ -264,8 +264,8 @@ fn realistic_jobs() -> Vec<Job> {
 /// Self-commissioning of three motors in the core loop (drive + reference plant): every output,
 /// every identification event, and the identified values.
 fn identify_jobs() -> Vec<Job> {
-    use ifsmo_fmu::core::frames::AlphaBeta;
-    use ifsmo_fmu::core::{Drive, DriveInputs, Plant};
+    use ifsmo_fmu::numeric::math::frames::AlphaBeta;
+    use ifsmo_fmu::numeric::{Drive, DriveInputs, Plant};
     let all = motors();
     ["paper", "industrial-2k2", "drone-dji2312-920kv"]
         .into_iter()

@@ -6,7 +6,7 @@
 //!
 //! Run the ignored ones with `cargo test --release --test closed_loop -- --ignored`.
 
-use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, ObserverKind};
+use ifsmo_fmu::numeric::{Drive, DriveInputs, DriveParams, ObserverKind};
 use ifsmo_fmu::sim::{self, Event, Metrics, Scenario, SegmentMetrics};
 use proptest::prelude::*;
 
@@ -296,7 +296,7 @@ proptest! {
 /// start transient, where the estimate is most sensitive, and shrink again once locked).
 #[test]
 fn fast_kernels_match_the_libm_reference() {
-    use ifsmo_fmu::core::Kernels;
+    use ifsmo_fmu::numeric::Kernels;
     let cases = [
         ("S1", ObserverKind::Ifsmo),
         ("S2", ObserverKind::Ifsmo),
@@ -323,7 +323,7 @@ fn fast_kernels_match_the_libm_reference() {
                 .map(|(x, y)| {
                     let d = x - y;
                     if wrap {
-                        ifsmo_fmu::core::frames::wrap_pi(d).abs()
+                        ifsmo_fmu::numeric::math::frames::wrap_pi(d).abs()
                     } else {
                         d.abs()
                     }

@@ -9,7 +9,7 @@ use fmi_rs::fmi2::log::Logger;
 use fmi_rs::fmi2::types::{fmi2Status, fmi2True};
 use fmi_rs::fmi2::{CS, FMU2};
 use fmi_rs::model_description::fmi2::ModelDescription;
-use ifsmo_fmu::core::ObserverKind;
+use ifsmo_fmu::numeric::ObserverKind;
 use ifsmo_fmu::sim::{self, Metrics, Scenario, Trace, RAD_S_TO_RPM};
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
@@ -192,7 +192,7 @@ fn fmus_reproduce_the_in_process_loop_sample_by_sample() {
     let mut worst = 0.0f64;
     for k in 0..fmu.t.len() {
         worst = worst.max((fmu.n[k] - rust.n[k]).abs());
-        let da = ifsmo_fmu::core::frames::wrap_pi(fmu.theta_est[k] - rust.theta_est[k]);
+        let da = ifsmo_fmu::numeric::math::frames::wrap_pi(fmu.theta_est[k] - rust.theta_est[k]);
         assert!(
             da.abs() < 1e-6,
             "angle estimates differ by {da} rad at sample {k}"

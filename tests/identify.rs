@@ -3,9 +3,9 @@
 //! with the true rotor angle under the estimate; and each condition that makes a measurement
 //! meaningless ends identification with its message, zero voltage and the fault event.
 
-use ifsmo_fmu::core::frames::{wrap_pi, AlphaBeta};
-use ifsmo_fmu::core::ident::{IdEvent, IdStage};
-use ifsmo_fmu::core::{
+use ifsmo_fmu::numeric::control::ident::{IdEvent, IdStage};
+use ifsmo_fmu::numeric::math::frames::{wrap_pi, AlphaBeta};
+use ifsmo_fmu::numeric::{
     Drive, DriveInputs, DriveParams, FaultKind, Plant, PlantParams, StartupPhase,
 };
 use ifsmo_fmu::sim::zoo::Motor;
@@ -246,7 +246,8 @@ fn too_small_an_emf_is_reported() {
 /// bit-identically to the run that was not interrupted (the identified values in use included).
 #[test]
 fn state_saved_mid_identification_continues_identically() {
-    use ifsmo_fmu::model::state_io::{get_drive_state, put_drive_state, Reader};
+    use ifsmo_fmu::model::state_io::Reader;
+    use ifsmo_fmu::numeric::DriveState;
     let m = motor("bldc-24v");
     let t_s = 100e-6;
     let p = identify_params(&m, t_s);
@@ -266,8 +267,8 @@ fn state_saved_mid_identification_continues_identically() {
             seen.push(stage);
             // save, restore into a fresh drive and a cloned plant, run both 500 samples
             let mut buf = Vec::new();
-            put_drive_state(&mut buf, drive.state());
-            let restored = get_drive_state(&mut Reader::new(&buf)).unwrap();
+            drive.state().save(&mut buf);
+            let restored = DriveState::load(&mut Reader::new(&buf)).unwrap();
             let mut d2 = Drive::new(p).unwrap();
             d2.set_state(restored);
             let (mut a, mut b) = (drive.clone(), d2);

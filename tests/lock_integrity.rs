@@ -3,9 +3,9 @@
 //! θ̂ = θ + π equilibrium in closed loop and in the open-loop start), and the drive leaves that
 //! equilibrium instead of running away.
 
-use ifsmo_fmu::core::frames::wrap_2pi;
-use ifsmo_fmu::core::params::{DriveParams, MotorParams, StartupMode, TuningMode};
-use ifsmo_fmu::core::{Drive, DriveInputs, Plant, PlantParams};
+use ifsmo_fmu::numeric::control::params::{DriveParams, MotorParams, StartupMode, TuningMode};
+use ifsmo_fmu::numeric::math::frames::wrap_2pi;
+use ifsmo_fmu::numeric::{Drive, DriveInputs, Plant, PlantParams};
 use ifsmo_fmu::sim::zoo::longest_false_lock;
 use ifsmo_fmu::sim::{run, Event, Scenario, RAD_S_TO_RPM};
 
@@ -163,7 +163,7 @@ fn injected_mirror_estimate_is_detected_and_corrected() {
             let out = *drive.step(&inp(plant)).unwrap();
             plant.step(*u, 0.0, t_s);
             *u = out.u_abc;
-            let err = ifsmo_fmu::core::frames::wrap_pi(out.theta_est - plant.theta_e());
+            let err = ifsmo_fmu::numeric::math::frames::wrap_pi(out.theta_est - plant.theta_e());
             (
                 out.observer_locked,
                 err,
@@ -224,7 +224,7 @@ fn injected_mirror_estimate_is_detected_and_corrected() {
 /// the longest stretch with `observer_locked` true while the angle is more than 0.3 rad off.
 #[test]
 fn no_false_lock_in_any_scenario() {
-    use ifsmo_fmu::core::params::ObserverKind;
+    use ifsmo_fmu::numeric::control::params::ObserverKind;
     use ifsmo_fmu::sim::scenario::NAMES;
     let mut worst = (0.0f64, String::new());
     for name in NAMES {

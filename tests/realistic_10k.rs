@@ -1,10 +1,10 @@
 //! The `realistic-10k` profile in process (drive + switched plant, `inverter_loop`).
 //! Figures: `cargo test --release --test realistic_10k -- --ignored --nocapture`.
 
-use ifsmo_fmu::core::control::blanking_fraction;
-use ifsmo_fmu::core::frames::wrap_pi;
-use ifsmo_fmu::core::{DriveParams, InverterParams, PlantParams, SensorParams};
 use ifsmo_fmu::model::profiles::{realistic_10k, realistic_10k_plant};
+use ifsmo_fmu::numeric::math::frames::wrap_pi;
+use ifsmo_fmu::numeric::plant::inverter::blanking_fraction;
+use ifsmo_fmu::numeric::{DriveParams, InverterParams, PlantParams, SensorParams};
 
 mod inverter_loop;
 
@@ -218,7 +218,7 @@ fn fluctuation_budget_at_1000_rpm() {
     untold.control.dead_time = 0.0;
     untold.control.dead_time_comp = false;
     let averaged = InverterParams {
-        model: ifsmo_fmu::core::InverterModel::Averaged,
+        model: ifsmo_fmu::numeric::InverterModel::Averaged,
         dead_time: 0.0,
         ..inv
     };

@@ -3,8 +3,8 @@
 //! plant's true speed and angle over the last 0.1 s of 1.5 s. The figures of every case:
 //! `cargo test --release --test realistic_auto -- --ignored --nocapture`.
 
-use ifsmo_fmu::core::frames::wrap_pi;
-use ifsmo_fmu::core::{DriveParams, InverterModel, InverterParams, PlantParams, SensorParams};
+use ifsmo_fmu::numeric::math::frames::wrap_pi;
+use ifsmo_fmu::numeric::{DriveParams, InverterModel, InverterParams, PlantParams, SensorParams};
 
 mod inverter_loop;
 use inverter_loop::{auto_paper_motor, switched};

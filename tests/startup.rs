@@ -2,7 +2,7 @@
 //! plant's TRUE speed, angle and current (in process, `ifsmo_fmu::sim`). The figures in the
 //! comments are the measured ones (docs/tuning.md, "digital-10k and start-up").
 
-use ifsmo_fmu::core::{FaultAction, FaultKind, LossOfLockAction, StartupPhase};
+use ifsmo_fmu::numeric::{FaultAction, FaultKind, LossOfLockAction, StartupPhase};
 use ifsmo_fmu::sim::{self, scenario::S8_ANGLES_DEG, Event, Metrics, Scenario, StartupSummary};
 
 fn run(sc: &Scenario) -> (sim::Trace, Metrics) {
@@ -13,7 +13,7 @@ fn run(sc: &Scenario) -> (sim::Trace, Metrics) {
 }
 
 fn named(name: &str) -> Scenario {
-    Scenario::named(name, ifsmo_fmu::core::ObserverKind::Ifsmo).expect("known scenario")
+    Scenario::named(name, ifsmo_fmu::numeric::ObserverKind::Ifsmo).expect("known scenario")
 }
 
 /// S7 (digital-10k, if_ramp start): steady angle error ≤ 0.2° at 1000 r/min and ≤ 0.5° at

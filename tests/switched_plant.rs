@@ -2,9 +2,9 @@
 //! process, `inverter_loop`). Run with
 //! `cargo test --release --test switched_plant -- --nocapture` for the figures.
 
-use ifsmo_fmu::core::frames::wrap_pi;
-use ifsmo_fmu::core::{DriveParams, InverterModel, InverterParams, SensorParams};
 use ifsmo_fmu::model::profiles::digital_10k_plant;
+use ifsmo_fmu::numeric::math::frames::wrap_pi;
+use ifsmo_fmu::numeric::{DriveParams, InverterModel, InverterParams, SensorParams};
 
 mod inverter_loop;
 

@@ -4,8 +4,8 @@
 //! function pointers).
 #![allow(dead_code)]
 
-use ifsmo_fmu::core::frames::AlphaBeta;
-use ifsmo_fmu::core::{
+use ifsmo_fmu::numeric::math::frames::AlphaBeta;
+use ifsmo_fmu::numeric::{
     Drive, DriveInputs, DriveParams, DriveState, Plant, PlantParams, PlantState,
 };
 use std::ffi::{c_char, c_int, c_void};

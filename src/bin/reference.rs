@@ -8,8 +8,8 @@
 //! cargo run --release --bin reference -- S1 S3 --observer all [--no-run]
 //! ```
 
-use ifsmo_fmu::core::ObserverKind;
 use ifsmo_fmu::model::{controller::Controller, plant::PlantModel, Causality, Model};
+use ifsmo_fmu::numeric::ObserverKind;
 use ifsmo_fmu::sim::{self, scenario::NAMES, Event, Metrics, Scenario};
 use std::fmt::Write;
 use std::process::ExitCode;

@@ -9,8 +9,8 @@
 //! `--set NAME=VALUE` changes a controller parameter by its FMU name (enumerations by item name
 //! or value) on top of the scenario's profile; values are range-checked as the FMU checks them.
 
-use ifsmo_fmu::core::ObserverKind;
 use ifsmo_fmu::model::{controller::Controller, parse_assignment, set_by_name};
+use ifsmo_fmu::numeric::ObserverKind;
 use ifsmo_fmu::sim::{
     self, scenario::NAMES, scenario::S8_ANGLES_DEG, Metrics, Scenario, StartupSummary,
 };
@@ -128,7 +128,7 @@ fn main() -> ExitCode {
                 sc.drive = m.params;
             }
             if libm {
-                sc.drive.control.kernels = ifsmo_fmu::core::Kernels::Libm;
+                sc.drive.control.kernels = ifsmo_fmu::numeric::Kernels::Libm;
             }
             let tr = match sim::run(&sc) {
                 Ok(t) => t,
@@ -138,7 +138,7 @@ fn main() -> ExitCode {
                 }
             };
             let m = Metrics::compute(&sc, &tr);
-            if sc.drive.startup.mode == ifsmo_fmu::core::StartupMode::IfRamp {
+            if sc.drive.startup.mode == ifsmo_fmu::numeric::StartupMode::IfRamp {
                 summaries.push((
                     sc.name.clone(),
                     StartupSummary::compute(&tr),

@@ -6,7 +6,7 @@
 //!
 //!     cargo run --release --bin soak [-- SAMPLES]
 
-use ifsmo_fmu::core::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
+use ifsmo_fmu::numeric::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
 use std::f64::consts::TAU;
 use std::time::Instant;
 

@@ -10,7 +10,7 @@
 //!
 //! Every run uses the current defaults of `DriveParams` except what the row changes.
 
-use ifsmo_fmu::core::{DriveParams, ObserverKind, PllShaping, SpeedErrorUnit};
+use ifsmo_fmu::numeric::{DriveParams, ObserverKind, PllShaping, SpeedErrorUnit};
 use ifsmo_fmu::sim::{self, Metrics, Scenario};
 
 /// A change of the drive parameters on top of a scenario's profile.

@@ -3,8 +3,8 @@
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
-use crate::core::ident::IdEvent;
-use crate::core::{
+use crate::numeric::control::ident::IdEvent;
+use crate::numeric::{
     Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
     IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
     SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
@@ -1007,12 +1007,12 @@ impl Model for Controller {
     }
 
     fn save_state(&self, w: &mut Vec<u8>) {
-        super::state_io::put_drive_state(w, self.drive.state());
+        self.drive.state().save(w);
         w.extend_from_slice(&self.t_start.to_le_bytes());
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
-        let s: DriveState = super::state_io::get_drive_state(r)?;
+        let s = DriveState::load(r)?;
         let t_start = r.f64()?;
         self.drive = Drive::new(self.params).map_err(|e| e.to_string())?;
         self.drive.set_state(s);

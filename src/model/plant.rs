@@ -2,8 +2,8 @@
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
-use crate::core::frames::AlphaBeta;
-use crate::core::{
+use crate::numeric::math::frames::AlphaBeta;
+use crate::numeric::{
     IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo, PlantParams,
     PlantState, PwmState, Rng, SensorParams,
 };
@@ -651,7 +651,7 @@ impl Model for PlantModel {
 
     fn apply_params(&mut self) -> Result<(), String> {
         self.validate()?;
-        let e = |e: crate::core::ParamError| e.to_string();
+        let e = |e: crate::numeric::ParamError| e.to_string();
         self.sys.plant.set_params(self.params).map_err(e)?;
         self.sys.inverter.set_params(self.inverter).map_err(e)?;
         self.sys.sensor.set_params(self.sensor).map_err(e)
@@ -1053,8 +1053,8 @@ mod tests {
 
 #[cfg(test)]
 pub(crate) mod step_accuracy {
-    use crate::core::frames::wrap_pi;
-    use crate::core::{IntegrationMethod, ObserverKind, PlantParams};
+    use crate::numeric::math::frames::wrap_pi;
+    use crate::numeric::{IntegrationMethod, ObserverKind, PlantParams};
     use crate::sim::{run, scenario::Scenario, Trace};
 
     /// Largest differences (r/min, rad) of S10's speed and angle traces (digital-10k,

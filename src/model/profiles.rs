@@ -7,8 +7,8 @@ use super::controller::Controller;
 use super::plant::PlantModel;
 use super::var::{Causality, Var, VarType};
 use super::Model;
-use crate::core::params::{LossOfLockAction, StartupMode, TuningMode};
-use crate::core::{
+use crate::numeric::control::params::{LossOfLockAction, StartupMode, TuningMode};
+use crate::numeric::{
     DriveInputs, DriveParams, InverterModel, InverterParams, PlantParams, SensorParams,
 };
 
@@ -42,7 +42,7 @@ pub fn low_voltage() -> DriveParams {
 pub fn digital_10k_plant() -> PlantParams {
     PlantParams {
         h_int: 100e-6,
-        method: crate::core::IntegrationMethod::Coupled,
+        method: crate::numeric::IntegrationMethod::Coupled,
         ..Default::default()
     }
 }
@@ -263,7 +263,7 @@ mod tests {
     /// 1.9·10⁻⁶ / 1.0·10⁻⁶ rad).
     #[test]
     fn digital_10k_plant_matches_the_rk4_reference() {
-        use crate::core::{IntegrationMethod, ObserverKind};
+        use crate::numeric::{IntegrationMethod, ObserverKind};
         use crate::sim::{run, scenario::Scenario};
         for name in ["S7a", "S10"] {
             let mut sc = Scenario::named(name, ObserverKind::Ifsmo).unwrap();

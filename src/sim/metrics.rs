@@ -182,7 +182,7 @@ pub struct StartupSummary {
 
 impl StartupSummary {
     pub fn compute(tr: &Trace) -> Self {
-        use crate::core::StartupPhase as P;
+        use crate::numeric::StartupPhase as P;
         let n_ref = *tr.n_ref.last().expect("non-empty trace");
         let dir = n_ref.signum();
         let band = BAND * n_ref.abs();
@@ -223,7 +223,7 @@ impl StartupSummary {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::params::ObserverKind;
+    use crate::numeric::control::params::ObserverKind;
 
     /// A synthetic trace with known properties: the metrics must recover them.
     #[test]
@@ -249,7 +249,7 @@ mod tests {
             tr.i_q_ref.push(0.0);
             tr.load.push(0.0);
             tr.locked.push(true);
-            tr.phase.push(crate::core::StartupPhase::ClosedLoop);
+            tr.phase.push(crate::numeric::StartupPhase::ClosedLoop);
         }
         let m = Metrics::compute(&sc, &tr);
         let s = m.first();

@@ -14,11 +14,11 @@ pub mod zoo;
 pub use metrics::{Metrics, SegmentMetrics, StartupSummary};
 pub use scenario::{Event, Scenario};
 
-use crate::core::drive::{Drive, DriveInputs};
-use crate::core::frames::wrap_pi;
-use crate::core::params::ParamError;
-use crate::core::plant::Plant;
-use crate::core::startup::{FaultEvent, StartupPhase};
+use crate::numeric::check::ParamError;
+use crate::numeric::control::drive::{Drive, DriveInputs};
+use crate::numeric::control::startup::{FaultEvent, StartupPhase};
+use crate::numeric::math::frames::wrap_pi;
+use crate::numeric::plant::Plant;
 use core::f64::consts::TAU;
 
 /// rad/s → r/min.
@@ -59,7 +59,7 @@ pub struct Trace {
     pub non_finite: bool,
     /// Identified values at the end (`startup.mode = identify`; zero otherwise), and when
     /// identification finished (s).
-    pub identified: crate::core::ident::IdResult,
+    pub identified: crate::numeric::control::ident::IdResult,
     pub identified_at: Option<f64>,
 }
 

@@ -1,7 +1,7 @@
 //! Scenarios of docs/design.md §7 as data: a timeline of speed-reference and load steps.
 
-use crate::core::params::{DriveParams, ObserverKind};
-use crate::core::plant::PlantParams;
+use crate::numeric::control::params::{DriveParams, ObserverKind};
+use crate::numeric::plant::PlantParams;
 
 /// A step in the timeline.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -169,7 +169,8 @@ impl Scenario {
                     s.title = s
                         .title
                         .replace("(stall)", "(stall, on_loss_of_lock = stop)");
-                    s.drive.startup.on_loss_of_lock = crate::core::params::LossOfLockAction::Stop;
+                    s.drive.startup.on_loss_of_lock =
+                        crate::numeric::control::params::LossOfLockAction::Stop;
                 }
                 let tl = 1.2 * torque_limit(&s.drive);
                 s.events.push((0.4, Load(tl)));

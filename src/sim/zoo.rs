@@ -12,10 +12,10 @@
 
 use super::json::Json;
 use super::{run, Event, Scenario, Trace, RAD_S_TO_RPM};
-use crate::core::drive::configure;
-use crate::core::params::{DriveParams, LossOfLockAction, StartupMode, TuningMode};
-use crate::core::plant::PlantParams;
 use crate::model::{controller::Controller, set_by_name};
+use crate::numeric::control::drive::configure;
+use crate::numeric::control::params::{DriveParams, LossOfLockAction, StartupMode, TuningMode};
+use crate::numeric::plant::PlantParams;
 
 /// A motor of the zoo: the nameplate a user types into the controller, and the plant.
 #[derive(Clone, Debug)]
@@ -231,7 +231,7 @@ pub fn runs_identify(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec
 
 /// Forget what identification measures and identify it: see [`Motor::identify_params`].
 fn as_identify(p: &mut DriveParams) {
-    let def = crate::core::MotorParams::default();
+    let def = crate::numeric::MotorParams::default();
     p.motor.r_s = def.r_s;
     p.motor.l_s = def.l_s;
     p.motor.psi_f = def.psi_f;
@@ -491,7 +491,8 @@ mod tests {
         // inject: 60 samples (6 ms) in the steady window with θ̂ = θ + π and the flag true
         let k0 = tr.t.len() - 200;
         for k in k0..k0 + 60 {
-            tr.theta_est[k] = crate::core::frames::wrap_2pi(tr.theta[k] + core::f64::consts::PI);
+            tr.theta_est[k] =
+                crate::numeric::math::frames::wrap_2pi(tr.theta[k] + core::f64::consts::PI);
             tr.locked[k] = true;
         }
         let bad = evaluate(r, &tr, &Criteria::for_ts(r.t_s));

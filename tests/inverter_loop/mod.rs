@@ -3,8 +3,8 @@
 //! carrier, currents sampled at the period boundaries back, one sample of computation delay, as
 //! between the two FMUs.
 
-use ifsmo_fmu::core::params::{LossOfLockAction, StartupMode, TuningMode};
-use ifsmo_fmu::core::{
+use ifsmo_fmu::numeric::control::params::{LossOfLockAction, StartupMode, TuningMode};
+use ifsmo_fmu::numeric::{
     Drive, DriveInputs, DriveOutputs, DriveParams, InverterModel, InverterParams, InverterPlant,
     PlantParams, SensorParams,
 };

@@ -31,9 +31,9 @@
 //! Angle tracker (SMO+LPF): a type-2 loop with the same dynamics on the angle error
 //! wrap(θ_atan − θ̂), where θ_atan = atan2(−ê_α, ê_β) + σ·atan(|ω̂|/ω_c) compensates the low-pass lag.
 
-use super::fastmath::max;
-use super::frames::{park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::params::{PllParams, PllShaping};
+use crate::numeric::math::fastmath::max;
+use crate::numeric::math::frames::{park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 
 /// PLL state: the estimates themselves.
 #[derive(Clone, Copy, Debug, PartialEq)]

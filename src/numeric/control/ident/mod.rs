@@ -21,7 +21,7 @@
 //! half. A condition that makes a value meaningless ends identification with an [`IdFail`] and
 //! zero voltage — never a value presented as good.
 
-use super::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
+use crate::numeric::math::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
 use core::f64::consts::{FRAC_PI_2, PI};
 
 /// Largest half-period of the square-wave injection (samples).
@@ -587,7 +587,7 @@ impl IdentCoeffs {
         i: AlphaBeta,
         u_dc: f64,
     ) -> (IdCommand, Option<IdEvent>) {
-        let u_max = super::control::svpwm_limit(u_dc);
+        let u_max = super::modulation::svpwm_limit(u_dc);
         let mut ev = None;
         let mut i_ref = AlphaBeta::ZERO;
         let n = st.n;
@@ -991,8 +991,8 @@ impl IdentCoeffs {
                 let cs = CosSin::of(st.theta_f);
                 let i_dq = park(i, cs);
                 let u_dq = self.forced_vmode(st, Dq::new(i_if, 0.0), i_dq, u_max);
-                let u = super::frames::inv_park(u_dq, cs);
-                i_ref = super::frames::inv_park(Dq::new(i_if, 0.0), cs);
+                let u = crate::numeric::math::frames::inv_park(u_dq, cs);
+                i_ref = crate::numeric::math::frames::inv_park(Dq::new(i_if, 0.0), cs);
                 if st.stage == IdStage::Align {
                     // sub 0: the vector at −90°·dir until the rotor is at rest; sub 1: turned
                     // to 0 over 10 windows; sub 2: at rest again. At rest: the window mean of

@@ -3,63 +3,7 @@
 //! Every field is documented with its unit. Defaults are the `paper` profile (docs/design.md §6),
 //! with the values the paper does not give chosen by the tuning study in `docs/tuning.md`.
 
-use core::fmt;
-
-/// A parameter that failed validation: names the variable (as in the FMU), the value and the limit.
-#[derive(Clone, Debug, PartialEq)]
-pub struct ParamError {
-    /// Variable name as the FMU exposes it, e.g. `motor.L_s`.
-    pub name: &'static str,
-    pub value: f64,
-    /// The violated requirement in words, e.g. `"> 0"` or `"in [0, 1]"`.
-    pub requirement: String,
-}
-
-impl fmt::Display for ParamError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "parameter {} = {} is invalid: it must be {}",
-            self.name, self.value, self.requirement
-        )
-    }
-}
-
-impl std::error::Error for ParamError {}
-
-fn err(name: &'static str, value: f64, requirement: impl Into<String>) -> ParamError {
-    ParamError {
-        name,
-        value,
-        requirement: requirement.into(),
-    }
-}
-
-/// `value` must be finite and strictly positive.
-fn positive(name: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(err(name, value, "finite and > 0"))
-    }
-}
-
-/// `value` must be finite and ≥ 0.
-fn non_negative(name: &'static str, value: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value >= 0.0 {
-        Ok(())
-    } else {
-        Err(err(name, value, "finite and >= 0"))
-    }
-}
-
-fn in_range(name: &'static str, value: f64, lo: f64, hi: f64) -> Result<(), ParamError> {
-    if value.is_finite() && value >= lo && value <= hi {
-        Ok(())
-    } else {
-        Err(err(name, value, format!("finite and in [{lo}, {hi}]")))
-    }
-}
+use crate::numeric::check::{in_range, non_negative, positive, ParamError};
 
 /// Machine data the controller assumes (may differ from the plant: mismatch studies).
 ///
@@ -109,7 +53,7 @@ impl MotorParams {
         positive("motor.L_s", self.l_s)?;
         positive("motor.psi_f", self.psi_f)?;
         if !(1..=100).contains(&self.pole_pairs) {
-            return Err(err(
+            return Err(ParamError::new(
                 "motor.pole_pairs",
                 self.pole_pairs as f64,
                 "an integer in [1, 100]",
@@ -279,7 +223,7 @@ impl ObserverParams {
         positive("observer.m", self.m)?;
         non_negative("observer.chi", self.chi)?;
         if !(self.gamma.is_finite() && self.gamma > 0.0 && self.gamma <= 1.0) {
-            return Err(err("observer.gamma", self.gamma, "in (0, 1]"));
+            return Err(ParamError::new("observer.gamma", self.gamma, "in (0, 1]"));
         }
         positive("observer.Delta", self.delta)?;
         positive("observer.lpf_ratio", self.lpf_ratio)?;
@@ -343,7 +287,7 @@ impl PllParams {
         positive("pll.omega_crit", self.omega_crit)?;
         positive("pll.lambda_min", self.lambda_min)?;
         if self.lambda_min > self.lambda0 {
-            return Err(err(
+            return Err(ParamError::new(
                 "pll.lambda_min",
                 self.lambda_min,
                 format!("<= pll.lambda0 = {}", self.lambda0),
@@ -510,7 +454,7 @@ pub enum StartupMode {
     /// Align, open-loop I/f ramp, convergence check, blended handover.
     IfRamp = 2,
     /// Self-commissioning: measure R_s, L_s, ψ_f (and J when `motor.J` = 0), auto-tune from
-    /// them, then continue as `IfRamp` (`core::ident`).
+    /// them, then continue as `IfRamp` (`numeric::control::ident`).
     Identify = 3,
 }
 
@@ -615,7 +559,7 @@ impl StartupParams {
         in_range("startup.handover_time", self.handover_time, 0.0, 10.0)?;
         in_range("startup.fault_time", self.fault_time, 0.0, 10.0)?;
         if self.max_restarts > 1000 {
-            return Err(err(
+            return Err(ParamError::new(
                 "startup.max_restarts",
                 self.max_restarts as f64,
                 "an integer in [0, 1000]",
@@ -655,7 +599,7 @@ impl DriveParams {
             ("startup.ramp_current", self.startup.ramp_current),
         ] {
             if v > self.speed.i_max {
-                return Err(err(
+                return Err(ParamError::new(
                     name,
                     v,
                     format!("<= speed_ctrl.i_max = {}", self.speed.i_max),

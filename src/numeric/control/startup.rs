@@ -43,8 +43,8 @@
 //! Either fault, and a failed start, raises a [`FaultEvent`] and is handled as configured:
 //! restart (back to Align, estimator reset; after `max_restarts` restarts: stop) or stop.
 
-use super::frames::wrap_2pi;
 use super::params::{LossOfLockAction, StartupParams};
+use crate::numeric::math::frames::wrap_2pi;
 use core::f64::consts::{FRAC_PI_2, PI};
 
 /// Phase of the start-up sequence (the `startup_phase` output).
@@ -503,7 +503,7 @@ impl StartupCoeffs {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::params::StartupMode;
+    use crate::numeric::control::params::StartupMode;
 
     fn coeffs() -> StartupCoeffs {
         let p = StartupParams {

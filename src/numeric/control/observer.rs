@@ -33,11 +33,12 @@
 //! ê + kΓ, and ê is a first-order low-pass of z with cut-off ω_c = max(r·|ω̂|, ω_c,min); its phase
 //! lag atan(|ω̂|/ω_c) is added back when the angle is taken with atan2.
 
-use super::fastmath::{self, BoundaryLayer, PowGamma};
-use super::frames::{AlphaBeta, CosSin};
 use super::params::{
     FsmoSwitch, IfsmoSurface, IfsmoSwitch, MotorParams, ObserverKind, ObserverParams,
 };
+use super::switching::BoundaryLayer;
+use crate::numeric::math::fastmath::{self, PowGamma};
+use crate::numeric::math::frames::{AlphaBeta, CosSin};
 
 /// Sign with sgn(0) = 0.
 #[inline]
@@ -52,7 +53,7 @@ pub(crate) fn sgn(x: f64) -> f64 {
 }
 
 /// IFSMO sliding variable s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7); `pow` is |x|^γ for the fixed γ
-/// (table-driven, within 1e-15 relative of `powf`, see [`super::fastmath`]).
+/// (table-driven, within 1e-15 relative of `powf`, see [`crate::numeric::math::fastmath`]).
 #[inline]
 pub fn ifsmo_surface(i_err: f64, chi: f64, pow: &PowGamma) -> f64 {
     // χ|ĩ|^γ·sgn(ĩ) without a branch on the sign (ĩ changes sign at random on the manifold);
@@ -244,7 +245,7 @@ impl ObserverCoeffs {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::frames::wrap_pi;
+    use crate::numeric::math::frames::wrap_pi;
     use core::f64::consts::PI;
 
     #[test]

@@ -1,4 +1,5 @@
-//! The inverter and the current sensors in front of the reference plant ([`super::plant`]).
+//! The inverter in front of the reference motor ([`super::motor`]), and the model of the
+//! current sensors ([`super::sensor`]).
 //!
 //! Two inverter models ([`InverterModel`]):
 //!
@@ -45,19 +46,18 @@
 //!   step end within 10⁻⁹·T of a period boundary is taken to be on it (the carrier stays on its
 //!   integer grid when the master adds up float step sizes).
 //!
-//! The sensors ([`Sensor`]): i_x,meas = Q(i_x + offset + σ·n_x), n_x independent standard
+//! The sensors ([`Sensor`](super::sensor::Sensor)): i_x,meas = Q(i_x + offset + σ·n_x), n_x independent standard
 //! normal deviates, Q(x) = lsb·round(x/lsb) (no quantisation for lsb = 0, no clipping range),
 //! σ = noise_rms. The switched model samples at every period boundary (the carrier's peak,
 //! the middle of the zero vector, where the current ripple crosses its mean); the outputs hold
 //! the last sample. The averaged model samples at the end of every step. The deviates come from
-//! [`Rng`] (xoshiro256++ seeded by splitmix64, normal pairs by Marsaglia's polar form of the
+//! [`Rng`](super::sensor::Rng) (xoshiro256++ seeded by splitmix64, normal pairs by Marsaglia's polar form of the
 //! Box–Muller transform with the project's own logarithm), so a run is bit-reproducible from the
 //! seed on any IEEE-754 machine; the generator state is part of the plant state.
 
-use super::fastmath;
-use super::frames::clarke;
-use super::params::ParamError;
-use super::plant::Plant;
+use super::motor::Plant;
+use crate::numeric::check::{check, ParamError};
+use crate::numeric::math::frames::clarke;
 
 /// Which inverter model drives the plant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -77,18 +77,6 @@ impl InverterModel {
             2 => Self::Switched,
             _ => Self::Averaged,
         }
-    }
-}
-
-fn chk(name: &'static str, v: f64, ok: bool, req: impl Into<String>) -> Result<(), ParamError> {
-    if v.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(ParamError {
-            name,
-            value: v,
-            requirement: req.into(),
-        })
     }
 }
 
@@ -125,20 +113,20 @@ impl InverterParams {
     }
 
     pub fn validate(&self) -> Result<(), ParamError> {
-        chk(
+        check(
             "inverter.u_dc",
             self.u_dc,
             self.u_dc >= 0.0,
             "finite and >= 0 V",
         )?;
-        chk(
+        check(
             "inverter.f_pwm",
             self.f_pwm,
             self.f_pwm >= 1.0 && self.f_pwm <= 1e7,
             "in [1, 1e7] Hz",
         )?;
         let half = 0.5 / self.f_pwm;
-        chk(
+        check(
             "inverter.dead_time",
             self.dead_time,
             self.dead_time >= 0.0 && self.dead_time < half,
@@ -146,7 +134,7 @@ impl InverterParams {
                 "finite, >= 0 and shorter than half the carrier period 1/(2 inverter.f_pwm) = {half:e} s"
             ),
         )?;
-        chk(
+        check(
             "inverter.v_drop",
             self.v_drop,
             self.v_drop >= 0.0,
@@ -437,239 +425,47 @@ impl Inverter {
     }
 }
 
-/// Sensor data.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SensorParams {
-    /// RMS of the Gaussian noise added to each phase current (A).
-    pub noise_rms: f64,
-    /// Quantisation step (A); 0 = none.
-    pub lsb: f64,
-    /// Offset added to each measured phase current (A).
-    pub offset: f64,
-    /// Seed of the noise generator.
-    pub seed: i32,
-}
-
-impl SensorParams {
-    pub fn validate(&self) -> Result<(), ParamError> {
-        chk(
-            "sensor.noise_rms",
-            self.noise_rms,
-            self.noise_rms >= 0.0,
-            "finite and >= 0 A",
-        )?;
-        chk(
-            "sensor.lsb",
-            self.lsb,
-            self.lsb >= 0.0,
-            "finite and >= 0 A (0 = no quantisation)",
-        )?;
-        chk("sensor.offset", self.offset, true, "finite")?;
-        Ok(())
-    }
-
-    /// No noise, no offset, no quantisation: the measurement is the true current, bit for bit.
-    pub fn is_ideal(&self) -> bool {
-        self.noise_rms == 0.0 && self.lsb == 0.0 && self.offset == 0.0
-    }
-}
-
-/// xoshiro256++ (Blackman and Vigna), seeded through splitmix64.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Rng {
-    pub s: [u64; 4],
-}
-
-impl Rng {
-    pub fn seeded(seed: u64) -> Self {
-        let mut x = seed;
-        let mut next = || {
-            x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = x;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            z ^ (z >> 31)
-        };
-        Self {
-            s: [next(), next(), next(), next()],
-        }
-    }
-
-    /// A state the generator can run from (xoshiro must not be all zero).
-    pub fn is_valid(&self) -> bool {
-        self.s != [0; 4]
-    }
-
-    #[inline]
-    pub fn next_u64(&mut self) -> u64 {
-        let s = &mut self.s;
-        let result = s[0].wrapping_add(s[3]).rotate_left(23).wrapping_add(s[0]);
-        let t = s[1] << 17;
-        s[2] ^= s[0];
-        s[3] ^= s[1];
-        s[1] ^= s[2];
-        s[0] ^= s[3];
-        s[2] ^= t;
-        s[3] = s[3].rotate_left(45);
-        result
-    }
-
-    /// Uniform on [−1, 1) with 53 random bits.
-    #[inline]
-    fn uniform_pm1(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (2.0 / 9_007_199_254_740_992.0) - 1.0
-    }
-
-    /// Two independent standard normal deviates (Marsaglia's polar method: a point uniform in
-    /// the unit disc, s = v₁² + v₂², factor √(−2 ln s / s)).
-    pub fn normal_pair(&mut self) -> (f64, f64) {
-        loop {
-            let v1 = self.uniform_pm1();
-            let v2 = self.uniform_pm1();
-            let s = v1 * v1 + v2 * v2;
-            if s < 1.0 && s > 0.0 {
-                let f = (-2.0 * fastmath::ln(s) / s).sqrt();
-                return (v1 * f, v2 * f);
-            }
-        }
-    }
-}
-
-/// The current sensors: parameters and the noise generator.
-#[derive(Clone, Debug)]
-pub struct Sensor {
-    params: SensorParams,
-    rng: Rng,
-}
-
-impl Sensor {
-    pub fn new(params: SensorParams) -> Result<Self, ParamError> {
-        params.validate()?;
-        Ok(Self {
-            params,
-            rng: Rng::seeded(params.seed as i64 as u64),
-        })
-    }
-
-    pub fn params(&self) -> &SensorParams {
-        &self.params
-    }
-
-    /// Replace the parameters; the generator runs on (the seed acts at the start).
-    pub fn set_params(&mut self, params: SensorParams) -> Result<(), ParamError> {
-        params.validate()?;
-        self.params = params;
-        Ok(())
-    }
-
-    pub fn rng(&self) -> &Rng {
-        &self.rng
-    }
-
-    pub fn set_rng(&mut self, r: Rng) {
-        self.rng = r;
-    }
-
-    /// One sample of the three phase currents: Q(i + offset + σ n). Draws deviates only when
-    /// σ > 0 (two polar pairs per sample, the fourth deviate unused).
-    pub fn measure(&mut self, i_true: [f64; 3]) -> [f64; 3] {
-        let p = self.params;
-        if p.is_ideal() {
-            return i_true;
-        }
-        let n = if p.noise_rms > 0.0 {
-            let (a, b) = self.rng.normal_pair();
-            let (c, _) = self.rng.normal_pair();
-            [a, b, c]
-        } else {
-            [0.0; 3]
-        };
-        let mut out = [0.0; 3];
-        for x in 0..3 {
-            let v = i_true[x] + p.offset + p.noise_rms * n[x];
-            out[x] = if p.lsb > 0.0 {
-                let q = (v / p.lsb).round() * p.lsb;
-                // an lsb so small that v/lsb overflows quantises nothing
-                if q.is_finite() {
-                    q
-                } else {
-                    v
-                }
-            } else {
-                v
-            };
-        }
-        out
-    }
-}
-
-/// Plant, inverter and sensors together: what the SpmsmPlant FMU integrates, usable on its own
-/// (the in-process closed loop).
-#[derive(Clone, Debug)]
-pub struct InverterPlant {
-    pub plant: Plant,
-    pub inverter: Inverter,
-    pub sensor: Sensor,
-    /// The last current sample (A).
-    i_meas: [f64; 3],
-}
-
-impl InverterPlant {
-    pub fn new(
-        plant: super::plant::PlantParams,
-        inverter: InverterParams,
-        sensor: SensorParams,
-    ) -> Result<Self, ParamError> {
-        let plant = Plant::new(plant)?;
-        let mut sensor = Sensor::new(sensor)?;
-        // the first sample: at the start, the first carrier peak
-        let i_meas = sensor.measure(plant.i_abc());
-        Ok(Self {
-            plant,
-            inverter: Inverter::new(inverter)?,
-            sensor,
-            i_meas,
-        })
-    }
-
-    /// Advance by `h` seconds: averaged with the phase voltages `u_abc`, switched with the duty
-    /// cycles `duty`, both with the load torque `t_load` (N·m).
-    pub fn step(&mut self, u_abc: [f64; 3], duty: [f64; 3], t_load: f64, h: f64) {
-        match self.inverter.params.model {
-            InverterModel::Averaged => {
-                self.plant.step(u_abc, t_load, h);
-                self.i_meas = self.sensor.measure(self.plant.i_abc());
-            }
-            InverterModel::Switched => {
-                if let Some(i) = self.inverter.step(&mut self.plant, duty, t_load, h) {
-                    self.i_meas = self.sensor.measure(i);
-                }
-            }
-        }
-    }
-
-    /// The measured phase currents (A): the last sample.
-    pub fn i_meas(&self) -> [f64; 3] {
-        self.i_meas
-    }
-
-    pub fn set_i_meas(&mut self, i: [f64; 3]) {
-        self.i_meas = i;
-    }
-
-    /// The true phase currents now (A).
-    pub fn i_true(&self) -> [f64; 3] {
-        self.plant.i_abc()
-    }
+/// The blanking error of each leg as a fraction s_x ∈ [−1, 1] of u_dc·t_d/T (the leg loses
+/// s_x·u_dc·t_d/T on average), for the duty cycles `duty` of a centre-aligned period T and the
+/// phase currents `i` at its boundary (A).
+///
+/// The error of an edge follows the sign of the current at that edge: a rising edge loses t_d
+/// for i > 0, a falling edge gains t_d for i < 0, so the period's error is
+/// ½·[sgn(i(τ_r)) + sgn(i(τ_f))]. The current at the edges is the boundary sample plus the PWM
+/// ripple, which is antisymmetric about the period's centre: i(τ_r,f) = i ∓ r_x, with (leg
+/// voltages to the negative rail integrated over [0, τ_r = T(1 − d_x)/2], star point isolated)
+///
+/// ```text
+/// r_x = (u_dc·T/(2·L_s))·[⅓·Σ_y max(0, d_y − d_x) + (d_x − d̄)·(1 − d_x)]
+/// ```
+///
+/// `ripple_gain` = u_dc·T/(2·L_s). Where |i| < |r_x| the two edges cancel; with r_x = 0 this is
+/// the textbook sgn(i). Each sign is softened linearly over ±`band`.
+///
+/// A model of the inverter, measured against the switched plant (tests/realistic_10k.rs,
+/// `blanking_error_against_current`), not the drive's compensation: fed from the current
+/// reference it matched the inverter better but made the closed loop worse (docs/observers.md).
+#[inline]
+pub fn blanking_fraction(duty: [f64; 3], i: [f64; 3], band: f64, ripple_gain: f64) -> [f64; 3] {
+    let mean = (duty[0] + duty[1] + duty[2]) / 3.0;
+    core::array::from_fn(|x| {
+        let d = duty[x];
+        let ahead = duty.iter().map(|&y| (y - d).max(0.0)).sum::<f64>();
+        let r = ripple_gain * (ahead / 3.0 + (d - mean) * (1.0 - d));
+        let s = |v: f64| (v / band).clamp(-1.0, 1.0);
+        0.5 * (s(i[x] + r) + s(i[x] - r))
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::frames::{inv_clarke, AlphaBeta};
-    use crate::core::observer::sgn;
-    use crate::core::plant::tests::vf_command;
-    use crate::core::plant::PlantParams;
+    use crate::numeric::control::observer::sgn;
+    use crate::numeric::math::frames::{inv_clarke, AlphaBeta};
+    use crate::numeric::plant::motor::tests::vf_command;
+    use crate::numeric::plant::motor::PlantParams;
+    use crate::numeric::plant::sensor::{Rng, Sensor, SensorParams};
+    use crate::numeric::plant::InverterPlant;
 
     const T: f64 = 100e-6;
 
@@ -685,8 +481,62 @@ mod tests {
     /// Centred SVPWM of a star-voltage command, the controller's own: the duty cycles and the
     /// star voltages the averaged model gets.
     fn svpwm(u: AlphaBeta, u_dc: f64) -> ([f64; 3], [f64; 3]) {
-        let (abc, duty) = crate::core::control::svpwm(u, u_dc);
+        let (abc, duty) = crate::numeric::control::modulation::svpwm(u, u_dc);
         (duty, abc)
+    }
+
+    /// The ripple at each leg's rising edge against a numerical integral of its star voltage's
+    /// deviation from the period mean (centre-aligned legs, isolated star point), and the
+    /// fraction's limits: the textbook sgn(i) without ripple, zero inside the ripple.
+    #[test]
+    fn blanking_fraction_follows_the_ripple_at_the_edges() {
+        let (u_dc, t, l) = (300.0, 1e-4, 1e-4);
+        let gain = u_dc * t / (2.0 * l);
+        for duty in [
+            [0.5, 0.5, 0.5],
+            [0.9, 0.3, 0.4],
+            [0.55, 0.47, 0.48],
+            [1.0, 0.0, 0.5],
+        ] {
+            let mean = duty.iter().sum::<f64>() / 3.0;
+            let n = 200_000;
+            for x in 0..3 {
+                let tau_r = t * (1.0 - duty[x]) / 2.0;
+                let mut r = 0.0;
+                for j in 0..n {
+                    let tau = (j as f64 + 0.5) * tau_r / n as f64;
+                    let high = |y: usize| {
+                        (tau >= t * (1.0 - duty[y]) / 2.0 && tau <= t * (1.0 + duty[y]) / 2.0) as u8
+                            as f64
+                    };
+                    let u_xn = u_dc * (high(x) - (high(0) + high(1) + high(2)) / 3.0);
+                    r += (u_xn - u_dc * (duty[x] - mean)) * tau_r / n as f64 / l;
+                }
+                // the fraction is zero exactly inside |i| < |r| (tiny band), full outside
+                let f_in = blanking_fraction(duty, [0.0; 3], 1e-9, gain)[x];
+                assert_eq!(f_in, 0.0);
+                for sign in [-1.0, 1.0] {
+                    let outside = [sign * (r.abs() * 1.001 + 1e-6); 3];
+                    if r.abs() < 1e-6 {
+                        continue; // no ripple at this leg's edge (duty 0 or 1)
+                    }
+                    let inside = [sign * r.abs() * 0.999; 3];
+                    assert_eq!(
+                        blanking_fraction(duty, outside, 1e-9, gain)[x],
+                        sign,
+                        "{duty:?} {x} r = {r}"
+                    );
+                    assert_eq!(
+                        blanking_fraction(duty, inside, 1e-9, gain)[x],
+                        0.0,
+                        "{duty:?} {x} r = {r}"
+                    );
+                }
+            }
+            // no ripple: the textbook sign, softened over the band
+            let f = blanking_fraction(duty, [2.0, -0.5, 0.0], 1.0, 0.0);
+            assert_eq!(f, [1.0, -0.5, 0.0]);
+        }
     }
 
     /// Defaults: the averaged inverter with ideal sensors is the bare plant, bit for bit.

@@ -13,19 +13,24 @@
 //! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
 //! validates a new configuration and replaces the coefficients, never the state.
 
-use super::control::{
-    current_pi, speed_error, speed_pi, svpwm, svpwm_limit, CurrentPiState, SpeedPiState,
-};
-use super::fastmath::{clamp, sign};
-use super::frames::{clarke, inv_clarke, inv_park, park, wrap_2pi, wrap_pi, AlphaBeta, CosSin, Dq};
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
+use super::lock::LockCheck;
+use super::modulation::{svpwm, svpwm_limit};
 use super::observer::{ObserverCoeffs, ObserverState};
-use super::params::{DriveParams, Kernels, ObserverKind, ParamError, PllSelect, StartupMode};
+use super::params::{DriveParams, Kernels, ObserverKind, PllSelect, StartupMode};
+use super::pi::{current_pi, speed_error, speed_pi, CurrentPiState, SpeedPiState};
 use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use super::tuning::{self, Design};
+use crate::numeric::check::ParamError;
+use crate::numeric::math::fastmath::{clamp, sign};
+use crate::numeric::math::frames::{
+    clarke, inv_clarke, inv_park, park, wrap_pi, AlphaBeta, CosSin, Dq,
+};
 use core::fmt;
+
+pub mod state_io;
 
 /// cos/sin of θ̂ are recomputed with `sin_cos` every this many samples (rotated in between).
 const RESYNC: u64 = 64;
@@ -232,30 +237,24 @@ struct Coeffs {
     /// Speed PI K₂·T_s (A per unit of speed error), current PIs ki·T_s (V/A).
     speed_ki_ts: f64,
     current_ki_ts: f64,
-    /// The lock check's band of ê_q per unit of |ω̂|: (1 − tol)⁺·ψ_f and (1 + tol)·ψ_f (V·s/rad).
-    lock_lo: f64,
-    lock_hi: f64,
+    /// The lock check and its θ + π correction.
+    lock: LockCheck,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
     need_half: bool,
-    /// Which compiled instance of the sample serves this configuration (see [`Instance`]).
-    instance: Instance,
-    /// Samples the lock check must pass before `observer_locked` is set (`startup.lock_time`).
-    lock_samples: u32,
-    /// sin(startup.lock_angle_tol): the lock check compares |ε| = |sin(θ − θ̂)| with it; +∞
-    /// when the tolerance is π/2 or more (any angle error passes; |ε| may exceed 1).
-    eps_lock_tol: f64,
+    /// Which compiled variant of the sample serves this configuration (see [`SampleVariant`]).
+    variant: SampleVariant,
     startup: StartupCoeffs,
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
     libm: bool,
 }
 
-/// The compiled instances of the sample. The plain ones are for configurations with none of the
+/// The compiled variants of the sample. The plain ones are for configurations with none of the
 /// optional stages but the I/f sequencer (no identification, libm kernels, blanking time, atan2
 /// tracker; the IFSMO with the boundary layer and the normalised PLL with `asin` shaping), where
 /// every other branch folds away.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Instance {
+enum SampleVariant {
     /// Plain, direct start, no half-sample rotation: the paper's configuration.
     Paper,
     /// Plain, direct start, with the half-sample rotation (the mid-interval detector or the
@@ -296,33 +295,19 @@ impl Coeffs {
             inv_p: 1.0 / p.motor.pole_pairs as f64,
             speed_ki_ts: p.speed.ki * t_s,
             current_ki_ts: p.current.ki * t_s,
-            lock_lo: (1.0 - p.startup.lock_emf_tol).max(0.0) * p.motor.psi_f,
-            lock_hi: (1.0 + p.startup.lock_emf_tol) * p.motor.psi_f,
+            lock: LockCheck::new(&p.startup, p.motor.psi_f, t_s),
             need_half,
-            instance: {
+            variant: {
                 let plain = !libm
                     && p.control.dead_time <= 0.0
                     && mode != PllMode::Atan2
                     && observer.is_ifsmo_layer()
                     && pll.is_paper();
                 match (plain, need_half, p.startup.mode) {
-                    (true, false, StartupMode::Direct) => Instance::Paper,
-                    (true, true, StartupMode::Direct) => Instance::Sampled,
-                    (true, true, StartupMode::IfRamp) => Instance::SampledIf,
-                    _ => Instance::General,
-                }
-            },
-            lock_samples: ((p.startup.lock_time / t_s).ceil() as u32).max(1),
-            eps_lock_tol: {
-                let sin_tol = p
-                    .startup
-                    .lock_angle_tol
-                    .min(core::f64::consts::FRAC_PI_2)
-                    .sin();
-                if sin_tol >= 1.0 {
-                    f64::INFINITY
-                } else {
-                    sin_tol
+                    (true, false, StartupMode::Direct) => SampleVariant::Paper,
+                    (true, true, StartupMode::Direct) => SampleVariant::Sampled,
+                    (true, true, StartupMode::IfRamp) => SampleVariant::SampledIf,
+                    _ => SampleVariant::General,
                 }
             },
             startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
@@ -489,17 +474,17 @@ impl Drive {
     /// One sample with finite inputs.
     #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
-        match self.coeffs.instance {
-            Instance::Paper => self.step_in::<true, false, false>(inp),
-            Instance::Sampled => self.step_in::<true, true, false>(inp),
-            Instance::SampledIf => self.step_in::<true, true, true>(inp),
-            Instance::General => self.step_in::<false, false, false>(inp),
+        match self.coeffs.variant {
+            SampleVariant::Paper => self.step_in::<true, false, false>(inp),
+            SampleVariant::Sampled => self.step_in::<true, true, false>(inp),
+            SampleVariant::SampledIf => self.step_in::<true, true, true>(inp),
+            SampleVariant::General => self.step_in::<false, false, false>(inp),
         }
     }
 
-    /// One sample; `PLAIN`: one of the plain [`Instance`]s, the optional stages' branches
+    /// One sample; `PLAIN`: one of the plain [`SampleVariant`]s, the optional stages' branches
     /// compiled out; with `PLAIN`, `HALF` is `coeffs.need_half` and `SEQ` the I/f sequencer
-    /// (`startup.mode = if_ramp`, only with `HALF`); in the general instance both are unused.
+    /// (`startup.mode = if_ramp`, only with `HALF`); in the general variant both are unused.
     fn step_in<const PLAIN: bool, const HALF: bool, const SEQ: bool>(
         &mut self,
         inp: &DriveInputs,
@@ -754,12 +739,7 @@ impl Drive {
         c.pll
             .step::<PLAIN, HALF>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
 
-        // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
-        //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude
-        //    ψ_f·|ω̂| (1 ± tol), and the PLL error must be small. The signed test is what
-        //    tells the true estimate from the PLL's second equilibrium θ̂ = θ + π, where
-        //    |ê| = ψ_f|ω̂| and ε = 0 as well but ê_q = −ψ_f·ω̂ (σ = −sgn ω̂): there the torque
-        //    the drive commands has the wrong sign, and a speed loop runs away backwards.
+        // 4. supervision: the lock check and the θ + π correction (see super::lock).
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
         let e_new = st.observer.e_hat;
@@ -772,37 +752,17 @@ impl Drive {
         let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
         // |ê|², where it is needed
         let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
-        let (lo, hi) = (c.lock_lo * w_abs, c.lock_hi * w_abs);
-        let fast_enough = w_abs >= s.lock_omega_min;
-        let ok = fast_enough
-            && e_q >= lo
-            && e_q <= hi
-            && st.pll.sigma * st.pll.omega > 0.0
-            && st.pll.eps.abs() <= c.eps_lock_tol;
-        st.lock_count = if ok {
-            st.lock_count.saturating_add(1)
-        } else {
-            0
-        };
-        // The θ + π equilibrium: an EMF of the right magnitude on the −q axis for as long as a
-        // lock takes to confirm. (During a reversal ê_q changes sign before ω̂ does, but |ê| is
-        // then far below ψ_f|ω̂|, so this does not fire.) Corrected by turning the estimated
-        // frame by π: θ̂ + π, σ = sgn ω̂; the current PIs' integrators change sign with the
-        // frame so that the voltage command is continuous.
-        let mirrored = fast_enough && e_q <= -lo && e2() <= hi * hi;
-        st.mirror_count = if mirrored {
-            st.mirror_count.saturating_add(1)
-        } else {
-            0
-        };
-        if st.mirror_count >= c.lock_samples {
-            st.pll.theta = wrap_2pi(st.pll.theta + core::f64::consts::PI);
-            st.pll.sigma = st.pll.omega.signum();
-            st.current_pi.integral = Dq::new(-st.current_pi.integral.d, -st.current_pi.integral.q);
-            st.mirror_count = 0;
-            st.lock_count = 0;
-        }
-        let mut locked = st.lock_count >= c.lock_samples;
+        c.lock.check(
+            s.lock_omega_min,
+            w_abs,
+            e_q,
+            e2,
+            &mut st.pll,
+            &mut st.current_pi.integral,
+            &mut st.lock_count,
+            &mut st.mirror_count,
+        );
+        let mut locked = c.lock.locked(st.lock_count);
         let mut id_event = None;
         let (phase, event) = if if_ramp {
             let su = &st.startup;
@@ -1029,7 +989,7 @@ mod tests {
     /// 100 µs profile rotates by up to 0.04 rad per sample, the long series).
     #[test]
     fn rotated_cos_sin_of_theta_stays_exact() {
-        use crate::core::{Plant, PlantParams};
+        use crate::numeric::{Plant, PlantParams};
         for (p, n) in [
             (DriveParams::default(), 40_000),
             (DriveParams::digital_10k(), 4_000),
@@ -1067,27 +1027,27 @@ mod tests {
         }
     }
 
-    /// The instances of the sample compiled for a plain configuration (the paper's; auto
+    /// The variants of the sample compiled for a plain configuration (the paper's; auto
     /// tuning's with the half-sample rotation; digital-10k's with it and the I/f sequencer)
     /// give the same states and outputs, bit for bit, as the general one through a closed-loop
     /// start to 1000 r/min and a reversal.
     #[test]
-    fn plain_instances_match_the_general_one() {
+    fn plain_variants_match_the_general_one() {
         let paper = DriveParams::default();
-        plain_matches_general(paper, Instance::Paper);
+        plain_matches_general(paper, SampleVariant::Paper);
         let mut auto = paper;
-        auto.tuning.mode = crate::core::TuningMode::Auto;
-        plain_matches_general(auto, Instance::Sampled);
-        plain_matches_general(DriveParams::digital_10k(), Instance::SampledIf);
+        auto.tuning.mode = crate::numeric::TuningMode::Auto;
+        plain_matches_general(auto, SampleVariant::Sampled);
+        plain_matches_general(DriveParams::digital_10k(), SampleVariant::SampledIf);
     }
 
-    fn plain_matches_general(p: DriveParams, instance: Instance) {
-        use crate::core::{Plant, PlantParams};
+    fn plain_matches_general(p: DriveParams, variant: SampleVariant) {
+        use crate::numeric::{Plant, PlantParams};
         let t_s = p.control.t_s;
         let mut plain = Drive::new(p).unwrap();
-        assert_eq!(plain.coeffs.instance, instance);
+        assert_eq!(plain.coeffs.variant, variant);
         let mut general = plain.clone();
-        general.coeffs.instance = Instance::General;
+        general.coeffs.variant = SampleVariant::General;
         let mut plant = Plant::new(PlantParams::default()).unwrap();
         let mut u = AlphaBeta::ZERO;
         for k in 0..60_000 {

@@ -18,9 +18,9 @@
 //! | lock | ω_lock = 0.05·p·n_rated, lock time max(1 ms, 5/M), supervision time from a zero crossing |
 
 use super::params::{
-    DriveParams, FsmoSwitch, MotorParams, ObserverKind, ParamError, PllShaping, StartupParams,
-    TuningMode,
+    DriveParams, FsmoSwitch, MotorParams, ObserverKind, PllShaping, StartupParams, TuningMode,
 };
+use crate::numeric::check::ParamError;
 use core::f64::consts::{PI, TAU};
 
 /// Design top speed as a multiple of the rated speed (field weakening is not used, so this is
@@ -55,23 +55,15 @@ pub struct Design {
     pub j_start: f64,
 }
 
-fn refuse(name: &'static str, value: f64, requirement: String) -> ParamError {
-    ParamError {
-        name,
-        value,
-        requirement,
-    }
-}
-
 /// Check what auto tuning needs beyond [`MotorParams::validate`]: a resistance (the current PI's
 /// zero cancels the R/L pole) and user bandwidths within the sampling bounds.
 fn check(p: &DriveParams) -> Result<(), ParamError> {
     let m = &p.motor;
     if m.r_s.is_nan() || m.r_s <= 0.0 {
-        return Err(refuse(
+        return Err(ParamError::new(
             "motor.R_s",
             m.r_s,
-            "> 0 when tuning.mode = auto (the current PI is designed from R_s/L_s)".into(),
+            "> 0 when tuning.mode = auto (the current PI is designed from R_s/L_s)",
         ));
     }
     let t_s = p.control.t_s;
@@ -91,7 +83,7 @@ fn check(p: &DriveParams) -> Result<(), ParamError> {
     ];
     for (name, v, max, what) in bounds {
         if v > max {
-            return Err(refuse(name, v, format!("<= {what} = {max}")));
+            return Err(ParamError::new(name, v, format!("<= {what} = {max}")));
         }
     }
     Ok(())
@@ -292,7 +284,7 @@ fn startup(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::core::params::TuningParams;
+    use crate::numeric::control::params::TuningParams;
 
     fn auto(motor: MotorParams, t_s: f64) -> (DriveParams, Design) {
         let mut p = DriveParams {
@@ -474,7 +466,7 @@ mod tests {
                       q.startup.fault_time, q.startup.virtual_resistance] {
                 proptest::prop_assert!(g.is_finite() && g > 0.0, "{g} in {q:?}");
             }
-            match crate::core::Drive::new(p) {
+            match crate::numeric::Drive::new(p) {
                 Ok(_) => {}
                 Err(e) => proptest::prop_assert!(e.to_string().contains("derived by auto tuning")),
             }

@@ -1,0 +1,23 @@
+//! The controller: everything the IfsmoController FMU computes from the measured currents.
+//!
+//! * [`params`]: its configuration; [`tuning`]: the gains derived from the motor data.
+//! * [`observer`] with its [`switching`] function, [`pll`]: the angle and speed estimate.
+//! * [`pi`]: the speed and current controllers; [`modulation`]: SVPWM and its voltage limit.
+//! * [`lock`]: the lock check and its θ + π correction; [`startup`]: the start-up sequencer and
+//!   supervision; [`ident`]: self-commissioning.
+//! * [`drive`]: the sample that ties them together.
+//!
+//! Nothing here knows the plant: it stands on [`crate::numeric::check`] and
+//! [`crate::numeric::math`] alone.
+
+pub mod drive;
+pub mod ident;
+pub mod lock;
+pub mod modulation;
+pub mod observer;
+pub mod params;
+pub mod pi;
+pub mod pll;
+pub mod startup;
+pub mod switching;
+pub mod tuning;

@@ -1,0 +1,22 @@
+//! The numeric core: plain safe Rust, no FFI, no I/O, no allocation in the per-sample step.
+//!
+//! * [`check`]: the one parameter error and its checks.
+//! * [`math`]: reference frames and the fast kernels (ln, exp, |x|^γ, tanh).
+//! * [`control`]: the controller, everything the IfsmoController FMU computes.
+//! * [`plant`]: the reference plant, everything the SpmsmPlant FMU integrates.
+//!
+//! The controller and the plant stand on `check` and `math` and know nothing of each other.
+
+pub mod check;
+pub mod control;
+pub mod math;
+pub mod plant;
+
+pub use check::ParamError;
+pub use control::drive::{CheckedInputs, Drive, DriveInputs, DriveOutputs, DriveState, InputError};
+pub use control::params::*;
+pub use control::startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};
+pub use plant::{
+    IntegrationMethod, Inverter, InverterModel, InverterParams, InverterPlant, Plant, PlantMemo,
+    PlantParams, PlantState, PwmState, Rng, Sensor, SensorParams,
+};

@@ -1,0 +1,76 @@
+//! The reference plant: what the SpmsmPlant FMU integrates. The motor with its mechanics and
+//! integration methods ([`motor`]), the inverter in front of it ([`inverter`]: averaged or
+//! switched, with blanking), the current sensors ([`sensor`]) and their assembly
+//! ([`InverterPlant`]). Nothing here knows the controller: it stands on
+//! [`crate::numeric::check`] and [`crate::numeric::math`] alone.
+
+pub mod integrators;
+pub mod inverter;
+pub mod motor;
+pub mod sensor;
+
+pub use inverter::{Inverter, InverterModel, InverterParams, PwmState};
+pub use motor::{IntegrationMethod, Plant, PlantMemo, PlantParams, PlantState};
+pub use sensor::{Rng, Sensor, SensorParams};
+
+use crate::numeric::check::ParamError;
+
+/// Plant, inverter and sensors together: what the SpmsmPlant FMU integrates, usable on its own
+/// (the in-process closed loop).
+#[derive(Clone, Debug)]
+pub struct InverterPlant {
+    pub plant: Plant,
+    pub inverter: Inverter,
+    pub sensor: Sensor,
+    /// The last current sample (A).
+    i_meas: [f64; 3],
+}
+
+impl InverterPlant {
+    pub fn new(
+        plant: PlantParams,
+        inverter: InverterParams,
+        sensor: SensorParams,
+    ) -> Result<Self, ParamError> {
+        let plant = Plant::new(plant)?;
+        let mut sensor = Sensor::new(sensor)?;
+        // the first sample: at the start, the first carrier peak
+        let i_meas = sensor.measure(plant.i_abc());
+        Ok(Self {
+            plant,
+            inverter: Inverter::new(inverter)?,
+            sensor,
+            i_meas,
+        })
+    }
+
+    /// Advance by `h` seconds: averaged with the phase voltages `u_abc`, switched with the duty
+    /// cycles `duty`, both with the load torque `t_load` (N·m).
+    pub fn step(&mut self, u_abc: [f64; 3], duty: [f64; 3], t_load: f64, h: f64) {
+        match self.inverter.params().model {
+            InverterModel::Averaged => {
+                self.plant.step(u_abc, t_load, h);
+                self.i_meas = self.sensor.measure(self.plant.i_abc());
+            }
+            InverterModel::Switched => {
+                if let Some(i) = self.inverter.step(&mut self.plant, duty, t_load, h) {
+                    self.i_meas = self.sensor.measure(i);
+                }
+            }
+        }
+    }
+
+    /// The measured phase currents (A): the last sample.
+    pub fn i_meas(&self) -> [f64; 3] {
+        self.i_meas
+    }
+
+    pub fn set_i_meas(&mut self, i: [f64; 3]) {
+        self.i_meas = i;
+    }
+
+    /// The true phase currents now (A).
+    pub fn i_true(&self) -> [f64; 3] {
+        self.plant.i_abc()
+    }
+}
