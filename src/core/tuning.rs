@@ -31,6 +31,12 @@ pub const OVERSPEED: f64 = 1.25;
 pub const CURRENT_BW_TS_MAX: f64 = 0.25;
 /// Largest M·T_s: the sampled observer's current-error gain a = 2·M·T_s stays ≤ 0.5.
 pub const OBSERVER_BW_TS_MAX: f64 = 0.25;
+/// Fewest samples per electrical period at the design top speed ω_max for which the sampling
+/// bounds still leave the current loop and the observer a bandwidth of at least ω_max:
+/// α_c, M ≤ 0.25/T_s and α_c, M ≥ ω_max ⇔ 2π/(ω_max·T_s) ≥ 2π/0.25 ≈ 25.1 (docs/tuning.md,
+/// "Samples per electrical period"). Fewer, and both follow the rotation with a lag that grows
+/// with the speed; auto tuning still designs, and the FMU warns.
+pub const MIN_SAMPLES_PER_PERIOD: f64 = TAU / CURRENT_BW_TS_MAX;
 /// Switching gain k over the largest back-EMF.
 pub const K_MARGIN: f64 = 1.5;
 /// Rated acceleration time (0 → n_rated at i_rated) assumed for the lightest rotor when J is
@@ -107,6 +113,17 @@ pub fn active(p: &DriveParams) -> Result<(DriveParams, Option<Design>), ParamErr
     check(p)?;
     let (q, d) = derive(p);
     Ok((q, Some(d)))
+}
+
+/// Samples per electrical period at the design top speed, 2π/(ω_max·T_s).
+pub fn samples_per_period(p: &DriveParams) -> f64 {
+    TAU / (OVERSPEED * p.motor.omega_e_rated() * p.control.t_s)
+}
+
+/// The largest T_s with [`MIN_SAMPLES_PER_PERIOD`] samples per electrical period at the design
+/// top speed (s).
+pub fn max_sample_period(p: &DriveParams) -> f64 {
+    TAU / (MIN_SAMPLES_PER_PERIOD * OVERSPEED * p.motor.omega_e_rated())
 }
 
 /// Auto tuning proper (the inputs are assumed valid).

@@ -4,6 +4,8 @@
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::core::ident::IdEvent;
+use crate::core::params::MotorParams;
+use crate::core::tuning;
 use crate::core::{
     Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
     IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
@@ -216,6 +218,8 @@ pub struct Controller {
     pub t_start: f64,
     /// Log messages raised by the last step (drained by the FMI glue).
     pub events: Vec<ModelEvent>,
+    /// The first communication step's size has been compared with control.Ts.
+    pub step_size_checked: bool,
 }
 
 impl Default for Controller {
@@ -230,6 +234,7 @@ impl Default for Controller {
             drive: Drive::new(params).expect("defaults are valid"),
             t_start: 0.0,
             events: Vec::new(),
+            step_size_checked: false,
         }
     }
 }
@@ -816,36 +821,134 @@ impl Controller {
         self.drive.params().control.t_s
     }
 
-    /// The nameplate against the DC link (input u_dc as set at initialization; skipped when it
-    /// is 0, i.e. not known yet): in auto mode a rated current that u_dc cannot drive through R_s
-    /// is refused; a rated speed whose back-EMF exceeds what u_dc can produce is a warning
-    /// (returned) naming the reachable speed.
+    /// The nameplate against the DC link at initialization (auto tuning; the u_dc input as set
+    /// then, skipped while it is 0, i.e. not known yet). In `startup.mode = identify` R_s and ψ_f
+    /// are not known before the identification, which runs the same check when it ends
+    /// ([`Controller::identification_done`]).
     fn check_supply(&self) -> Result<Option<String>, String> {
-        let m = &self.params.motor;
-        let u_dc = self.inputs.u_dc;
-        if self.params.tuning.mode != TuningMode::Auto || u_dc.is_nan() || u_dc <= 0.0 {
+        if self.params.tuning.mode != TuningMode::Auto
+            || self.params.startup.mode == StartupMode::Identify
+        {
             return Ok(None);
         }
-        let u_max = u_dc / 3f64.sqrt();
-        let i_max = u_max / m.r_s;
-        if m.r_s > 0.0 && m.i_rated > i_max {
-            return Err(format!(
-                "parameter motor.i_rated = {} is invalid: it must be <= u_dc/sqrt(3)/motor.R_s = {i_max} A (u_dc = {u_dc} V cannot drive more current through motor.R_s = {} Ohm)",
-                m.i_rated, m.r_s
-            ));
-        }
-        let emf = m.psi_f * m.omega_e_rated();
-        if emf > u_max {
-            let rpm = 60.0 / core::f64::consts::TAU;
-            // the speed at which back-EMF plus the rated current's resistive drop use up u_max
-            let reach = ((u_max - m.r_s * m.i_rated).max(0.0) / (m.psi_f * m.p())) * rpm;
-            return Ok(Some(format!(
-                "motor.n_rated = {:.1} r/min needs a back-EMF of {emf:.2} V, more than u_dc/sqrt(3) = {u_max:.2} V at u_dc = {u_dc} V: the drive can reach about {reach:.0} r/min at rated current (no field weakening)",
-                m.n_rated * rpm
-            )));
-        }
-        Ok(None)
+        supply_check(&self.params.motor, self.inputs.u_dc)
     }
+
+    /// Auto tuning's sampling bound: a T_s that leaves too few samples per electrical period at
+    /// the design top speed is a warning naming the largest T_s that would do
+    /// (docs/tuning.md, "Samples per electrical period").
+    fn check_sampling(&self) -> Option<String> {
+        if self.params.tuning.mode != TuningMode::Auto {
+            return None;
+        }
+        let p = &self.params;
+        let n = tuning::samples_per_period(p);
+        if n >= tuning::MIN_SAMPLES_PER_PERIOD {
+            return None;
+        }
+        let rpm = 60.0 / core::f64::consts::TAU;
+        Some(format!(
+            "control.Ts = {:e} s gives {n:.1} samples per electrical period at {} x motor.n_rated = {:.0} r/min; auto tuning needs at least {:.1} (2*pi/0.25: its current-loop and observer bandwidths, at most 0.25/control.Ts, must reach the top electrical speed): set control.Ts <= {:.3e} s",
+            p.control.t_s,
+            tuning::OVERSPEED,
+            tuning::OVERSPEED * p.motor.n_rated * rpm,
+            tuning::MIN_SAMPLES_PER_PERIOD,
+            tuning::max_sample_period(p),
+        ))
+    }
+
+    /// The supply check of the identified motor, with the u_dc present when the identification
+    /// ends: a warning when the rated speed is out of reach, otherwise the reachable speed.
+    fn identification_done(&self, t_k: f64) -> ModelEvent {
+        let r = self.drive.identified();
+        let mut m = self.params.motor;
+        m.r_s = r.r_s;
+        m.psi_f = r.psi_f;
+        let u_dc = self.inputs.u_dc;
+        let (warning, text) = match supply_check(&m, u_dc) {
+            Err(e) | Ok(Some(e)) => (true, e),
+            Ok(None) => (
+                false,
+                format!(
+                    "the identified motor at u_dc = {u_dc} V reaches motor.n_rated = {:.1} r/min (about {:.0} r/min at rated current, no field weakening)",
+                    m.n_rated * 60.0 / core::f64::consts::TAU,
+                    reachable_speed(&m, u_dc) * 60.0 / core::f64::consts::TAU
+                ),
+            ),
+        };
+        ModelEvent {
+            warning,
+            category: "logController",
+            text: format!("sample time {t_k:.6} s: identification done: {text}"),
+        }
+    }
+
+    /// The first communication step's size against control.Ts: a warning when they differ
+    /// (docs/design.md §5), raised once per instance.
+    fn check_step_size(&mut self, h: f64) {
+        self.step_size_checked = true;
+        let t_s = self.t_s();
+        let ratio = h / t_s;
+        let n = ratio.round();
+        if n == 1.0 && (ratio - n).abs() <= 1e-6 {
+            return;
+        }
+        let held = if n >= 1.0 && (ratio - n).abs() <= 1e-6 * ratio {
+            format!("each step processes {n:.0} samples with the inputs held over all of them")
+        } else if ratio > 1.0 {
+            format!(
+                "h is not a multiple of control.Ts: a step processes {:.0} or {:.0} samples (ceil(h/Ts)) with the inputs held over them",
+                ratio.floor(),
+                ratio.ceil()
+            )
+        } else {
+            format!(
+                "h is shorter than control.Ts: only about one step in {:.1} processes a sample",
+                1.0 / ratio
+            )
+        };
+        self.events.push(ModelEvent {
+            warning: true,
+            category: "logController",
+            text: format!(
+                "communicationStepSize = {h:e} s differs from control.Ts = {t_s:e} s: {held}; use a communication step of {t_s:e} s, or set control.Ts = {h:e} s (a digital controller sampled at the master's rate)"
+            ),
+        });
+    }
+}
+
+/// Highest mechanical speed (rad/s) at rated current within u_dc/√3 (no field weakening): where
+/// back-EMF plus the resistive drop of the rated current use up the voltage.
+fn reachable_speed(m: &MotorParams, u_dc: f64) -> f64 {
+    let u_max = u_dc / 3f64.sqrt();
+    (u_max - m.r_s * m.i_rated).max(0.0) / (m.psi_f * m.p())
+}
+
+/// The nameplate against the DC link (skipped while u_dc is not known, i.e. 0 or NaN): a rated
+/// current that u_dc cannot drive through R_s is an error; a rated speed whose back-EMF exceeds
+/// what u_dc can produce is a warning (returned) naming the reachable speed.
+fn supply_check(m: &MotorParams, u_dc: f64) -> Result<Option<String>, String> {
+    if u_dc.is_nan() || u_dc <= 0.0 {
+        return Ok(None);
+    }
+    let u_max = u_dc / 3f64.sqrt();
+    let i_max = u_max / m.r_s;
+    if m.r_s > 0.0 && m.i_rated > i_max {
+        return Err(format!(
+            "parameter motor.i_rated = {} is invalid: it must be <= u_dc/sqrt(3)/motor.R_s = {i_max} A (u_dc = {u_dc} V cannot drive more current through motor.R_s = {} Ohm)",
+            m.i_rated, m.r_s
+        ));
+    }
+    let emf = m.psi_f * m.omega_e_rated();
+    if emf > u_max {
+        let rpm = 60.0 / core::f64::consts::TAU;
+        let reach = reachable_speed(m, u_dc) * rpm;
+        return Ok(Some(format!(
+            "motor.n_rated = {:.1} r/min needs a back-EMF of {emf:.2} V, more than u_dc/sqrt(3) = {u_max:.2} V at u_dc = {u_dc} V: the drive can reach about {reach:.0} r/min at rated current (no field weakening)",
+            m.n_rated * rpm
+        )));
+    }
+    Ok(None)
 }
 
 impl Model for Controller {
@@ -910,7 +1013,7 @@ impl Model for Controller {
                 ),
             });
         }
-        if let Some(text) = warning {
+        for text in [warning, self.check_sampling()].into_iter().flatten() {
             self.events.push(ModelEvent {
                 warning: true,
                 category: "logController",
@@ -937,6 +1040,9 @@ impl Model for Controller {
         // k < y; a relative 1e-6 of T_s absorbs rounding of t+h. (k is compared as a float:
         // counts stay far below 2^53, and an i64 converts in one instruction.)
         let y = (t + h - self.t_start) / t_s - 1e-6;
+        if !self.step_size_checked {
+            self.check_step_size(h);
+        }
         // Inputs are held over the communication step: checked once, before any sample.
         let inputs = self
             .inputs
@@ -962,6 +1068,10 @@ impl Model for Controller {
                     category: "logController",
                     text: format!("sample time {t_k:.6} s: {ev}"),
                 });
+                if matches!(ev, IdEvent::Done { .. }) {
+                    let done = self.identification_done(t_k);
+                    self.events.push(done);
+                }
             }
             if let Some(ev) = event {
                 let text = format!("sample time {t_k:.6} s: {ev}");

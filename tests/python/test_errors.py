@@ -9,7 +9,7 @@ import re
 import pytest
 
 from conftest import IDS
-from fmi2raw import ERROR, OK, Callbacks, Instance, RawFMU, fmi2CoSimulation
+from fmi2raw import ERROR, OK, WARNING, Callbacks, Instance, RawFMU, fmi2CoSimulation
 
 T_S = 1e-6
 RPM = 60.0 / (2.0 * math.pi)
@@ -526,3 +526,83 @@ def test_bandwidth_beyond_the_sampling_bound_refused(new, C):
     assert inst.exit() == ERROR
     msg = inst.last_error()
     assert "tuning.observer_bandwidth" in msg and "250000" in msg, msg
+
+
+# -- warnings a user needs before the results mislead: step size, sampling, identify mode ---------
+
+def drone(C):
+    """The zoo's drone motor's nameplate (7 pole pairs, 7500 r/min: 875 Hz electrical)."""
+    import json
+    import os
+    from conftest import ROOT
+    with open(os.path.join(ROOT, "packaging", "motors", "drone-dji2312-920kv.json")) as f:
+        c = json.load(f)["controller"]
+    return {k: v for k, v in c.items() if k.startswith("motor.") or k == "u_dc"}
+
+
+def set_motor(inst, C, values):
+    for k, v in values.items():
+        setter = inst.set_integer if k == "motor.pole_pairs" else inst.set_real
+        assert setter([C[k]], [v]) == OK, (k, v, inst.messages)
+
+
+def warnings_of(inst):
+    return [m[3] for m in inst.messages if m[1] == WARNING]
+
+
+def test_communication_step_other_than_ts_warns_once_naming_both(new, C):
+    inst = new("IfsmoController")
+    inst.init()
+    assert inst.step(0.0, 1e-4) == WARNING
+    w = warnings_of(inst)
+    assert len(w) == 1, w
+    assert "communicationStepSize = 1e-4 s" in w[0] and "control.Ts = 1e-6 s" in w[0], w[0]
+    assert "100 samples" in w[0] and "held" in w[0], w[0]
+    for k in range(1, 4):                                      # said once, not every step
+        assert inst.step(k * 1e-4, 1e-4) == OK
+    assert len(warnings_of(inst)) == 1
+
+
+def test_communication_step_not_a_multiple_of_ts_says_so(new, C):
+    inst = new("IfsmoController")
+    inst.init()
+    assert inst.step(0.0, 2.5e-6) == WARNING
+    w = warnings_of(inst)
+    assert len(w) == 1 and "not a multiple" in w[0] and "2 or 3 samples" in w[0], w
+
+
+def test_communication_step_equal_to_ts_says_nothing(new, C):
+    inst = new("IfsmoController")
+    inst.init()
+    for k in range(5):
+        assert inst.step(k * T_S, T_S) == OK
+    assert warnings_of(inst) == []
+
+
+def test_auto_tuning_warns_of_too_few_samples_per_electrical_period(new, C):
+    # 1.25 x 7500 r/min x 7 pole pairs at 100 us: 2*pi/(1.25*7*785.4*1e-4) = 9.1 samples;
+    # the largest T_s with 25.1: 0.25/(1.25*7*785.4) = 36.38 us
+    inst = new("IfsmoController")
+    assert inst.setup() == OK and inst.enter() == OK
+    set_motor(inst, C, {**drone(C), "control.Ts": 1e-4})
+    assert inst.exit() == WARNING
+    w = [x for x in warnings_of(inst) if "samples per electrical period" in x]
+    assert len(w) == 1, warnings_of(inst)
+    assert "9.1 samples" in w[0] and "at least 25.1" in w[0] and "control.Ts <= 3.638e-5 s" in w[0], w[0]
+
+
+def test_auto_tuning_at_a_sufficient_sample_period_says_nothing(new, C):
+    inst = new("IfsmoController")
+    assert inst.setup() == OK and inst.enter() == OK
+    set_motor(inst, C, {**drone(C), "control.Ts": 2e-5})         # 45.7 samples
+    assert inst.exit() == OK, warnings_of(inst)
+
+
+def test_identify_mode_does_not_judge_the_supply_by_a_flux_not_yet_identified(new, C):
+    # 3000 r/min with the default flux (another motor's) would need 314 V of back-EMF at 300 V
+    inst = new("IfsmoController")
+    assert inst.setup() == OK and inst.enter() == OK
+    assert inst.set_integer([C["startup.mode"]], [3]) == OK    # identify
+    assert inst.set_real([C["motor.n_rated"]], [3000 / RPM]) == OK
+    assert inst.exit() == OK, warnings_of(inst)
+    assert not [w for w in warnings_of(inst) if "back-EMF" in w]
