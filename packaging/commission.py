@@ -13,7 +13,6 @@ u_b, u_c; outputs i_a, i_b, i_c); --map u_a=Va renames one. A plant with inputs 
 (rad/s) it is plotted beside the estimate.
 """
 
-import argparse
 import json
 import math
 import os
@@ -22,53 +21,109 @@ import sys
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 sys.path.insert(0, os.path.join(ROOT, "tests", "python"))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import cli  # noqa: E402
 import cosim  # noqa: E402
 
 RPM = 60.0 / (2.0 * math.pi)
+NAMEPLATE = ("motor.pole_pairs", "motor.i_rated", "motor.n_rated")
+# the plant's side of the loop: (name on the controller side, causality on the plant, meaning)
+PLANT_PORTS = [("u_a", "input", "phase voltage"), ("u_b", "input", "phase voltage"),
+               ("u_c", "input", "phase voltage"), ("i_a", "output", "phase current"),
+               ("i_b", "output", "phase current"), ("i_c", "output", "phase current")]
 
 
-def parse_assignments(items):
+def split_assignment(text, opt):
+    name, eq, value = text.partition("=")
+    if not eq or not name:
+        raise cli.UsageError(f"{opt} {text!r}: expected NAME=VALUE")
+    return name, value
+
+
+def parse_assignments(items, md, opt):
+    """NAME=VALUE options, each NAME a settable parameter of `md`, VALUE of its type and range."""
     out = {}
-    for a in items or []:
-        name, _, value = a.partition("=")
-        if not _:
-            raise SystemExit(f"expected NAME=VALUE, got {a!r}")
-        try:
-            out[name] = float(value)
-        except ValueError:
-            out[name] = value
+    for text in items or []:
+        name, value = split_assignment(text, opt)
+        var = cli.parameter(md, name, f"{opt} {text}")
+        out[name] = cli.assignment_value(var, value, f"{opt} {text}")
     return out
 
 
+def plant_names(md, path, maps):
+    """Controller-side port -> the plant's variable, checked: the plant must take u_a..u_c and give
+    i_a..i_c (under those names or the ones --map gives)."""
+    names = {n: n for n, _, _ in PLANT_PORTS}
+    for text in maps or []:
+        ctrl_side, plant_side = split_assignment(text, "--map")
+        if ctrl_side not in names:
+            raise cli.UsageError(f"--map {text}: {ctrl_side} is not a port of the loop; the controller side "
+                                 f"is one of {', '.join(names)}")
+        names[ctrl_side] = plant_side
+    have = {v.name: v.causality for v in md.modelVariables}
+    for port, causality, meaning in PLANT_PORTS:
+        name = names[port]
+        if have.get(name) != causality:
+            ports = sorted(n for n, c in have.items() if c == causality)
+            what = f"has no {causality} {name}" if name not in have else f"has {name} as {have[name]}, not as {causality}"
+            raise cli.UsageError(
+                f"PLANT {path}: {md.modelName} {what} ({meaning}); the plant must take the phase voltages "
+                f"u_a, u_b, u_c and give the phase currents i_a, i_b, i_c; its {causality}s: "
+                f"{', '.join(ports) or 'none'}; a plant with other names: --map {port}=NAME")
+    return names
+
+
+def unit(path, role, name, params, **kw):
+    """An instantiated and initialized FMU, or a UsageError with the FMU's own reason."""
+    try:
+        return cosim.Unit(path, name, params, **kw)
+    except Exception as e:
+        said = [m[2] for m in getattr(e, "fmu_messages", []) if m[0] >= 2]  # the FMU's error lines
+        raise cli.UsageError(f"{role} {path} refused to start: {said[-1] if said else e}")
+
+
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("plant")
+    ap = cli.Parser(prog="commission", description=__doc__.splitlines()[0])
+    ap.add_argument("plant", help="the plant FMU (FMI 2.0 co-simulation)")
     ap.add_argument("--param", action="append", help="plant parameter NAME=VALUE")
     ap.add_argument("--controller", action="append", help="controller parameter NAME=VALUE")
     ap.add_argument("--map", action="append", help="controller-side name = plant-side name")
-    ap.add_argument("--u-dc", type=float, default=300.0, help="DC link (V)")
-    ap.add_argument("--speed", type=float, default=None,
+    ap.add_argument("--u-dc", type=cli.number("voltage", 0, strict=True), default=300.0, help="DC link (V)")
+    ap.add_argument("--speed", type=cli.number("speed in r/min"), default=None,
                     help="speed reference after identification (r/min; default half of n_rated)")
-    ap.add_argument("--ts", type=float, default=100e-6, help="control.Ts (s)")
-    ap.add_argument("--max-time", type=float, default=4.0, help="simulated time limit (s)")
+    ap.add_argument("--ts", type=cli.number("sample time in seconds", 0, strict=True), default=100e-6,
+                    help="control.Ts (s)")
+    ap.add_argument("--max-time", type=cli.number("time in seconds", 0, strict=True), default=4.0,
+                    help="simulated time limit (s)")
     ap.add_argument("--out", default=os.path.join(ROOT, "target", "commission"))
     ap.add_argument("--controller-fmu",
                     default=os.path.join(ROOT, "target", "fmu", "IfsmoController.fmu"))
     a = ap.parse_args(argv)
 
-    ctrl_params = {"startup.mode": "identify", "control.Ts": a.ts}
-    ctrl_params.update(parse_assignments(a.controller))
-    for need in ("motor.pole_pairs", "motor.i_rated", "motor.n_rated"):
-        if need not in ctrl_params:
-            raise SystemExit(f"--controller {need}=VALUE is required (the nameplate identification needs)")
-    plant_params = parse_assignments(a.param)
-    names = {n: n for n in ("u_a", "u_b", "u_c", "i_a", "i_b", "i_c")}
-    names.update({k: str(v) for k, v in parse_assignments(a.map).items()})
+    ctrl_md = cli.model_description(a.controller_fmu, "--controller-fmu")
+    plant_md = cli.model_description(a.plant, "PLANT")
+    ts_var = cli.parameter(ctrl_md, "control.Ts", "--ts")
+    ctrl_params = {"startup.mode": "identify", "control.Ts": cli.assignment_value(ts_var, repr(a.ts), "--ts")}
+    ctrl_params.update(parse_assignments(a.controller, ctrl_md, "--controller"))
+    missing = [n for n in NAMEPLATE if n not in ctrl_params]
+    if missing:
+        raise cli.UsageError(f"the nameplate identification needs {', '.join(missing)}: give "
+                             + " ".join(f"--controller {n}=VALUE" for n in missing))
+    plant_params = parse_assignments(a.param, plant_md, "--param")
+    names = plant_names(plant_md, a.plant, a.map)
+    try:
+        os.makedirs(a.out, exist_ok=True)
+    except OSError as e:
+        raise cli.UsageError(f"--out {a.out}: cannot make this directory ({e.strerror}); give a directory path")
     n_rated = float(ctrl_params["motor.n_rated"])
     speed = a.speed / RPM if a.speed is not None else 0.5 * n_rated
 
-    ctrl = cosim.Unit(a.controller_fmu, "controller", ctrl_params, logging_on=True)
-    plant = cosim.Unit(a.plant, "plant", plant_params)
+    ctrl = unit(a.controller_fmu, "the controller", "controller", ctrl_params, logging_on=True)
+    try:
+        plant = unit(a.plant, "PLANT", "plant", plant_params, logging_on=True)
+    except BaseException:
+        ctrl.close()
+        raise
     try:
         c_in = [ctrl.vr(n) for n in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")]
         c_out = [ctrl.vr(n) for n in ("u_a", "u_b", "u_c", "speed_est", "duty_a", "duty_b",
@@ -127,7 +182,6 @@ def main(argv=None):
         ctrl.close()
         plant.close()
 
-    os.makedirs(a.out, exist_ok=True)
     ok = done_at is not None
     profile = None
     if ok:
@@ -191,4 +245,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("commission", main))

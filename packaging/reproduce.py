@@ -9,26 +9,23 @@ the FMPy runs are computed here from the FMPy traces, independently of the Rust 
 Usage: python packaging/reproduce.py [--quick] [--jobs N] [--out DIR] [--scenarios S1,S2,...]
                                     [--csv-every N]
 """
-import argparse
-import atexit
-import ctypes
 import json
 import math
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 import time
 from multiprocessing import Pool
 
 import numpy as np
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from fmpy_loop import STEADY_WINDOW, metrics, wrap_pi  # noqa: E402  (shared with the sweep)
+import cli  # noqa: E402
+import fmpy_loop  # noqa: E402
+
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), ".."))
 FMU_DIR = os.path.join(ROOT, "target", "fmu")
-RPM = 60.0 / (2.0 * math.pi)
-STEADY_WINDOW = 0.020
-BAND = 0.02
 
 # The paper's Table 3 (simulation) and Section V (experiment), quoted as printed.
 PAPER = {
@@ -46,182 +43,10 @@ def reference_runs(names, quick):
     return [json.loads(line) for line in out.splitlines() if line.strip()]
 
 
-# ---------------------------------------------------------------------------------------------
-# FMPy co-simulation
-# ---------------------------------------------------------------------------------------------
-
-_EXTRACTED = {}
-
-
-def _extracted(fmu_path):
-    """Extract each FMU once per process (a sweep worker runs many points)."""
-    from fmpy import extract, read_model_description
-    if fmu_path not in _EXTRACTED:
-        d = extract(fmu_path, unzipdir=tempfile.mkdtemp(prefix="repro_"))
-        atexit.register(shutil.rmtree, d, True)
-        _EXTRACTED[fmu_path] = (d, read_model_description(fmu_path))
-    return _EXTRACTED[fmu_path]
-
-
-def _unit(fmu_path, name, start_values):
-    from fmpy.fmi2 import FMU2Slave
-    d, md = _extracted(fmu_path)
-    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName=name)
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    vars_ = {v.name: v for v in md.modelVariables}
-    for k, v in start_values.items():
-        var = vars_[k]
-        if var.type == "Enumeration" and isinstance(v, str):  # a profile's item name
-            v = next(int(i.value) for i in var.declaredType.items if i.name == v)
-        if var.type == "Real":
-            s.setReal([var.valueReference], [float(v)])
-        elif var.type == "Boolean":
-            s.setBoolean([var.valueReference], [bool(v)])
-        else:
-            s.setInteger([var.valueReference], [int(v)])
-    s.exitInitializationMode()
-    return s, {k: v.valueReference for k, v in vars_.items()}
-
-
-def _raw(slave, name):
-    """The C function `name` of the library an FMPy slave loaded, with its FMI 2.0 signature."""
-    from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-    f = getattr(slave.dll, name)
-    vr = ctypes.POINTER(fmi2ValueReference)
-    f.argtypes = {
-        "fmi2SetReal": [ctypes.c_void_p, vr, ctypes.c_size_t, ctypes.POINTER(fmi2Real)],
-        "fmi2GetReal": [ctypes.c_void_p, vr, ctypes.c_size_t, ctypes.POINTER(fmi2Real)],
-        "fmi2GetBoolean": [ctypes.c_void_p, vr, ctypes.c_size_t, ctypes.POINTER(ctypes.c_int)],
-        "fmi2DoStep": [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int],
-    }[name]
-    f.restype = ctypes.c_int
-    return f
-
-
 def cosimulate(run, scale=1.0):
-    """Closed loop at h = T_s, Jacobi (both units step from t_k with the outputs of t_k).
-
-    Returns full-rate numpy arrays of the true and estimated quantities at t_k+1.
-    """
-    from fmpy.fmi2 import fmi2Real, fmi2ValueReference
-    ctrl, cv = _unit(os.path.join(FMU_DIR, "IfsmoController.fmu"), "controller", run["controller"])
-    plant, pv = _unit(os.path.join(FMU_DIR, "SpmsmPlant.fmu"), "plant", run["plant"])
-    try:
-        t_s = run["T_s"]
-        n = int(round(run["duration"] * scale / t_s))
-
-        def arr(ty, xs):
-            return (ty * len(xs))(*xs)
-
-        c_in_vr = arr(fmi2ValueReference, [cv[k] for k in ("i_a", "i_b", "i_c", "u_dc", "speed_ref")])
-        c_out_names = ("u_a", "u_b", "u_c", "speed_est", "theta_est", "e_alpha_est",
-                       "e_beta_est", "i_q", "duty_a", "duty_b", "duty_c")
-        c_out_vr = arr(fmi2ValueReference, [cv[k] for k in c_out_names])
-        lock_vr = arr(fmi2ValueReference, [cv["observer_locked"]])
-        # the plant takes the phase voltages (averaged inverter) and the duty cycles (switched)
-        p_in_vr = arr(fmi2ValueReference, [pv[k] for k in ("u_a", "u_b", "u_c", "load_torque",
-                                                           "duty_a", "duty_b", "duty_c")])
-        p_out_vr = arr(fmi2ValueReference, [pv[k] for k in ("i_a", "i_b", "i_c", "theta_e", "omega_m")])
-        c_in = (fmi2Real * 5)()
-        c_out = (fmi2Real * 11)()
-        p_in = (fmi2Real * 7)(0.0, 0.0, 0.0, 0.0, 0.5, 0.5, 0.5)
-        p_out = (fmi2Real * 5)()
-        lock = (ctypes.c_int * 1)()
-        # The per-sample calls go straight to the functions of the libraries FMPy loaded, with
-        # fixed argument arrays; every status is checked (FMPy's checked wrappers cost ~3x more).
-        c_set, c_get, c_step, c_getb = (_raw(ctrl, f) for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2GetBoolean"))
-        p_set, p_get, p_step = (_raw(plant, f) for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"))
-        cc, pc = ctrl.component, plant.component
-        events = sorted(run["events"])
-        rec_c = np.empty((n, 11))  # controller outputs, c_out_names order
-        rec_p = np.empty((n, 5))  # plant outputs i_a, i_b, i_c, theta_e, omega_m
-        rec_x = np.empty((n, 3))  # speed reference (r/min), load (N·m), observer_locked
-        warn = np.zeros(n)
-        c_view, p_view = np.frombuffer(c_out), np.frombuffer(p_out)
-        p_get(pc, p_out_vr, 5, p_out)
-        speed, load, ev = 0.0, 0.0, 0
-        c_in[3] = run["u_dc"]
-        for k in range(n):
-            t = k * t_s
-            while ev < len(events) and events[ev][0] <= t + 1e-12:
-                if events[ev][1] == "speed":
-                    speed = events[ev][2]
-                else:
-                    load = events[ev][2]
-                ev += 1
-            c_in[0], c_in[1], c_in[2], c_in[4] = p_out[0], p_out[1], p_out[2], speed / RPM
-            p_in[3] = load
-            # fmi2Warning (1) is a supervision event of the controller (a restart of the start-up),
-            # counted; anything worse fails the run
-            status = max(c_set(cc, c_in_vr, 5, c_in), c_step(cc, t, t_s, 1), p_set(pc, p_in_vr, 7, p_in),
-                         p_step(pc, t, t_s, 1), c_get(cc, c_out_vr, 11, c_out),
-                         p_get(pc, p_out_vr, 5, p_out), c_getb(cc, lock_vr, 1, lock))
-            if status > 1:
-                raise RuntimeError(f"{run['name']} {run['observer']}: an FMI call failed at t = {t}")
-            warn[k] = status
-            p_in[0], p_in[1], p_in[2] = c_out[0], c_out[1], c_out[2]
-            p_in[4], p_in[5], p_in[6] = c_out[8], c_out[9], c_out[10]
-            rec_c[k] = c_view
-            rec_p[k] = p_view
-            rec_x[k] = (speed, load, lock[0])
-        return {
-            "t": (np.arange(n) + 1) * t_s, "n_ref": rec_x[:, 0], "n": rec_p[:, 4] * RPM,
-            "n_est": rec_c[:, 3] * RPM, "theta": rec_p[:, 3], "theta_est": rec_c[:, 4],
-            "e_alpha": rec_c[:, 5], "e_beta": rec_c[:, 6], "i_q": rec_c[:, 7],
-            "load": rec_x[:, 1], "locked": rec_x[:, 2], "warnings": warn,
-        }
-    finally:
-        for s in (ctrl, plant):
-            s.terminate()
-            s.freeInstance()
-
-
-def wrap_pi(x):
-    return (np.asarray(x) + np.pi) % (2 * np.pi) - np.pi
-
-
-def metrics(run, tr, scale=1.0):
-    """Metrics of docs/design.md §7 per segment (the same definitions as src/sim/metrics.rs)."""
-    t = tr["t"]
-    dur = run["duration"] * scale
-    times = sorted({e[0] for e in run["events"]} | {dur})
-    segs = []
-    evs = sorted(run["events"])
-    for j, (t0, kind, value) in enumerate(evs):
-        if j + 1 < len(evs) and abs(evs[j + 1][0] - t0) < 1e-12:
-            continue
-        if t0 >= dur:
-            continue
-        t1 = min(x for x in times if x > t0 + 1e-12)
-        k0 = np.searchsorted(t, t0 + 1e-12, side="right")
-        k1 = min(np.searchsorted(t, t1 + 1e-12, side="right"), len(t))
-        ks = min(np.searchsorted(t, max(t1 - STEADY_WINDOW, t0) + 1e-12, side="right"), k1 - 1)
-        n, n_est, n_ref = tr["n"][k0:k1], tr["n_est"][k0:k1], tr["n_ref"][k1 - 1]
-        outside = np.nonzero(np.abs(n - n_ref) > BAND * abs(n_ref))[0]
-        if len(outside) == 0:
-            conv = 0.0
-        elif outside[-1] + 1 < len(n):
-            conv = t[k0 + outside[-1] + 1] - t0
-        else:
-            conv = None
-        st = slice(ks, k1)
-        ang = np.abs(wrap_pi(tr["theta_est"][st] - tr["theta"][st]))
-        tr_part = slice(k0, ks)
-        segs.append({
-            "t_start": t0, "kind": kind, "n_ref": n_ref, "convergence": conv,
-            "fluctuation": float(np.ptp(tr["n"][st])),
-            "mean_speed": float(np.mean(tr["n"][st])),
-            "max_speed_err_transient": float(np.max(np.abs(tr["n_est"][tr_part] - tr["n"][tr_part]), initial=0.0)),
-            "max_speed_err_steady": float(np.max(np.abs(tr["n_est"][st] - tr["n"][st]))),
-            "angle_err_mean": float(ang.mean()), "angle_err_max": float(ang.max()),
-            "max_drop": float(np.max(np.sign(n_ref) * (n_ref - n))) if kind == "load" else 0.0,
-            "locked_fraction": float(tr["locked"][st].mean()),
-            "events": int(np.sum(tr["warnings"][k0:k1])) if "warnings" in tr else 0,
-        })
-    return segs
+    """fmpy_loop.cosimulate with this checkout's target/fmu/."""
+    return fmpy_loop.cosimulate(run, os.path.join(FMU_DIR, "IfsmoController.fmu"),
+                                os.path.join(FMU_DIR, "SpmsmPlant.fmu"), scale)
 
 
 def sign_runs(runs):
@@ -934,22 +759,33 @@ DEVIATIONS = [
 ]
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def main(argv=None):
+    ap = cli.Parser(prog="reproduce", description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="shortened scenarios (for tests)")
-    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1)
+    ap.add_argument("--jobs", type=cli.integer(1), default=os.cpu_count() or 1)
     ap.add_argument("--out", default=os.path.join(ROOT, "target", "report"))
     ap.add_argument("--scenarios", default="S1,S2,S3,S4,S5,S6a,S6b,S6c,S6d")
-    ap.add_argument("--csv-every", type=int, default=0,
+    ap.add_argument("--csv-every", type=cli.integer(0), default=0,
                     help="keep every N-th sample in the CSV traces (default: 10 µs spacing)")
-    a = ap.parse_args()
+    a = ap.parse_args(argv)
     os.environ.setdefault("MPLBACKEND", "Agg")
     start = time.time()
     names = a.scenarios.split(",")
+    if not os.access(os.path.join(ROOT, "target", "release", "reference"), os.X_OK):
+        raise cli.UsageError("target/release/reference is missing: run ./packaging/build-fmu first "
+                             "(./packaging/reproduce does)")
+    known = list(dict.fromkeys(r["name"] for r in reference_runs(["all"], True)))
+    for n in names:
+        if n not in known:
+            raise cli.UsageError(f"--scenarios {a.scenarios}: no scenario {n!r}; the scenarios: "
+                                 f"{', '.join(known)} (comma-separated, no spaces); closest: {cli.closest(n, known)}")
+    try:
+        os.makedirs(os.path.join(a.out, "traces"), exist_ok=True)
+    except OSError as e:
+        raise cli.UsageError(f"--out {a.out}: cannot make this directory ({e.strerror}); give a directory path")
     scale = 0.5 if a.quick else 1.0
     runs = reference_runs(names, a.quick)
     runs += sign_runs(runs) + auto_runs(runs) + ablation_runs(runs) + realistic_runs(runs, a.quick)
-    os.makedirs(os.path.join(a.out, "traces"), exist_ok=True)
     for f in os.listdir(a.out):
         if f.endswith(".png"):
             os.remove(os.path.join(a.out, f))
@@ -987,4 +823,4 @@ def main():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(cli.run("reproduce", main))

@@ -53,11 +53,19 @@ class Unit:
                                modelIdentifier=self.md.coSimulation.modelIdentifier,
                                instanceName=instance_name)
         self.slave.instantiate(callbacks=self._cb, loggingOn=logging_on)
-        self.slave.setupExperiment(startTime=t_start, stopTime=stop)
-        self.slave.enterInitializationMode()
-        if start_values:
-            self.set_many(start_values)
-        self.slave.exitInitializationMode()
+        try:
+            self.slave.setupExperiment(startTime=t_start, stopTime=stop)
+            self.slave.enterInitializationMode()
+            if start_values:
+                self.set_many(start_values)
+            self.slave.exitInitializationMode()
+        except Exception as e:  # the FMU's own log lines say why (commission.py reports them)
+            e.fmu_messages = self.messages
+            try:
+                self.close()
+            except Exception:
+                pass
+            raise
 
     def vr(self, name):
         return self.vars[name].valueReference
