@@ -116,8 +116,12 @@ def assignment_value(var, text, where):
             return False
         raise UsageError(f"{where}: {var.name} is a Boolean; give true or false")
     try:
-        v = float(text) if var.type == "Real" else int(text)
-    except ValueError:
+        v = float(text)
+        if var.type != "Real":  # an Integer: a whole number, also written 4.0
+            if not v.is_integer():
+                raise ValueError(text)
+            v = int(v)
+    except (ValueError, OverflowError):
         raise UsageError(f"{where}: {var.name} is {'a Real' if var.type == 'Real' else 'an Integer'}; "
                          f"give a {'number' if var.type == 'Real' else 'whole number'}")
     if v != v or v in (float("inf"), float("-inf")):

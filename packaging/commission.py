@@ -137,7 +137,7 @@ def main(argv=None):
         p_out = [plant.vr(names[n]) for n in ("i_a", "i_b", "i_c")]
         p_w = plant.vr("omega_m") if "omega_m" in plant.vars else None
         stage_names = {int(i.value): i.name for i in ctrl.vars["id_stage"].declaredType.items}
-        t_s = a.ts
+        t_s = float(ctrl_params["control.Ts"])  # --ts, or --controller control.Ts=...
         n = int(round(a.max_time / t_s))
         u = [0.0, 0.0, 0.0] + ([0.5, 0.5, 0.5] if len(duty) == 3 else [])
         rows, stages = [], []

@@ -312,7 +312,11 @@ def run_points(client, todo, base, sw, results):
     from tqdm import tqdm
     # the code and the FMUs travel with the work: the module is uploaded, the FMUs are sent
     # once to every worker as bytes (in a list: scatter would take a dict for {key: data})
-    client.upload_file(fmpy_loop.__file__)
+    try:
+        client.upload_file(fmpy_loop.__file__)
+    except Exception as e:  # a worker without NumPy, say: the module does not import there
+        raise cli.UsageError(f"the workers could not load packaging/fmpy_loop.py ({type(e).__name__}: {e}); "
+                             "a worker needs the packages of tests/python/requirements.txt")
     fmus = client.scatter([fmpy_loop.fmu_blob(os.path.join(reproduce.FMU_DIR, f"{m}.fmu"))
                            for m in ("IfsmoController", "SpmsmPlant")], broadcast=True, hash=False)
     futures = {client.submit(fmpy_loop.sweep_point, p, base, sw["ctrl_profile"], sw["plant_profile"],

@@ -70,6 +70,13 @@ def test_commission_bad_parameter_value(tmp_path, value, needle):
     one_line_refusal(commission(PLANT, *NAMEPLATE, "--param", f"R_s={value}", "--out", str(tmp_path)), needle)
 
 
+def test_commission_bad_integer_and_enumeration(tmp_path):
+    one_line_refusal(commission(PLANT, *NAMEPLATE, "--param", "pole_pairs=4.5", "--out", str(tmp_path)),
+                     "pole_pairs is an Integer; give a whole number")
+    one_line_refusal(commission(PLANT, *NAMEPLATE, "--controller", "startup.mode=guess", "--out", str(tmp_path)),
+                     "startup.mode is an enumeration; give one of ", "identify")
+
+
 def test_commission_file_is_not_an_fmu(tmp_path):
     text = tmp_path / "plant.fmu"
     text.write_text("not an archive\n")
