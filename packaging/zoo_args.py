@@ -23,6 +23,10 @@ def controller():
 
 
 def check(args):
+    if "-h" in args or "--help" in args:
+        print("usage: packaging/zoo [--motors DIR] [--only NAME]... [--ts S]... [--out DIR] "
+              "[--set NAME=VALUE]... [--plan] [--identify]   (docs/motors.md)")
+        sys.exit(0)
     got = {k: [] for k in VALUED}
     i = 0
     while i < len(args):

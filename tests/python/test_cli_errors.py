@@ -201,6 +201,11 @@ def test_zoo_bad_argument(args, needles):
     one_line_refusal([os.path.join(PKG, "zoo"), *args], *needles)
 
 
+def test_zoo_help_builds_nothing():
+    r = subprocess.run([os.path.join(PKG, "zoo"), "--help"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.startswith("usage: packaging/zoo"), (r.stdout, r.stderr)
+
+
 # ------------------------------------------------------------------------------------ build-fmu
 
 @pytest.mark.parametrize("args,needle", [
