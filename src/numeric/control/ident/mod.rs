@@ -22,6 +22,7 @@
 //! zero voltage — never a value presented as good.
 
 use crate::numeric::math::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
+use core::ops::ControlFlow;
 use core::f64::consts::{FRAC_PI_2, PI};
 
 /// Largest half-period of the square-wave injection (samples).
@@ -447,6 +448,12 @@ impl IdentState {
     }
 }
 
+/// What a stage family's sample sets besides the voltage: the current reference and the event.
+struct StepOut {
+    i_ref: AlphaBeta,
+    ev: Option<IdEvent>,
+}
+
 /// What the identification commands in a standstill/spin sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IdCommand {
@@ -588,8 +595,6 @@ impl IdentCoeffs {
         u_dc: f64,
     ) -> (IdCommand, Option<IdEvent>) {
         let u_max = super::modulation::svpwm_limit(u_dc);
-        let mut ev = None;
-        let mut i_ref = AlphaBeta::ZERO;
         let n = st.n;
         st.n += 1;
         st.n_total += 1;
@@ -610,487 +615,21 @@ impl IdentCoeffs {
                 ev,
             );
         }
-        let u = match st.stage {
-            IdStage::Pulse => {
-                // cycles of 8·w samples: +U for w samples, −U for w, then 0; the +U interval is
-                // [t_k+1, t_k+w+1], so the response is i(t_k+w+1) − i(t_k+1), read at the
-                // cycle's sample w+1. w = 1 unless even the largest one-sample pulse is too
-                // small (a short T_s against L_s): then w doubles.
-                let w = st.pulse_w.max(1) as u64;
-                let c = n % (8 * w);
-                let axis = if st.sub < 64 { 0 } else { 1 };
-                let dir = if axis == 0 {
-                    AlphaBeta::new(1.0, 0.0)
-                } else {
-                    AlphaBeta::new(0.0, 1.0)
-                };
-                let comp = |x: AlphaBeta| if axis == 0 { x.alpha } else { x.beta };
-                if i.norm() > self.i_max() {
-                    ev = self.fail(
-                        st,
-                        IdFail::OverCurrent {
-                            u: st.amp,
-                            i: i.norm(),
-                            limit: self.i_max(),
-                        },
-                    );
-                    return (
-                        IdCommand {
-                            u: AlphaBeta::ZERO,
-                            i_ref,
-                        },
-                        ev,
-                    );
-                }
-                if c == 1 {
-                    st.acc[2] = comp(i);
-                }
-                if c == w + 1 {
-                    st.pulse_sum += comp(i) - st.acc[2];
-                }
-                if c == 2 * w + 1 {
-                    // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−w·T_s·R/L):
-                    // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/
-                    // (w·T_s) (a first value for the resistance test's voltage mode)
-                    st.acc[axis] += comp(i) - st.acc[2];
-                    let k = st.sub % 64;
-                    st.sub += 1;
-                    // four pulses per amplitude
-                    if k % 4 == 3 {
-                        let mean = st.pulse_sum / 4.0;
-                        let resid = st.acc[axis] / 4.0;
-                        st.pulse_sum = 0.0;
-                        st.acc[axis] = 0.0;
-                        let target = 0.1 * self.i_rated;
-                        if mean >= 0.5 * target {
-                            let t_p = w as f64 * self.t_s;
-                            st.l_app[axis] = st.amp * t_p / mean;
-                            st.acc[axis] = -resid / mean * st.l_app[axis] / t_p;
-                            if axis == 0 {
-                                st.sub = 64;
-                                st.n = 0;
-                                st.amp = 1e-3;
-                                st.i_prev = i;
-                                return (
-                                    IdCommand {
-                                        u: AlphaBeta::ZERO,
-                                        i_ref,
-                                    },
-                                    None,
-                                );
-                            }
-                            let r0 = 0.5 * (st.acc[0] + st.acc[1]);
-                            st.enter(IdStage::Level1);
-                            st.acc = [0.0; 3];
-                            // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
-                            // inverter's blanking at zero current spoilt it: the PI step instead
-                            let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                            if r0 > 0.0 && r0 < l_app / (w as f64 * self.t_s) {
-                                // the pulses' resistance starts the voltage mode directly
-                                st.result.r_s = r0;
-                                st.sub = 1;
-                            }
-                            ev = Some(IdEvent::Measured {
-                                name: "L_app (pulse)",
-                                value: 0.5 * (st.l_app[0] + st.l_app[1]),
-                                unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1]))
-                                    .abs(),
-                                time: self.time(st.n_total),
-                            });
-                        } else if st.amp >= 0.5 * u_max && w < 64 {
-                            // the largest amplitude for one sample is not enough: twice as long
-                            st.pulse_w = 2 * w as u32;
-                            st.n = 0;
-                        } else if st.amp >= 0.5 * u_max {
-                            ev = self.fail(
-                                st,
-                                IdFail::NoCurrent {
-                                    axis: if axis == 0 { 'a' } else { 'b' },
-                                    u: st.amp,
-                                    di: mean,
-                                    limit: 0.5 * target,
-                                },
-                            );
-                        } else {
-                            // the next amplitude: aim at the target, at most ×4, at least ×1.5
-                            let scale = if mean > 0.0 { target / mean } else { 4.0 };
-                            st.amp = (st.amp * scale.clamp(1.5, 4.0)).min(0.5 * u_max);
-                        }
-                    }
-                }
-                let u = if c < w {
-                    st.amp
-                } else if c < 2 * w {
-                    -st.amp
-                } else {
-                    0.0
-                };
-                dir * u
-            }
-            IdStage::Level1 | IdStage::Level2 => {
-                let level = if st.stage == IdStage::Level1 {
-                    0.2
-                } else {
-                    0.4
-                };
-                // the first level rises over 20 windows: a rotor far from the test axis falls
-                // into it with the little energy of a small current (damped), not the full one
-                let rise = if st.stage == IdStage::Level1 && st.sub == 0 {
-                    1.0
-                } else if st.stage == IdStage::Level1 {
-                    (n as f64 / (20 * self.n_win) as f64).min(1.0)
-                } else {
-                    1.0
-                };
-                i_ref = AlphaBeta::new(level * self.i_rated * rise, 0.0);
-                let u = if st.stage == IdStage::Level1 && st.sub == 0 {
-                    // a rough R_s first: PI current control of a quarter of the level for two
-                    // windows (the rotor turns towards the vector, undamped by this control, so
-                    // the torque is kept small)
-                    let u = self.standstill_pi(st, i_ref * 0.25, i, u_max);
-                    st.settle.num += st.u_prev.alpha;
-                    st.settle.den += i.alpha;
-                    if n + 1 == self.n_win {
-                        st.settle = Settle::default();
-                    } else if n + 1 >= 2 * self.n_win {
-                        let r = st.settle.num / st.settle.den;
-                        st.result.r_s = if r > 0.0 { r } else { 0.0 };
-                        st.settle = Settle::default();
-                        st.sub = 1;
-                    }
-                    u
-                } else {
-                    // voltage mode with a virtual resistance equal to the rough R_s and no
-                    // integrator: u = R̂·i* + R̂·(i* − i). The rotor swinging towards the vector
-                    // induces a current through about 2·R_s, which damps it; the current
-                    // settles near i* (the level need not be exact: R_s = Δū/Δī)
-                    let r = st.result.r_s;
-                    let r_v = self.virtual_r(r, 0.5 * (st.l_app[0] + st.l_app[1]));
-                    i_ref * (r + r_v) - i * r_v
-                };
-                if u.norm() >= u_max * 0.999 && n > self.n_win {
-                    ev = self.fail(
-                        st,
-                        IdFail::VoltageLimit {
-                            i: i_ref.alpha,
-                            u_max,
-                        },
-                    );
-                    return (
-                        IdCommand {
-                            u: AlphaBeta::ZERO,
-                            i_ref,
-                        },
-                        ev,
-                    );
-                }
-                let measuring = st.stage == IdStage::Level2 || st.sub == 1;
-                // apparent resistance ū/ī of the applied voltage and the current
-                let m = if measuring {
-                    st.settle
-                        .add(st.u_prev.alpha, i.alpha, self.n_win, SETTLE_TOL)
-                } else {
-                    None
-                };
-                // while settling: a window whose mean current misses the level by more than
-                // 10 % corrects R̂ to the window's ū/ī (in voltage mode that is R_s itself once
-                // the rotor is at rest) and starts settling again
-                // ... and a window with a β current above 2 % of the α current (the rotor
-                // still swinging: its EMF drives current across the vector) does not count
-                let mut m = m;
-                if measuring {
-                    st.acc[0] += st.u_prev.alpha;
-                    st.acc[1] += i.alpha;
-                    st.acc[2] += i.beta;
-                    if st.settle.n == 0 {
-                        let [u_w, i_w, i_b] = st.acc;
-                        st.acc = [0.0; 3];
-                        let off = (i_w / (self.n_win as f64 * i_ref.alpha) - 1.0).abs() > 0.1;
-                        // (only at the full level: at a small current the inverter's blanking
-                        // voltage dominates ū; only with the rotor at rest, whose swing EMF is
-                        // in ū otherwise; and by at most a factor of 2 per window)
-                        let r_w = u_w / i_w;
-                        let moving = i_b.abs() > 0.02 * i_w.abs();
-                        if off && rise >= 1.0 && !moving && r_w > 0.0 {
-                            let r = st.result.r_s;
-                            st.result.r_s = if r > 0.0 {
-                                r_w.clamp(0.5 * r, 2.0 * r)
-                            } else {
-                                r_w
-                            };
-                        }
-                        if off || moving {
-                            st.settle = Settle::default();
-                            m = None;
-                        }
-                    }
-                }
-                if let Some(m) = m {
-                    st.acc = [0.0; 3];
-                    let cnt = 4.0 * self.n_win as f64;
-                    let (u_mean, i_mean) = (m.num / cnt, m.den / cnt);
-                    if st.stage == IdStage::Level1 {
-                        st.u1 = u_mean;
-                        st.i1 = i_mean;
-                        let r = st.result.r_s;
-                        st.enter(IdStage::Level2);
-                        st.result.r_s = r;
-                    } else {
-                        let r = (u_mean - st.u1) / (i_mean - st.i1);
-                        if r.is_nan() || r <= 0.0 {
-                            ev = self.fail(
-                                st,
-                                IdFail::Implausible {
-                                    name: "R_s",
-                                    value: r,
-                                    limit: 0.0,
-                                },
-                            );
-                            return (
-                                IdCommand {
-                                    u: AlphaBeta::ZERO,
-                                    i_ref,
-                                },
-                                ev,
-                            );
-                        }
-                        st.result.r_s = r;
-                        st.u_bias = u_mean;
-                        st.i1 = i_mean;
-                        // the spread of the level-2 ratio, scaled to the difference
-                        let unc = m.unc * u_mean / (u_mean - st.u1);
-                        ev = Some(IdEvent::Measured {
-                            name: "R_s",
-                            value: r,
-                            unc,
-                            time: self.time(st.n_total),
-                        });
-                        // injection half period ≈ a quarter of the apparent time constant
-                        let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                        let nh = (0.25 * l_app / (r * self.t_s)).round();
-                        st.n_half = (nh as u32).clamp(1, N_HALF_MAX as u32);
-                        let x = st.n_half as f64 * self.t_s * r / l_app;
-                        // ripple amplitude 0.1·i_rated: a = (U_h/R)·tanh(x/2)
-                        let amp = 0.1 * self.i_rated * r / (0.5 * x).tanh();
-                        st.amp = amp.min(0.5 * (u_max - u_mean.abs()).max(0.0));
-                        st.bins = [0.0; 2 * N_HALF_MAX];
-                        st.enter(IdStage::InjectD);
-                    }
-                }
-                // (the first level twice as long: a rotor that starts near the unstable 180° of
-                // the test axis creeps out of it slowly when the voltage mode damps it heavily)
-                let limit = if st.stage == IdStage::Level1 { 2 } else { 1 } * self.n_timeout;
-                if st.n > limit && st.stage != IdStage::Failed {
-                    let stage = st.stage;
-                    ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage,
-                            time: self.time(n),
-                        },
-                    );
-                }
-                u
-            }
-            IdStage::InjectD | IdStage::InjectQ => {
-                // the level-2 voltage frozen (its current stays), a square wave on top. It
-                // starts with half a half-period, so the triangle has no DC offset.
-                let nh = st.n_half as u64;
-                let period = 2 * nh;
-                let settle = 8 * period;
-                // an even number of periods: two equal halves
-                let periods = (4 * self.n_win / period).max(64).div_ceil(2) * 2;
-                i_ref = AlphaBeta::new(st.i1, 0.0);
-                let ph = (n + nh / 2) % period;
-                let sq = if ph < nh { st.amp } else { -st.amp };
-                let axis = if st.stage == IdStage::InjectD { 0 } else { 1 };
-                // ripple amplitude of one half, from its mean periodic waveform
-                let amp_of = |b: &[f64]| {
-                    let b = &b[..period as usize];
-                    let mx = b.iter().cloned().fold(f64::MIN, f64::max);
-                    let mn = b.iter().cloned().fold(f64::MAX, f64::min);
-                    0.5 * (mx - mn) / (periods / 2) as f64
-                };
-                if n >= settle {
-                    let (k, pos) = ((n - settle) / period, (n - settle) % period);
-                    if k == periods / 2 && pos == 0 {
-                        st.ripple0 = amp_of(&st.bins);
-                        st.bins = [0.0; 2 * N_HALF_MAX];
-                    }
-                    if k < periods {
-                        let x = if axis == 0 { i.alpha - st.i1 } else { i.beta };
-                        st.bins[pos as usize] += x;
-                    } else {
-                        let r = st.result.r_s;
-                        let l_of = |a: f64| {
-                            let ratio = a * r / st.amp;
-                            (ratio, nh as f64 * self.t_s * r / (2.0 * ratio.atanh()))
-                        };
-                        let (a0, a1) = (st.ripple0, amp_of(&st.bins));
-                        let (ratio, l) = l_of(0.5 * (a0 + a1));
-                        const RATIO_MAX: f64 = 0.98;
-                        if ratio.is_nan() || ratio >= RATIO_MAX {
-                            ev = self.fail(
-                                st,
-                                IdFail::InductanceUnresolved {
-                                    ratio,
-                                    limit: RATIO_MAX,
-                                },
-                            );
-                            return (
-                                IdCommand {
-                                    u: AlphaBeta::ZERO,
-                                    i_ref,
-                                },
-                                ev,
-                            );
-                        }
-                        let unc = ((l_of(a0).1 - l_of(a1).1) / l).abs();
-                        st.bins = [0.0; 2 * N_HALF_MAX];
-                        let name = if axis == 0 {
-                            st.result.l_d = l;
-                            "L_d"
-                        } else {
-                            st.result.l_q = l;
-                            "L_q"
-                        };
-                        ev = Some(IdEvent::Measured {
-                            name,
-                            value: l,
-                            unc,
-                            time: self.time(st.n_total),
-                        });
-                        if axis == 0 {
-                            st.enter(IdStage::InjectQ);
-                        } else {
-                            let (l_d, l_q) = (st.result.l_d, st.result.l_q);
-                            if (l_d - l_q).abs() > 0.1 * 0.5 * (l_d + l_q) {
-                                ev = Some(IdEvent::Saliency { l_d, l_q });
-                            }
-                            st.enter(IdStage::Align);
-                            st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2);
-                            st.integ = AlphaBeta::ZERO;
-                            // the EMF estimate's noise floor, with the rotor at rest
-                            st.e_floor = f64::MAX;
-                            st.e_peak = 0.0;
-                            st.psi_ff = 0.0;
-                        }
-                    }
-                }
-                let mut u = AlphaBeta::new(st.u_bias, 0.0);
-                if axis == 0 {
-                    u.alpha += sq;
-                } else {
-                    u.beta += sq;
-                }
-                u
-            }
-            IdStage::Align | IdStage::Spin => {
-                let i_if = 0.5 * self.i_rated;
-                let e = self.emf(st, i).norm();
-                let cs = CosSin::of(st.theta_f);
-                let i_dq = park(i, cs);
-                let u_dq = self.forced_vmode(st, Dq::new(i_if, 0.0), i_dq, u_max);
-                let u = crate::numeric::math::frames::inv_park(u_dq, cs);
-                i_ref = crate::numeric::math::frames::inv_park(Dq::new(i_if, 0.0), cs);
-                if st.stage == IdStage::Align {
-                    // sub 0: the vector at −90°·dir until the rotor is at rest; sub 1: turned
-                    // to 0 over 10 windows; sub 2: at rest again. At rest: the window mean of
-                    // |e| is back within 20 % of its peak (or twice the noise floor of sub 0's
-                    // first window).
-                    if st.sub == 1 {
-                        let turn = (n as f64 / (10 * self.n_win) as f64).min(1.0);
-                        st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2 * (1.0 - turn));
-                        if turn >= 1.0 {
-                            st.sub = 2;
-                            st.n = 0;
-                            st.e_peak = 0.0;
-                        }
-                    } else {
-                        st.settle.num += e;
-                        st.settle.n += 1;
-                        if st.settle.n >= self.n_win {
-                            let mean = st.settle.num / self.n_win as f64;
-                            st.settle.num = 0.0;
-                            st.settle.n = 0;
-                            st.e_floor = st.e_floor.min(mean);
-                            st.e_peak = st.e_peak.max(mean);
-                            let windows = st.n / self.n_win;
-                            let at_rest = mean <= (0.2 * st.e_peak).max(2.0 * st.e_floor);
-                            if windows >= 4 && at_rest {
-                                if st.sub == 0 {
-                                    st.sub = 1;
-                                    st.n = 0;
-                                } else {
-                                    st.enter(IdStage::Spin);
-                                    st.omega_f = 0.0;
-                                }
-                            }
-                        }
-                        if st.n > self.n_timeout {
-                            ev = self.fail(
-                                st,
-                                IdFail::NotSettled {
-                                    stage: IdStage::Align,
-                                    time: self.time(st.n),
-                                },
-                            );
-                        }
-                    }
-                } else {
-                    // raised-cosine ramp to 0.2·ω_rated: peak acceleration (π/2)·ω/T_r is 25 %
-                    // of what the I/f torque gives the heaviest plausible rotor (rated
-                    // acceleration time 0.1 s): T_r = (π/2)·0.2·τ_h/(0.25·0.5)
-                    let w = self.w_spin();
-                    let t_r = FRAC_PI_2 * 0.2 * TAU_HEAVY / (0.25 * 0.5);
-                    let n_r = (t_r / self.t_s).ceil() as u64;
-                    let x = if n < n_r {
-                        0.5 * (1.0 - (PI * n as f64 / n_r as f64).cos())
-                    } else {
-                        1.0
-                    };
-                    st.omega_f = st.dir * w * x;
-                    // the fed-forward flux follows |e|/|ω_f| with a time constant of a tenth
-                    // of the ramp (above 10 % of the test speed, where |e| is resolved)
-                    if st.omega_f.abs() > 0.1 * w {
-                        let k = (10.0 * self.t_s / t_r).min(1.0);
-                        st.psi_ff += k * (e / st.omega_f.abs() - st.psi_ff);
-                    }
-                    if n >= n_r {
-                        if let Some(m) = st.settle.add(e, w, self.n_win, 0.01) {
-                            // 5× the EMF estimate's floor at rest (the smallest window mean of
-                            // the align; capped at 0.2 % of the voltage range for a rotor that
-                            // never came to rest there)
-                            let limit = 5.0 * st.e_floor.clamp(1e-6 * u_max, 2e-3 * u_max);
-                            let e_mean = m.num / (4.0 * self.n_win as f64);
-                            if e_mean < limit {
-                                ev = self.fail(st, IdFail::EmfTooSmall { e: e_mean, limit });
-                            } else {
-                                st.result.psi_f = m.ratio;
-                                st.result.level = 1;
-                                ev = Some(IdEvent::Measured {
-                                    name: "psi_f (I/f)",
-                                    value: m.ratio,
-                                    unc: m.unc,
-                                    time: self.time(st.n_total),
-                                });
-                                st.enter(IdStage::Handover);
-                            }
-                        } else if n - n_r > self.n_timeout {
-                            ev = self.fail(
-                                st,
-                                IdFail::NotSettled {
-                                    stage: IdStage::Spin,
-                                    time: self.time(n - n_r),
-                                },
-                            );
-                        }
-                    }
-                    st.theta_f = wrap_2pi(st.theta_f + st.omega_f * self.t_s);
-                }
-                u
-            }
-            _ => AlphaBeta::ZERO,
+        let mut out = StepOut {
+            i_ref: AlphaBeta::ZERO,
+            ev: None,
+        };
+        let flow = match st.stage {
+            IdStage::Pulse => self.pulse_sample(st, i, n, u_max, &mut out),
+            IdStage::Level1 | IdStage::Level2 => self.level_sample(st, i, n, u_max, &mut out),
+            IdStage::InjectD | IdStage::InjectQ => self.inject_sample(st, i, n, u_max, &mut out),
+            IdStage::Align | IdStage::Spin => self.spin_sample(st, i, n, u_max, &mut out),
+            _ => ControlFlow::Continue(AlphaBeta::ZERO),
+        };
+        let StepOut { i_ref, ev } = out;
+        let u = match flow {
+            ControlFlow::Continue(u) => u,
+            ControlFlow::Break(r) => return r,
         };
         let u = if st.stage == IdStage::Failed {
             AlphaBeta::ZERO
@@ -1101,6 +640,521 @@ impl IdentCoeffs {
         st.u_prev2 = st.u_prev;
         st.u_prev = u;
         (IdCommand { u, i_ref }, ev)
+    }
+
+    /// The pulse test (apparent inductance of each axis, a first resistance): one sample.
+    fn pulse_sample(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        n: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
+        // cycles of 8·w samples: +U for w samples, −U for w, then 0; the +U interval is
+        // [t_k+1, t_k+w+1], so the response is i(t_k+w+1) − i(t_k+1), read at the
+        // cycle's sample w+1. w = 1 unless even the largest one-sample pulse is too
+        // small (a short T_s against L_s): then w doubles.
+        let w = st.pulse_w.max(1) as u64;
+        let c = n % (8 * w);
+        let axis = if st.sub < 64 { 0 } else { 1 };
+        let dir = if axis == 0 {
+            AlphaBeta::new(1.0, 0.0)
+        } else {
+            AlphaBeta::new(0.0, 1.0)
+        };
+        let comp = |x: AlphaBeta| if axis == 0 { x.alpha } else { x.beta };
+        if i.norm() > self.i_max() {
+            out.ev = self.fail(
+                st,
+                IdFail::OverCurrent {
+                    u: st.amp,
+                    i: i.norm(),
+                    limit: self.i_max(),
+                },
+            );
+            return ControlFlow::Break((
+                IdCommand {
+                    u: AlphaBeta::ZERO,
+                    i_ref: out.i_ref,
+                },
+                out.ev,
+            ));
+        }
+        if c == 1 {
+            st.acc[2] = comp(i);
+        }
+        if c == w + 1 {
+            st.pulse_sum += comp(i) - st.acc[2];
+        }
+        if c == 2 * w + 1 {
+            // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−w·T_s·R/L):
+            // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/
+            // (w·T_s) (a first value for the resistance test's voltage mode)
+            st.acc[axis] += comp(i) - st.acc[2];
+            let k = st.sub % 64;
+            st.sub += 1;
+            // four pulses per amplitude
+            if k % 4 == 3 {
+                let mean = st.pulse_sum / 4.0;
+                let resid = st.acc[axis] / 4.0;
+                st.pulse_sum = 0.0;
+                st.acc[axis] = 0.0;
+                let target = 0.1 * self.i_rated;
+                if mean >= 0.5 * target {
+                    let t_p = w as f64 * self.t_s;
+                    st.l_app[axis] = st.amp * t_p / mean;
+                    st.acc[axis] = -resid / mean * st.l_app[axis] / t_p;
+                    if axis == 0 {
+                        st.sub = 64;
+                        st.n = 0;
+                        st.amp = 1e-3;
+                        st.i_prev = i;
+                        return ControlFlow::Break((
+                            IdCommand {
+                                u: AlphaBeta::ZERO,
+                                i_ref: out.i_ref,
+                            },
+                            None,
+                        ));
+                    }
+                    let r0 = 0.5 * (st.acc[0] + st.acc[1]);
+                    st.enter(IdStage::Level1);
+                    st.acc = [0.0; 3];
+                    // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
+                    // inverter's blanking at zero current spoilt it: the PI step instead
+                    let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+                    if r0 > 0.0 && r0 < l_app / (w as f64 * self.t_s) {
+                        // the pulses' resistance starts the voltage mode directly
+                        st.result.r_s = r0;
+                        st.sub = 1;
+                    }
+                    out.ev = Some(IdEvent::Measured {
+                        name: "L_app (pulse)",
+                        value: 0.5 * (st.l_app[0] + st.l_app[1]),
+                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1]))
+                            .abs(),
+                        time: self.time(st.n_total),
+                    });
+                } else if st.amp >= 0.5 * u_max && w < 64 {
+                    // the largest amplitude for one sample is not enough: twice as long
+                    st.pulse_w = 2 * w as u32;
+                    st.n = 0;
+                } else if st.amp >= 0.5 * u_max {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::NoCurrent {
+                            axis: if axis == 0 { 'a' } else { 'b' },
+                            u: st.amp,
+                            di: mean,
+                            limit: 0.5 * target,
+                        },
+                    );
+                } else {
+                    // the next amplitude: aim at the target, at most ×4, at least ×1.5
+                    let scale = if mean > 0.0 { target / mean } else { 4.0 };
+                    st.amp = (st.amp * scale.clamp(1.5, 4.0)).min(0.5 * u_max);
+                }
+            }
+        }
+        let u = if c < w {
+            st.amp
+        } else if c < 2 * w {
+            -st.amp
+        } else {
+            0.0
+        };
+        ControlFlow::Continue(dir * u)
+    }
+
+    /// The two current levels of the resistance test: one sample.
+    fn level_sample(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        n: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
+        let level = if st.stage == IdStage::Level1 {
+            0.2
+        } else {
+            0.4
+        };
+        // the first level rises over 20 windows: a rotor far from the test axis falls
+        // into it with the little energy of a small current (damped), not the full one
+        let rise = if st.stage == IdStage::Level1 && st.sub == 0 {
+            1.0
+        } else if st.stage == IdStage::Level1 {
+            (n as f64 / (20 * self.n_win) as f64).min(1.0)
+        } else {
+            1.0
+        };
+        out.i_ref = AlphaBeta::new(level * self.i_rated * rise, 0.0);
+        let u = if st.stage == IdStage::Level1 && st.sub == 0 {
+            // a rough R_s first: PI current control of a quarter of the level for two
+            // windows (the rotor turns towards the vector, undamped by this control, so
+            // the torque is kept small)
+            let u = self.standstill_pi(st, out.i_ref * 0.25, i, u_max);
+            st.settle.num += st.u_prev.alpha;
+            st.settle.den += i.alpha;
+            if n + 1 == self.n_win {
+                st.settle = Settle::default();
+            } else if n + 1 >= 2 * self.n_win {
+                let r = st.settle.num / st.settle.den;
+                st.result.r_s = if r > 0.0 { r } else { 0.0 };
+                st.settle = Settle::default();
+                st.sub = 1;
+            }
+            u
+        } else {
+            // voltage mode with a virtual resistance equal to the rough R_s and no
+            // integrator: u = R̂·i* + R̂·(i* − i). The rotor swinging towards the vector
+            // induces a current through about 2·R_s, which damps it; the current
+            // settles near i* (the level need not be exact: R_s = Δū/Δī)
+            let r = st.result.r_s;
+            let r_v = self.virtual_r(r, 0.5 * (st.l_app[0] + st.l_app[1]));
+            out.i_ref * (r + r_v) - i * r_v
+        };
+        if u.norm() >= u_max * 0.999 && n > self.n_win {
+            out.ev = self.fail(
+                st,
+                IdFail::VoltageLimit {
+                    i: out.i_ref.alpha,
+                    u_max,
+                },
+            );
+            return ControlFlow::Break((
+                IdCommand {
+                    u: AlphaBeta::ZERO,
+                    i_ref: out.i_ref,
+                },
+                out.ev,
+            ));
+        }
+        let measuring = st.stage == IdStage::Level2 || st.sub == 1;
+        // apparent resistance ū/ī of the applied voltage and the current
+        let m = if measuring {
+            st.settle
+                .add(st.u_prev.alpha, i.alpha, self.n_win, SETTLE_TOL)
+        } else {
+            None
+        };
+        // while settling: a window whose mean current misses the level by more than
+        // 10 % corrects R̂ to the window's ū/ī (in voltage mode that is R_s itself once
+        // the rotor is at rest) and starts settling again
+        // ... and a window with a β current above 2 % of the α current (the rotor
+        // still swinging: its EMF drives current across the vector) does not count
+        let mut m = m;
+        if measuring {
+            st.acc[0] += st.u_prev.alpha;
+            st.acc[1] += i.alpha;
+            st.acc[2] += i.beta;
+            if st.settle.n == 0 {
+                let [u_w, i_w, i_b] = st.acc;
+                st.acc = [0.0; 3];
+                let off = (i_w / (self.n_win as f64 * out.i_ref.alpha) - 1.0).abs() > 0.1;
+                // (only at the full level: at a small current the inverter's blanking
+                // voltage dominates ū; only with the rotor at rest, whose swing EMF is
+                // in ū otherwise; and by at most a factor of 2 per window)
+                let r_w = u_w / i_w;
+                let moving = i_b.abs() > 0.02 * i_w.abs();
+                if off && rise >= 1.0 && !moving && r_w > 0.0 {
+                    let r = st.result.r_s;
+                    st.result.r_s = if r > 0.0 {
+                        r_w.clamp(0.5 * r, 2.0 * r)
+                    } else {
+                        r_w
+                    };
+                }
+                if off || moving {
+                    st.settle = Settle::default();
+                    m = None;
+                }
+            }
+        }
+        if let Some(m) = m {
+            st.acc = [0.0; 3];
+            let cnt = 4.0 * self.n_win as f64;
+            let (u_mean, i_mean) = (m.num / cnt, m.den / cnt);
+            if st.stage == IdStage::Level1 {
+                st.u1 = u_mean;
+                st.i1 = i_mean;
+                let r = st.result.r_s;
+                st.enter(IdStage::Level2);
+                st.result.r_s = r;
+            } else {
+                let r = (u_mean - st.u1) / (i_mean - st.i1);
+                if r.is_nan() || r <= 0.0 {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::Implausible {
+                            name: "R_s",
+                            value: r,
+                            limit: 0.0,
+                        },
+                    );
+                    return ControlFlow::Break((
+                        IdCommand {
+                            u: AlphaBeta::ZERO,
+                            i_ref: out.i_ref,
+                        },
+                        out.ev,
+                    ));
+                }
+                st.result.r_s = r;
+                st.u_bias = u_mean;
+                st.i1 = i_mean;
+                // the spread of the level-2 ratio, scaled to the difference
+                let unc = m.unc * u_mean / (u_mean - st.u1);
+                out.ev = Some(IdEvent::Measured {
+                    name: "R_s",
+                    value: r,
+                    unc,
+                    time: self.time(st.n_total),
+                });
+                // injection half period ≈ a quarter of the apparent time constant
+                let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+                let nh = (0.25 * l_app / (r * self.t_s)).round();
+                st.n_half = (nh as u32).clamp(1, N_HALF_MAX as u32);
+                let x = st.n_half as f64 * self.t_s * r / l_app;
+                // ripple amplitude 0.1·i_rated: a = (U_h/R)·tanh(x/2)
+                let amp = 0.1 * self.i_rated * r / (0.5 * x).tanh();
+                st.amp = amp.min(0.5 * (u_max - u_mean.abs()).max(0.0));
+                st.bins = [0.0; 2 * N_HALF_MAX];
+                st.enter(IdStage::InjectD);
+            }
+        }
+        // (the first level twice as long: a rotor that starts near the unstable 180° of
+        // the test axis creeps out of it slowly when the voltage mode damps it heavily)
+        let limit = if st.stage == IdStage::Level1 { 2 } else { 1 } * self.n_timeout;
+        if st.n > limit && st.stage != IdStage::Failed {
+            let stage = st.stage;
+            out.ev = self.fail(
+                st,
+                IdFail::NotSettled {
+                    stage,
+                    time: self.time(n),
+                },
+            );
+        }
+        ControlFlow::Continue(u)
+    }
+
+    /// The square-wave injection on each axis (inductances): one sample.
+    fn inject_sample(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        n: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
+        // the level-2 voltage frozen (its current stays), a square wave on top. It
+        // starts with half a half-period, so the triangle has no DC offset.
+        let nh = st.n_half as u64;
+        let period = 2 * nh;
+        let settle = 8 * period;
+        // an even number of periods: two equal halves
+        let periods = (4 * self.n_win / period).max(64).div_ceil(2) * 2;
+        out.i_ref = AlphaBeta::new(st.i1, 0.0);
+        let ph = (n + nh / 2) % period;
+        let sq = if ph < nh { st.amp } else { -st.amp };
+        let axis = if st.stage == IdStage::InjectD { 0 } else { 1 };
+        // ripple amplitude of one half, from its mean periodic waveform
+        let amp_of = |b: &[f64]| {
+            let b = &b[..period as usize];
+            let mx = b.iter().cloned().fold(f64::MIN, f64::max);
+            let mn = b.iter().cloned().fold(f64::MAX, f64::min);
+            0.5 * (mx - mn) / (periods / 2) as f64
+        };
+        if n >= settle {
+            let (k, pos) = ((n - settle) / period, (n - settle) % period);
+            if k == periods / 2 && pos == 0 {
+                st.ripple0 = amp_of(&st.bins);
+                st.bins = [0.0; 2 * N_HALF_MAX];
+            }
+            if k < periods {
+                let x = if axis == 0 { i.alpha - st.i1 } else { i.beta };
+                st.bins[pos as usize] += x;
+            } else {
+                let r = st.result.r_s;
+                let l_of = |a: f64| {
+                    let ratio = a * r / st.amp;
+                    (ratio, nh as f64 * self.t_s * r / (2.0 * ratio.atanh()))
+                };
+                let (a0, a1) = (st.ripple0, amp_of(&st.bins));
+                let (ratio, l) = l_of(0.5 * (a0 + a1));
+                const RATIO_MAX: f64 = 0.98;
+                if ratio.is_nan() || ratio >= RATIO_MAX {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::InductanceUnresolved {
+                            ratio,
+                            limit: RATIO_MAX,
+                        },
+                    );
+                    return ControlFlow::Break((
+                        IdCommand {
+                            u: AlphaBeta::ZERO,
+                            i_ref: out.i_ref,
+                        },
+                        out.ev,
+                    ));
+                }
+                let unc = ((l_of(a0).1 - l_of(a1).1) / l).abs();
+                st.bins = [0.0; 2 * N_HALF_MAX];
+                let name = if axis == 0 {
+                    st.result.l_d = l;
+                    "L_d"
+                } else {
+                    st.result.l_q = l;
+                    "L_q"
+                };
+                out.ev = Some(IdEvent::Measured {
+                    name,
+                    value: l,
+                    unc,
+                    time: self.time(st.n_total),
+                });
+                if axis == 0 {
+                    st.enter(IdStage::InjectQ);
+                } else {
+                    let (l_d, l_q) = (st.result.l_d, st.result.l_q);
+                    if (l_d - l_q).abs() > 0.1 * 0.5 * (l_d + l_q) {
+                        out.ev = Some(IdEvent::Saliency { l_d, l_q });
+                    }
+                    st.enter(IdStage::Align);
+                    st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2);
+                    st.integ = AlphaBeta::ZERO;
+                    // the EMF estimate's noise floor, with the rotor at rest
+                    st.e_floor = f64::MAX;
+                    st.e_peak = 0.0;
+                    st.psi_ff = 0.0;
+                }
+            }
+        }
+        let mut u = AlphaBeta::new(st.u_bias, 0.0);
+        if axis == 0 {
+            u.alpha += sq;
+        } else {
+            u.beta += sq;
+        }
+        ControlFlow::Continue(u)
+    }
+
+    /// Align and spin (the forced vector, the EMF and the flux): one sample.
+    fn spin_sample(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        n: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
+        let i_if = 0.5 * self.i_rated;
+        let e = self.emf(st, i).norm();
+        let cs = CosSin::of(st.theta_f);
+        let i_dq = park(i, cs);
+        let u_dq = self.forced_vmode(st, Dq::new(i_if, 0.0), i_dq, u_max);
+        let u = crate::numeric::math::frames::inv_park(u_dq, cs);
+        out.i_ref = crate::numeric::math::frames::inv_park(Dq::new(i_if, 0.0), cs);
+        if st.stage == IdStage::Align {
+            // sub 0: the vector at −90°·dir until the rotor is at rest; sub 1: turned
+            // to 0 over 10 windows; sub 2: at rest again. At rest: the window mean of
+            // |e| is back within 20 % of its peak (or twice the noise floor of sub 0's
+            // first window).
+            if st.sub == 1 {
+                let turn = (n as f64 / (10 * self.n_win) as f64).min(1.0);
+                st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2 * (1.0 - turn));
+                if turn >= 1.0 {
+                    st.sub = 2;
+                    st.n = 0;
+                    st.e_peak = 0.0;
+                }
+            } else {
+                st.settle.num += e;
+                st.settle.n += 1;
+                if st.settle.n >= self.n_win {
+                    let mean = st.settle.num / self.n_win as f64;
+                    st.settle.num = 0.0;
+                    st.settle.n = 0;
+                    st.e_floor = st.e_floor.min(mean);
+                    st.e_peak = st.e_peak.max(mean);
+                    let windows = st.n / self.n_win;
+                    let at_rest = mean <= (0.2 * st.e_peak).max(2.0 * st.e_floor);
+                    if windows >= 4 && at_rest {
+                        if st.sub == 0 {
+                            st.sub = 1;
+                            st.n = 0;
+                        } else {
+                            st.enter(IdStage::Spin);
+                            st.omega_f = 0.0;
+                        }
+                    }
+                }
+                if st.n > self.n_timeout {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::NotSettled {
+                            stage: IdStage::Align,
+                            time: self.time(st.n),
+                        },
+                    );
+                }
+            }
+        } else {
+            // raised-cosine ramp to 0.2·ω_rated: peak acceleration (π/2)·ω/T_r is 25 %
+            // of what the I/f torque gives the heaviest plausible rotor (rated
+            // acceleration time 0.1 s): T_r = (π/2)·0.2·τ_h/(0.25·0.5)
+            let w = self.w_spin();
+            let t_r = FRAC_PI_2 * 0.2 * TAU_HEAVY / (0.25 * 0.5);
+            let n_r = (t_r / self.t_s).ceil() as u64;
+            let x = if n < n_r {
+                0.5 * (1.0 - (PI * n as f64 / n_r as f64).cos())
+            } else {
+                1.0
+            };
+            st.omega_f = st.dir * w * x;
+            // the fed-forward flux follows |e|/|ω_f| with a time constant of a tenth
+            // of the ramp (above 10 % of the test speed, where |e| is resolved)
+            if st.omega_f.abs() > 0.1 * w {
+                let k = (10.0 * self.t_s / t_r).min(1.0);
+                st.psi_ff += k * (e / st.omega_f.abs() - st.psi_ff);
+            }
+            if n >= n_r {
+                if let Some(m) = st.settle.add(e, w, self.n_win, 0.01) {
+                    // 5× the EMF estimate's floor at rest (the smallest window mean of
+                    // the align; capped at 0.2 % of the voltage range for a rotor that
+                    // never came to rest there)
+                    let limit = 5.0 * st.e_floor.clamp(1e-6 * u_max, 2e-3 * u_max);
+                    let e_mean = m.num / (4.0 * self.n_win as f64);
+                    if e_mean < limit {
+                        out.ev = self.fail(st, IdFail::EmfTooSmall { e: e_mean, limit });
+                    } else {
+                        st.result.psi_f = m.ratio;
+                        st.result.level = 1;
+                        out.ev = Some(IdEvent::Measured {
+                            name: "psi_f (I/f)",
+                            value: m.ratio,
+                            unc: m.unc,
+                            time: self.time(st.n_total),
+                        });
+                        st.enter(IdStage::Handover);
+                    }
+                } else if n - n_r > self.n_timeout {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::NotSettled {
+                            stage: IdStage::Spin,
+                            time: self.time(n - n_r),
+                        },
+                    );
+                }
+            }
+            st.theta_f = wrap_2pi(st.theta_f + st.omega_f * self.t_s);
+        }
+        ControlFlow::Continue(u)
     }
 
     /// The mechanical speed (rad/s) the closed loop holds in this sample while identification
@@ -1132,145 +1186,156 @@ impl IdentCoeffs {
         let n = st.n;
         st.n += 1;
         st.n_total += 1;
-        let mut ev = None;
         match st.stage {
-            IdStage::Handover => {
-                if closed {
-                    st.enter(IdStage::Psi);
-                } else if n > 4 * self.n_timeout {
-                    ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage: IdStage::Handover,
-                            time: self.time(n),
-                        },
-                    );
-                }
-                ev
-            }
-            IdStage::Psi => {
-                st.sub = if locked { 0 } else { st.sub + 1 };
-                if st.sub as u64 > 2 * self.n_win {
-                    ev = self.fail(
-                        st,
-                        IdFail::LostLock {
-                            stage: IdStage::Psi,
-                        },
-                    );
-                } else if let Some(m) = st.settle.add(e_q, omega.abs(), self.n_win, SETTLE_TOL) {
-                    st.result.psi_f = m.ratio;
-                    ev = Some(IdEvent::Measured {
-                        name: "psi_f",
-                        value: m.ratio,
-                        unc: m.unc,
-                        time: self.time(st.n_total),
-                    });
-                    if self.j_given > 0.0 {
-                        st.result.j = self.j_given;
-                        st.result.level = 2;
-                        st.enter(IdStage::Done);
-                    } else {
-                        st.enter(IdStage::InertiaUp);
-                        st.reg = [0.0; 5];
-                    }
-                } else if n > self.n_timeout {
-                    ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage: IdStage::Psi,
-                            time: self.time(n),
-                        },
-                    );
-                }
-                ev
-            }
-            IdStage::InertiaUp | IdStage::InertiaDown => {
-                let up = st.stage == IdStage::InertiaUp;
-                st.sub = if locked { 0 } else { st.sub + 1 };
-                if st.sub as u64 > 2 * self.n_win {
-                    ev = self.fail(st, IdFail::LostLock { stage: st.stage });
-                    return ev;
-                }
-                // ω̂_m(t) regressed on a line and i_q averaged while the speed crosses the
-                // middle half of the span (the speed PI then follows the ramp steadily)
-                let (w_lo, w_hi) = (self.w_spin(), 0.5 * self.w_rated);
-                let x = (omega.abs() - w_lo) / (w_hi - w_lo);
-                if (0.25..=0.75).contains(&x) && omega * st.dir > 0.0 {
-                    let t = n as f64 * self.t_s;
-                    let w = omega / self.p;
-                    let r = &mut st.reg;
-                    r[0] += 1.0;
-                    r[1] += t;
-                    r[2] += w;
-                    r[3] += t * w;
-                    r[4] += t * t;
-                    st.acc[0] += i_q;
-                }
-                let end = if up { x >= 0.9 } else { x <= 0.1 };
-                if end {
-                    let r = st.reg;
-                    let slope = (r[0] * r[3] - r[1] * r[2]) / (r[0] * r[4] - r[1] * r[1]);
-                    let i_mean = st.acc[0] / r[0];
-                    let i_up = st.acc[1];
-                    st.reg = [0.0; 5];
-                    st.acc = [0.0; 3];
-                    if r[0] < 10.0 {
-                        ev = self.fail(
-                            st,
-                            IdFail::BadAcceleration {
-                                up: slope,
-                                down: f64::NAN,
-                            },
-                        );
-                        return ev;
-                    }
-                    if up {
-                        st.a_up = slope;
-                        st.enter(IdStage::InertiaDown);
-                        st.acc[1] = i_mean;
-                    } else {
-                        // J·a_up = K_t·ī_up − T_L, J·a_down = K_t·ī_down − T_L
-                        let (a_up, a_dn) = (st.a_up, slope);
-                        let k_t = 1.5 * self.p * st.result.psi_f;
-                        let j = k_t * (i_up - i_mean) / (a_up - a_dn);
-                        let consistent = j > 0.0 && a_up * st.dir > 0.0 && a_dn * st.dir < 0.0;
-                        if !consistent {
-                            ev = self.fail(
-                                st,
-                                IdFail::BadAcceleration {
-                                    up: a_up,
-                                    down: a_dn,
-                                },
-                            );
-                            return ev;
-                        }
-                        // the load's share of the currents
-                        let unc = ((i_up + i_mean) / (i_up - i_mean)).abs().min(1.0);
-                        st.result.j = j;
-                        st.result.level = 2;
-                        ev = Some(IdEvent::Measured {
-                            name: "J",
-                            value: j,
-                            unc,
-                            time: self.time(st.n_total),
-                        });
-                        st.enter(IdStage::Done);
-                        return ev;
-                    }
-                } else if n > 2 * self.n_timeout {
-                    let stage = st.stage;
-                    ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage,
-                            time: self.time(n),
-                        },
-                    );
-                    return ev;
-                }
-                ev
-            }
+            IdStage::Handover => self.handover_sample(st, n, closed),
+            IdStage::Psi => self.flux_sample(st, n, locked, omega, e_q),
+            IdStage::InertiaUp | IdStage::InertiaDown => self.inertia_sample(st, n, locked, omega, i_q),
             _ => None,
         }
+    }
+
+    /// The hand-over to the closed loop: wait until the start-up sequencer closes it.
+    fn handover_sample(&self, st: &mut IdentState, n: u64, closed: bool) -> Option<IdEvent> {
+        let mut ev = None;
+        if closed {
+            st.enter(IdStage::Psi);
+        } else if n > 4 * self.n_timeout {
+            ev = self.fail(
+                st,
+                IdFail::NotSettled {
+                    stage: IdStage::Handover,
+                    time: self.time(n),
+                },
+            );
+        }
+        ev
+    }
+
+    /// The flux test: ψ_f from the settled ratio of ê_q to |ω̂|, while locked.
+    fn flux_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, e_q: f64) -> Option<IdEvent> {
+        let mut ev = None;
+        st.sub = if locked { 0 } else { st.sub + 1 };
+        if st.sub as u64 > 2 * self.n_win {
+            ev = self.fail(
+                st,
+                IdFail::LostLock {
+                    stage: IdStage::Psi,
+                },
+            );
+        } else if let Some(m) = st.settle.add(e_q, omega.abs(), self.n_win, SETTLE_TOL) {
+            st.result.psi_f = m.ratio;
+            ev = Some(IdEvent::Measured {
+                name: "psi_f",
+                value: m.ratio,
+                unc: m.unc,
+                time: self.time(st.n_total),
+            });
+            if self.j_given > 0.0 {
+                st.result.j = self.j_given;
+                st.result.level = 2;
+                st.enter(IdStage::Done);
+            } else {
+                st.enter(IdStage::InertiaUp);
+                st.reg = [0.0; 5];
+            }
+        } else if n > self.n_timeout {
+            ev = self.fail(
+                st,
+                IdFail::NotSettled {
+                    stage: IdStage::Psi,
+                    time: self.time(n),
+                },
+            );
+        }
+        ev
+    }
+
+    /// The inertia test: the acceleration up and down a speed span against the mean i_q of each.
+    fn inertia_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, i_q: f64) -> Option<IdEvent> {
+        let mut ev = None;
+        let up = st.stage == IdStage::InertiaUp;
+        st.sub = if locked { 0 } else { st.sub + 1 };
+        if st.sub as u64 > 2 * self.n_win {
+            ev = self.fail(st, IdFail::LostLock { stage: st.stage });
+            return ev;
+        }
+        // ω̂_m(t) regressed on a line and i_q averaged while the speed crosses the
+        // middle half of the span (the speed PI then follows the ramp steadily)
+        let (w_lo, w_hi) = (self.w_spin(), 0.5 * self.w_rated);
+        let x = (omega.abs() - w_lo) / (w_hi - w_lo);
+        if (0.25..=0.75).contains(&x) && omega * st.dir > 0.0 {
+            let t = n as f64 * self.t_s;
+            let w = omega / self.p;
+            let r = &mut st.reg;
+            r[0] += 1.0;
+            r[1] += t;
+            r[2] += w;
+            r[3] += t * w;
+            r[4] += t * t;
+            st.acc[0] += i_q;
+        }
+        let end = if up { x >= 0.9 } else { x <= 0.1 };
+        if end {
+            let r = st.reg;
+            let slope = (r[0] * r[3] - r[1] * r[2]) / (r[0] * r[4] - r[1] * r[1]);
+            let i_mean = st.acc[0] / r[0];
+            let i_up = st.acc[1];
+            st.reg = [0.0; 5];
+            st.acc = [0.0; 3];
+            if r[0] < 10.0 {
+                ev = self.fail(
+                    st,
+                    IdFail::BadAcceleration {
+                        up: slope,
+                        down: f64::NAN,
+                    },
+                );
+                return ev;
+            }
+            if up {
+                st.a_up = slope;
+                st.enter(IdStage::InertiaDown);
+                st.acc[1] = i_mean;
+            } else {
+                // J·a_up = K_t·ī_up − T_L, J·a_down = K_t·ī_down − T_L
+                let (a_up, a_dn) = (st.a_up, slope);
+                let k_t = 1.5 * self.p * st.result.psi_f;
+                let j = k_t * (i_up - i_mean) / (a_up - a_dn);
+                let consistent = j > 0.0 && a_up * st.dir > 0.0 && a_dn * st.dir < 0.0;
+                if !consistent {
+                    ev = self.fail(
+                        st,
+                        IdFail::BadAcceleration {
+                            up: a_up,
+                            down: a_dn,
+                        },
+                    );
+                    return ev;
+                }
+                // the load's share of the currents
+                let unc = ((i_up + i_mean) / (i_up - i_mean)).abs().min(1.0);
+                st.result.j = j;
+                st.result.level = 2;
+                ev = Some(IdEvent::Measured {
+                    name: "J",
+                    value: j,
+                    unc,
+                    time: self.time(st.n_total),
+                });
+                st.enter(IdStage::Done);
+                return ev;
+            }
+        } else if n > 2 * self.n_timeout {
+            let stage = st.stage;
+            ev = self.fail(
+                st,
+                IdFail::NotSettled {
+                    stage,
+                    time: self.time(n),
+                },
+            );
+            return ev;
+        }
+        ev
     }
 }
