@@ -22,6 +22,8 @@ use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{DriveParams, Kernels, ObserverKind, ParamError, PllSelect, StartupMode};
 use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
+use super::speed_observer::{SpeedObserverCoeffs, SpeedObserverState};
+use super::start_ref::{StartRefCoeffs, StartRefState};
 pub use super::startup::StartupPhase;
 use super::startup::{Command, FaultEvent, Observation, StartupCoeffs, StartupState};
 use super::tuning::{self, Design};
@@ -198,6 +200,9 @@ pub struct DriveState {
     pub id_event: Option<IdEvent>,
     /// Outputs of the last sample.
     pub out: DriveOutputs,
+    /// Speed observer and start reference (`speed_obs.enable`, `start_ref.enable`).
+    pub speed_obs: SpeedObserverState,
+    pub start_ref: StartRefState,
 }
 
 impl DriveState {
@@ -248,6 +253,9 @@ struct Coeffs {
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
     libm: bool,
+    /// The speed observer and the start reference, when enabled (general instance only).
+    speed_obs: Option<SpeedObserverCoeffs>,
+    start_ref: Option<StartRefCoeffs>,
 }
 
 /// The compiled instances of the sample. The plain ones are for configurations with none of the
@@ -304,7 +312,9 @@ impl Coeffs {
                     && p.control.dead_time <= 0.0
                     && mode != PllMode::Atan2
                     && observer.is_ifsmo_layer()
-                    && pll.is_paper();
+                    && pll.is_paper()
+                    && !p.speed_obs.enable
+                    && !p.start_ref.enable;
                 match (plain, need_half, p.startup.mode) {
                     (true, false, StartupMode::Direct) => Instance::Paper,
                     (true, true, StartupMode::Direct) => Instance::Sampled,
@@ -333,6 +343,10 @@ impl Coeffs {
                 p.motor.n_rated,
                 p.motor.j,
             ),
+            speed_obs: p.speed_obs.enable.then(|| {
+                SpeedObserverCoeffs::new(&p.speed_obs, &p.motor, &p.pll, t_s)
+            }),
+            start_ref: p.start_ref.enable.then(|| StartRefCoeffs::new(p)),
         }
     }
 }
@@ -622,9 +636,14 @@ impl Drive {
             }
             Command::Handover { .. } | Command::Closed => {
                 let i_dq = park(i_ab, cs_k);
+                // with the speed observer, the EMF of its speed estimate (ê lags an acceleration)
+                let e_ff = match (PLAIN, c.speed_obs) {
+                    (false, Some(_)) => Dq::new(0.0, prm.motor.psi_f * omega_k),
+                    _ => e_dq_k,
+                };
                 let ff = if prm.current.emf_feedforward {
                     let w_l = omega_k * prm.motor.l_s;
-                    Dq::new(e_dq_k.d - w_l * i_dq.q, e_dq_k.q + w_l * i_dq.d)
+                    Dq::new(e_ff.d - w_l * i_dq.q, e_ff.q + w_l * i_dq.d)
                 } else {
                     Dq::default()
                 };
@@ -665,6 +684,7 @@ impl Drive {
                             st.speed_pi.integral = i0.q - prm.speed.kp * x1;
                         }
                         st.speed_cmd = speed_ref;
+                        st.start_ref = StartRefState::at(speed_ref);
                         (speed_ref, st.startup.i_d0 * blend)
                     }
                     _ => {
@@ -680,6 +700,9 @@ impl Drive {
                             }
                         } else {
                             st.speed_cmd = speed_ref_in;
+                        }
+                        if let (false, Some(sr)) = (PLAIN, &c.start_ref) {
+                            (st.speed_cmd, i_accel) = sr.step(&mut st.start_ref, speed_ref_in);
                         }
                         (st.speed_cmd, 0.0)
                     }
@@ -753,6 +776,12 @@ impl Drive {
         let rot = Rotations { half, full };
         c.pll
             .step::<PLAIN, HALF>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
+        if let (false, Some(so)) = (PLAIN, &c.speed_obs) {
+            // the torque of the current in the estimated frame (the command's frame in closed loop)
+            let i_est = if cs_c == cs_k { i_dq } else { park(i_ab, cs_k) };
+            let dtheta = super::speed_observer::angle_error(&c.pll, &st.pll);
+            so.apply(&mut st.pll, &mut st.speed_obs, theta_k, omega_k, dtheta, i_est);
+        }
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at
         //    ω̂ is (0, ψ_f·ω̂): its q component must have the sign of ω̂ and the magnitude

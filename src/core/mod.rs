@@ -10,6 +10,8 @@ pub mod observer;
 pub mod params;
 pub mod plant;
 pub mod pll;
+pub mod speed_observer;
+pub mod start_ref;
 pub mod startup;
 pub mod tuning;
 

@@ -636,6 +636,10 @@ pub struct DriveParams {
     pub speed: SpeedCtrlParams,
     pub control: ControlParams,
     pub startup: StartupParams,
+    /// Speed observer (docs/speed-observer.md); off by default.
+    pub speed_obs: super::speed_observer::SpeedObserverParams,
+    /// Current- and jerk-limited speed reference with torque feed-forward; off by default.
+    pub start_ref: super::start_ref::StartRefParams,
 }
 
 impl DriveParams {
@@ -649,6 +653,8 @@ impl DriveParams {
         self.speed.validate()?;
         self.control.validate()?;
         self.startup.validate()?;
+        self.speed_obs.validate(&self.motor)?;
+        self.start_ref.validate(self)?;
         // The start-up currents must respect the drive's current limit.
         for (name, v) in [
             ("startup.align_current", self.startup.align_current),

@@ -809,6 +809,22 @@ pub static VARS: &[Var<Controller>] = &[
     param!(192, "pll.select", VarType::Enumeration(&PLL_SELECT), Tunable, None, None, None, None,
         "PLL phase detector: by_observer, or normalised / fixed with either full-order observer (SMO_LPF keeps its atan2 tracker)",
         |p| p.pll.select as i32 as f64, |p, v| p.pll.select = pll_select(v)),
+    // speed observer and start reference (docs/speed-observer.md; off by default)
+    param!(200, "speed_obs.enable", BOOL, Tunable, None, None, None, None,
+        "speed observer: the PLL's loop filter replaced by the equation of motion, driven by the torque 1.5*p*psi_f*i_q and the PLL's angle error, with a load-torque state (needs motor.J > 0)",
+        |p| b(p.speed_obs.enable), |p, v| p.speed_obs.enable = v != 0.0),
+    param!(201, "speed_obs.bandwidth_ratio", REAL, Tunable, Some("1"), None, Some(1e-3), Some(1e3),
+        "speed observer: its triple pole as a multiple of the PLL's scheduled bandwidth",
+        |p| p.speed_obs.bandwidth_ratio, |p, v| p.speed_obs.bandwidth_ratio = v),
+    param!(202, "start_ref.enable", BOOL, Tunable, None, None, None, None,
+        "closed-loop speed reference limited to the acceleration start_ref.current_ratio*speed_ctrl.i_max gives motor.J, jerk-limited, its torque current fed forward (needs motor.J > 0; replaces speed_ctrl.ramp_rate)",
+        |p| b(p.start_ref.enable), |p, v| p.start_ref.enable = v != 0.0),
+    param!(203, "start_ref.current_ratio", REAL, Tunable, Some("1"), None, Some(1e-6), Some(1.0),
+        "start reference: share of speed_ctrl.i_max its acceleration may use (the rest is left to the speed PI)",
+        |p| p.start_ref.current_ratio, |p, v| p.start_ref.current_ratio = v),
+    param!(204, "start_ref.jerk_time", REAL, Tunable, Some("s"), None, Some(0.0), Some(10.0),
+        "start reference: time from zero to full acceleration; 0 = 2*motor.L_s/current_ctrl.kp (two current-loop time constants)",
+        |p| p.start_ref.jerk_time, |p, v| p.start_ref.jerk_time = v),
 ];
 
 impl Controller {

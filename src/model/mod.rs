@@ -9,6 +9,7 @@ pub mod plant;
 pub mod profiles;
 pub mod ssp;
 pub mod state_io;
+pub mod table3;
 pub mod var;
 pub mod xml;
 

@@ -138,6 +138,12 @@ pub fn all() -> Vec<Profile> {
             },
         },
         Profile {
+            name: "table3",
+            description: "the paper's motor and scenarios (ideal inverter, u_dc = 300 V, T_s = 1 us, direct start) with auto tuning from the nameplate with J, the speed observer and the current- and jerk-limited start reference (docs/speed-observer.md)",
+            controller: with(super::table3::table3(), DriveInputs::default()),
+            plant: PlantModel::default(),
+        },
+        Profile {
             name: "low-voltage",
             description: "physically coherent 30 V case: psi_f = 0.025 Wb in controller and plant, speed gains scaled with the torque constant",
             controller: with(

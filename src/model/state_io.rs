@@ -89,6 +89,10 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
     f(&mut s.u_applied.alpha);
     f(&mut s.u_applied.beta);
     f(&mut s.speed_cmd);
+    let sr = &mut s.start_ref;
+    for x in [&mut s.speed_obs.t_load, &mut sr.w_r, &mut sr.a_r, &mut sr.w_m] {
+        f(x);
+    }
     let su = &mut s.startup;
     for x in [
         &mut su.dir,
