@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{94afd3fd-1fe3-c1aa-fd97-5af69cf9ada7}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{f35b41f4-8737-e182-e71c-bdec76da30bd}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -698,14 +698,18 @@
       <Real unit="1" min="0.001" max="1000.0" start="1.0"/>
     </ScalarVariable>
     <!-- index 135 -->
-    <ScalarVariable name="start_ref.enable" valueReference="202" description="closed-loop speed reference limited to the acceleration start_ref.current_ratio*speed_ctrl.i_max gives motor.J, jerk-limited, its torque current fed forward (needs motor.J &gt; 0; replaces speed_ctrl.ramp_rate)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="speed_obs.load_feedforward" valueReference="205" description="speed observer: feed the estimated load torque forward into the q-current reference (it also holds the torque of an inertia error, so the speed loop sees the rotor it was designed for)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 136 -->
+    <ScalarVariable name="start_ref.enable" valueReference="202" description="closed-loop speed reference limited to the acceleration start_ref.current_ratio*speed_ctrl.i_max gives motor.J, jerk-limited, its torque current fed forward (needs motor.J &gt; 0; replaces speed_ctrl.ramp_rate)" causality="parameter" variability="tunable" initial="exact">
+      <Boolean start="false"/>
+    </ScalarVariable>
+    <!-- index 137 -->
     <ScalarVariable name="start_ref.current_ratio" valueReference="203" description="start reference: share of speed_ctrl.i_max its acceleration may use (the rest is left to the speed PI)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="1.0" start="0.8"/>
     </ScalarVariable>
-    <!-- index 137 -->
+    <!-- index 138 -->
     <ScalarVariable name="start_ref.jerk_time" valueReference="204" description="start reference: time from zero to full acceleration; 0 = 2*motor.L_s/current_ctrl.kp (two current-loop time constants)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>

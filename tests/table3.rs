@@ -7,7 +7,7 @@
 use ifsmo_fmu::core::{DriveParams, ObserverKind, TuningMode};
 use ifsmo_fmu::model::table3::table3;
 use ifsmo_fmu::sim::zoo::longest_false_lock;
-use ifsmo_fmu::sim::{self, Metrics, Scenario};
+use ifsmo_fmu::sim::{self, Metrics, Scenario, SegmentMetrics};
 
 fn scenario(name: &str, drive: DriveParams) -> Scenario {
     let mut sc = Scenario::named(name, ObserverKind::Ifsmo).expect("known scenario");
@@ -41,32 +41,103 @@ fn print(tag: &str, m: &Metrics) {
     }
 }
 
+/// Auto tuning with the nameplate and J, no speed observer, no start reference: the baseline
+/// the same design is compared with.
+fn auto_tuning() -> DriveParams {
+    let mut p = DriveParams::default();
+    p.tuning.mode = TuningMode::Auto;
+    p.motor.j = table3().motor.j;
+    p
+}
+
+fn conv_ms(s: &SegmentMetrics) -> f64 {
+    s.convergence.map_or(f64::INFINITY, |c| c * 1e3)
+}
+
+/// Table 3's start rows: into the 2 % band within 5 ms (1000 r/min) and 7 ms (100 r/min), the
+/// speed estimate within 2 and 0.55 r/min of the true speed during the start.
 #[test]
-#[ignore = "prints the figures of every design on S1-S5"]
-fn print_all() {
-    let mut auto = DriveParams::default();
-    auto.tuning.mode = TuningMode::Auto;
-    auto.motor.j = 0.0015;
+fn table3_start_rows() {
+    for (name, conv, err) in [("S1", 5.0, 2.0), ("S2", 7.0, 0.55)] {
+        let (m, _) = run(&scenario(name, table3()));
+        print(&format!("{name} table3"), &m);
+        let s = m.first();
+        assert!(conv_ms(s) <= conv, "{name}: convergence {} ms > {conv}", conv_ms(s));
+        assert!(
+            s.max_speed_err_transient <= err,
+            "{name}: max |n_est - n| in the start {} r/min > {err}",
+            s.max_speed_err_transient
+        );
+    }
+}
+
+/// S1–S5: every steady figure at least as good as the IFSMO with Table 2's gains (run here, the
+/// column the report already has), locked in every steady window, no false lock; S3's load step
+/// back in the 2 % band within 50 ms (the paper's experiment: 50 ms).
+#[test]
+fn steady_figures_load_step_and_lock() {
     for name in ["S1", "S2", "S3", "S4", "S5"] {
-        for (tag, d) in [("paper", DriveParams::default()), ("auto", auto), ("table3", table3())] {
+        let (m, fl) = run(&scenario(name, table3()));
+        let (base, _) = run(&scenario(name, DriveParams::default()));
+        print(&format!("{name} table3"), &m);
+        print(&format!("{name} Table 2"), &base);
+        assert!(fl <= 5e-3, "{name}: false lock for {:.2} ms", fl * 1e3);
+        for (s, b) in m.segments.iter().zip(&base.segments) {
+            let tag = format!("{name} n*={}", s.n_ref);
+            assert_eq!(s.locked_fraction, 1.0, "{tag}: not locked in the steady window");
+            for (what, ours, theirs) in [
+                ("fluctuation", s.fluctuation, b.fluctuation),
+                ("steady speed error", s.max_speed_err_steady, b.max_speed_err_steady),
+                ("steady angle error", s.angle_err_max, b.angle_err_max),
+                ("steady offset", s.steady_offset.abs(), b.steady_offset.abs()),
+            ] {
+                assert!(ours <= theirs, "{tag}: {what} {ours} > Table 2's {theirs}");
+            }
+        }
+        if name == "S3" {
+            let load = &m.segments[1];
+            assert!(conv_ms(load) <= 50.0, "S3: recovery {} ms", conv_ms(load));
+            assert!(load.max_drop <= base.segments[1].max_drop, "S3: drop {}", load.max_drop);
+        }
+    }
+}
+
+/// motor.J off by ±20 % (the plant keeps Table 1's J): the figures are printed; convergence
+/// stays within 7 ms (1000 r/min) and 9 ms (100 r/min), the estimate stays locked.
+#[test]
+fn inertia_off_by_20_percent() {
+    for factor in [0.8, 1.2] {
+        for (name, conv) in [("S1", 7.0), ("S2", 9.0), ("S3", 7.0)] {
+            let mut d = table3();
+            d.motor.j *= factor;
             let (m, fl) = run(&scenario(name, d));
-            print(&format!("{name} {tag}"), &m);
-            eprintln!("   false lock {:.2} ms", fl * 1e3);
+            print(&format!("{name} J x{factor}"), &m);
+            assert!(fl <= 5e-3, "{name} J x{factor}: false lock {fl}");
+            let s = m.first();
+            assert!(
+                conv_ms(s) <= conv,
+                "{name} J x{factor}: convergence {} ms > {conv}",
+                conv_ms(s)
+            );
+            for s in &m.segments {
+                assert_eq!(s.locked_fraction, 1.0, "{name} J x{factor}: not locked");
+            }
         }
     }
 }
 
 #[test]
-#[ignore = "prints a trace of S1 with table3"]
-fn trace_s1() {
-    for name in ["S1", "S2"] {
-        let sc = scenario(name, table3());
-        let tr = sim::run(&sc).unwrap();
-        for k in (0..tr.t.len()).step_by(250).take(48) {
-            eprintln!(
-                "{name} t={:.4} n={:.3} n_est={:.3} i_q={:.3} i_q_ref={:.3} locked={}",
-                tr.t[k], tr.n[k], tr.n_est[k], tr.i_q[k], tr.i_q_ref[k], tr.locked[k]
-            );
+#[ignore = "prints the figures of every design on S1-S5"]
+fn print_all() {
+    for name in ["S1", "S2", "S3", "S4", "S5"] {
+        for (tag, d) in [
+            ("Table 2", DriveParams::default()),
+            ("auto", auto_tuning()),
+            ("table3", table3()),
+        ] {
+            let (m, fl) = run(&scenario(name, d));
+            print(&format!("{name} {tag}"), &m);
+            eprintln!("   false lock {:.2} ms", fl * 1e3);
         }
     }
 }

@@ -704,6 +704,9 @@ impl Drive {
                         if let (false, Some(sr)) = (PLAIN, &c.start_ref) {
                             (st.speed_cmd, i_accel) = sr.step(&mut st.start_ref, speed_ref_in);
                         }
+                        if let (false, Some(so)) = (PLAIN, &c.speed_obs) {
+                            i_accel += so.load_current(&st.speed_obs);
+                        }
                         (st.speed_cmd, 0.0)
                     }
                 };

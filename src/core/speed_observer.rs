@@ -41,6 +41,10 @@ pub struct SpeedObserverParams {
     /// Observer bandwidth λ_o as a multiple of the PLL's scheduled bandwidth λ (1): the triple
     /// pole sits at −ratio·λ(|ω̂|).
     pub bandwidth_ratio: f64,
+    /// Feed the current T̂_L/K_t of the estimated load torque forward into i_q*. T̂_L holds
+    /// whatever the torque model misses, (J − Ĵ)·α as well as the load, so the speed loop sees
+    /// a rotor of the assumed inertia Ĵ with no load (a disturbance observer).
+    pub load_feedforward: bool,
 }
 
 impl Default for SpeedObserverParams {
@@ -49,6 +53,7 @@ impl Default for SpeedObserverParams {
         Self {
             enable: false,
             bandwidth_ratio: 1.0,
+            load_feedforward: false,
         }
     }
 }
@@ -96,6 +101,8 @@ pub struct SpeedObserverCoeffs {
     pub j_over_p: f64,
     /// Magnet torque per A of i_q, K_t = 1.5·p·ψ_f (N·m/A).
     pub k_t: f64,
+    /// `load_feedforward`.
+    pub load_ff: bool,
     /// Reluctance torque per A² of i_d·i_q, 1.5·p·(L_d − L_q) (N·m/A²); 0 for a surface-mounted
     /// motor (L_d = L_q).
     pub k_rel: f64,
@@ -115,6 +122,7 @@ impl SpeedObserverCoeffs {
             j_over_p: j / pp,
             k_t: motor.torque_constant(),
             k_rel: 0.0,
+            load_ff: p.load_feedforward,
             t_s,
         }
     }
@@ -123,6 +131,17 @@ impl SpeedObserverCoeffs {
     #[inline]
     pub fn torque(&self, i: Dq) -> f64 {
         (self.k_t + self.k_rel * i.d) * i.q
+    }
+
+    /// The q current (A) that feeds the estimated load torque forward (0 unless
+    /// `load_feedforward`); at i_d = 0 the torque is K_t·i_q, also with a reluctance term.
+    #[inline]
+    pub fn load_current(&self, st: &SpeedObserverState) -> f64 {
+        if self.load_ff {
+            st.t_load / self.k_t
+        } else {
+            0.0
+        }
     }
 
     /// The gains per sample (T_s·l₁, T_s·l₂, T_s·(J/p)·l₃) at the electrical speed |ω̂| `omega_abs`.

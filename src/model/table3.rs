@@ -25,5 +25,6 @@ pub fn table3() -> DriveParams {
 pub fn with_table3_design(p: &mut DriveParams) {
     p.tuning.mode = TuningMode::Auto;
     p.speed_obs.enable = true;
+    p.speed_obs.load_feedforward = true;
     p.start_ref.enable = true;
 }
