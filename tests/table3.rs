@@ -4,10 +4,10 @@
 //!
 //! `cargo test --release --test table3 -- --nocapture` prints every figure.
 
-use ifsmo_fmu::core::{DriveParams, ObserverKind, TuningMode};
-use ifsmo_fmu::model::table3::table3;
-use ifsmo_fmu::sim::zoo::longest_false_lock;
-use ifsmo_fmu::sim::{self, Metrics, Scenario, SegmentMetrics};
+use ifsmo_fmu::core::{DriveParams, ObserverKind, PlantParams, TuningMode};
+use ifsmo_fmu::model::table3::{table3, with_table3_design};
+use ifsmo_fmu::sim::zoo::{self, longest_false_lock, Motor};
+use ifsmo_fmu::sim::{self, Event, Metrics, Scenario, SegmentMetrics};
 
 fn scenario(name: &str, drive: DriveParams) -> Scenario {
     let mut sc = Scenario::named(name, ObserverKind::Ifsmo).expect("known scenario");
@@ -62,7 +62,11 @@ fn table3_start_rows() {
         let (m, _) = run(&scenario(name, table3()));
         print(&format!("{name} table3"), &m);
         let s = m.first();
-        assert!(conv_ms(s) <= conv, "{name}: convergence {} ms > {conv}", conv_ms(s));
+        assert!(
+            conv_ms(s) <= conv,
+            "{name}: convergence {} ms > {conv}",
+            conv_ms(s)
+        );
         assert!(
             s.max_speed_err_transient <= err,
             "{name}: max |n_est - n| in the start {} r/min > {err}",
@@ -84,12 +88,23 @@ fn steady_figures_load_step_and_lock() {
         assert!(fl <= 5e-3, "{name}: false lock for {:.2} ms", fl * 1e3);
         for (s, b) in m.segments.iter().zip(&base.segments) {
             let tag = format!("{name} n*={}", s.n_ref);
-            assert_eq!(s.locked_fraction, 1.0, "{tag}: not locked in the steady window");
+            assert_eq!(
+                s.locked_fraction, 1.0,
+                "{tag}: not locked in the steady window"
+            );
             for (what, ours, theirs) in [
                 ("fluctuation", s.fluctuation, b.fluctuation),
-                ("steady speed error", s.max_speed_err_steady, b.max_speed_err_steady),
+                (
+                    "steady speed error",
+                    s.max_speed_err_steady,
+                    b.max_speed_err_steady,
+                ),
                 ("steady angle error", s.angle_err_max, b.angle_err_max),
-                ("steady offset", s.steady_offset.abs(), b.steady_offset.abs()),
+                (
+                    "steady offset",
+                    s.steady_offset.abs(),
+                    b.steady_offset.abs(),
+                ),
             ] {
                 assert!(ours <= theirs, "{tag}: {what} {ours} > Table 2's {theirs}");
             }
@@ -97,7 +112,11 @@ fn steady_figures_load_step_and_lock() {
         if name == "S3" {
             let load = &m.segments[1];
             assert!(conv_ms(load) <= 50.0, "S3: recovery {} ms", conv_ms(load));
-            assert!(load.max_drop <= base.segments[1].max_drop, "S3: drop {}", load.max_drop);
+            assert!(
+                load.max_drop <= base.segments[1].max_drop,
+                "S3: drop {}",
+                load.max_drop
+            );
         }
     }
 }
@@ -140,4 +159,116 @@ fn print_all() {
             eprintln!("   false lock {:.2} ms", fl * 1e3);
         }
     }
+}
+
+/// The zoo motors the same design is tried on (besides the paper's).
+const ZOO: [&str; 2] = ["servo-400w-estun", "industrial-2k2"];
+
+fn zoo_motor(name: &str) -> Motor {
+    let path = format!(
+        "{}/packaging/motors/{name}.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    Motor::load(std::path::Path::new(&path)).expect("zoo motor")
+}
+
+/// The paper's experiment on another motor: direct start from θ = 0 at T_s = 1 µs (ideal
+/// inverter) to n_rated, the rated load at half time; `design` on top of auto tuning with J.
+fn zoo_step(m: &Motor, design: bool) -> (Metrics, f64) {
+    let mut d = m.drive_params(1e-6, &[]).expect("nameplate");
+    d.startup.mode = ifsmo_fmu::core::StartupMode::Direct;
+    if design {
+        with_table3_design(&mut d);
+    }
+    let sc = Scenario {
+        name: format!("{}-step", m.name),
+        title: String::new(),
+        duration: 0.2,
+        events: vec![
+            (0.0, Event::Speed(m.n_rated_rpm())),
+            (0.1, Event::Load(m.rated_torque)),
+        ],
+        drive: d,
+        plant: PlantParams {
+            h_int: 1e-6,
+            ..m.plant
+        },
+        u_dc: m.u_dc,
+    };
+    run(&sc)
+}
+
+/// The same design (auto tuning + speed observer + start reference) on two other zoo motors is
+/// not worse than auto tuning: in the paper's experiment (direct start, 1 µs) it converges and
+/// recovers from the rated load no slower, its start estimate error and its steady figures are
+/// no larger; and the zoo's own profile run (I/f start, 100 µs, load, reversal) still passes.
+///
+/// Missed (measured, docs/speed-observer.md "Other motors"): servo-400w-estun's steady estimate
+/// error 0.46 r/min against auto tuning's 0.15 at 3000 r/min (the observer's triple pole at the
+/// PLL's λ0 = M/2 is close to the EMF observer's bandwidth M; its start is better: 32.6 against
+/// 199 r/min); industrial-2k2's zoo profile at 100 µs loses the reversal to −750 r/min.
+#[test]
+#[ignore = "known miss: zoo figures worse than auto tuning (docs/speed-observer.md)"]
+fn zoo_motors_not_worse_than_auto_tuning() {
+    let mut worse = Vec::new();
+    for name in ZOO {
+        let m = zoo_motor(name);
+        let (auto, _) = zoo_step(&m, false);
+        let (ours, fl) = zoo_step(&m, true);
+        print(&format!("{name} auto"), &auto);
+        print(&format!("{name} table3"), &ours);
+        assert!(fl <= 5e-3, "{name}: false lock {fl}");
+        for (s, a) in ours.segments.iter().zip(&auto.segments) {
+            let tag = format!("{name} n*={:.0}", s.n_ref);
+            assert_eq!(s.locked_fraction, 1.0, "{tag}: not locked");
+            for (what, o, b) in [
+                ("convergence", conv_ms(s), conv_ms(a)),
+                (
+                    "start estimate error",
+                    s.max_speed_err_transient,
+                    a.max_speed_err_transient,
+                ),
+                ("fluctuation", s.fluctuation, a.fluctuation),
+                (
+                    "steady speed error",
+                    s.max_speed_err_steady,
+                    a.max_speed_err_steady,
+                ),
+                ("steady angle error", s.angle_err_max, a.angle_err_max),
+                ("drop", s.max_drop, a.max_drop),
+            ] {
+                if o > b {
+                    worse.push(format!("{tag}: {what} {o} > auto tuning's {b}"));
+                }
+            }
+        }
+        let extra: Vec<(String, f64)> = [
+            "speed_obs.enable",
+            "speed_obs.load_feedforward",
+            "start_ref.enable",
+        ]
+        .iter()
+        .map(|k| (k.to_string(), 1.0))
+        .collect();
+        for (tag, extra) in [("auto", vec![]), ("table3", extra)] {
+            let r = zoo::runs(&m, 100e-6, &extra)
+                .unwrap()
+                .pop()
+                .expect("the profile run");
+            let (_, res) = zoo::run_one(&r).unwrap();
+            eprintln!(
+                "{name} {tag} zoo profile 100 us: pass={} i_peak={:.2} {:?}",
+                res.pass,
+                res.i_peak_ratio,
+                res.segments
+                    .iter()
+                    .map(|s| (s.speed_err, s.angle_err))
+                    .collect::<Vec<_>>()
+            );
+            if !res.pass {
+                worse.push(format!("{name} {tag} zoo profile: {:?}", res.failures));
+            }
+        }
+    }
+    assert!(worse.is_empty(), "{worse:#?}");
 }

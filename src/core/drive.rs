@@ -343,9 +343,10 @@ impl Coeffs {
                 p.motor.n_rated,
                 p.motor.j,
             ),
-            speed_obs: p.speed_obs.enable.then(|| {
-                SpeedObserverCoeffs::new(&p.speed_obs, &p.motor, &p.pll, t_s)
-            }),
+            speed_obs: p
+                .speed_obs
+                .enable
+                .then(|| SpeedObserverCoeffs::new(&p.speed_obs, &p.motor, &p.pll, t_s)),
             start_ref: p.start_ref.enable.then(|| StartRefCoeffs::new(p)),
         }
     }
@@ -779,11 +780,19 @@ impl Drive {
         let rot = Rotations { half, full };
         c.pll
             .step::<PLAIN, HALF>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
-        if let (false, Some(so)) = (PLAIN, &c.speed_obs) {
-            // the torque of the current in the estimated frame (the command's frame in closed loop)
-            let i_est = if cs_c == cs_k { i_dq } else { park(i_ab, cs_k) };
+        // the speed observer in closed loop (in align and I/f the PLL alone, as without it)
+        if let (false, Some(so), Command::Closed | Command::Handover { .. }) =
+            (PLAIN, &c.speed_obs, cmd)
+        {
             let dtheta = super::speed_observer::angle_error(&c.pll, &st.pll);
-            so.apply(&mut st.pll, &mut st.speed_obs, theta_k, omega_k, dtheta, i_est);
+            so.apply(
+                &mut st.pll,
+                &mut st.speed_obs,
+                theta_k,
+                omega_k,
+                dtheta,
+                i_dq,
+            );
         }
 
         // 4. supervision: the lock check. In the estimated frame the EMF of a rotor turning at

@@ -18,7 +18,8 @@
 //! characteristic polynomial s³ + l₁s² + l₂s + l₃; the gains place its three poles at −λ_o:
 //! l₁ = 3λ_o, l₂ = 3λ_o², l₃ = λ_o³. λ_o is `speed_obs.bandwidth_ratio` times the PLL's scheduled
 //! bandwidth λ(|ω̂|) (eqs. 29–31 corrected, docs/paper.md §8), so below ω_Δ, where the EMF says
-//! little, the observer runs on the torque model and leans on the EMF only weakly.
+//! little, the observer runs on the torque model and leans on the EMF only weakly; there the load
+//! state is held (see [`SpeedObserverCoeffs::gains`]).
 //!
 //! A constant load, and a constant error of the torque model (an inertia off by some per cent
 //! times a constant acceleration), end up in T̂_L and leave no steady error of speed or angle
@@ -29,8 +30,8 @@
 //! Forward Euler at T_s, like the PLL it replaces; no allocation, no I/O.
 
 use super::frames::{wrap_2pi, CosSin, Dq};
-use super::params::{MotorParams, ParamError};
 use super::params::PllParams;
+use super::params::{MotorParams, ParamError};
 use super::pll::{scheduled_lambda, shape, PllCoeffs, PllMode, PllState};
 
 /// Configuration (part of `DriveParams`; the FMU's `speed_obs.*`).
@@ -73,7 +74,9 @@ impl SpeedObserverParams {
             return Err(ParamError {
                 name: "motor.J",
                 value: motor.j,
-                requirement: "> 0 when speed_obs.enable = true (the observer integrates the torque over J)".into(),
+                requirement:
+                    "> 0 when speed_obs.enable = true (the observer integrates the torque over J)"
+                        .into(),
             });
         }
         Ok(())
@@ -86,6 +89,9 @@ pub struct SpeedObserverState {
     /// Estimated load torque T̂_L (N·m), positive against positive speed; it also holds any
     /// steady error of the torque model.
     pub t_load: f64,
+    /// |ω̂| through a first-order lag at λ0 (rad/s electrical): the speed the gains are
+    /// scheduled on.
+    pub omega_sched: f64,
 }
 
 /// Per-sample coefficients.
@@ -114,7 +120,11 @@ impl SpeedObserverCoeffs {
     /// The coefficients for the motor data `motor` (J > 0), the PLL's schedule `pll` and `t_s` (s).
     pub fn new(p: &SpeedObserverParams, motor: &MotorParams, pll: &PllParams, t_s: f64) -> Self {
         let pp = motor.p();
-        let j = if motor.j > 0.0 { motor.j } else { f64::INFINITY };
+        let j = if motor.j > 0.0 {
+            motor.j
+        } else {
+            f64::INFINITY
+        };
         Self {
             pll: *pll,
             ratio: p.bandwidth_ratio,
@@ -145,11 +155,18 @@ impl SpeedObserverCoeffs {
     }
 
     /// The gains per sample (T_s·l₁, T_s·l₂, T_s·(J/p)·l₃) at the electrical speed |ω̂| `omega_abs`.
+    ///
+    /// Below ω_Δ the normalised detector's gain is |ω|/ω_Δ < 1, not 1: with a gain g the loop
+    /// s³ + g·(l₁s² + l₂s + l₃) is stable only for g > 1/9 (Routh: g·l₁·l₂ > l₃), and an EMF
+    /// bias at standstill would wind T̂_L up. So the load state learns only above ω_Δ, fully
+    /// from 2ω_Δ (a linear fade between); below, the observer is the PLL's type-2 loop with the
+    /// torque fed forward, stable for any g > 0.
     #[inline]
     pub fn gains(&self, omega_abs: f64) -> (f64, f64, f64) {
         let l = self.ratio * scheduled_lambda(&self.pll, omega_abs);
         let tl = self.t_s * l;
-        (3.0 * tl, 3.0 * tl * l, tl * l * l * self.j_over_p)
+        let load = (omega_abs / self.pll.omega_crit - 1.0).clamp(0.0, 1.0);
+        (3.0 * tl, 3.0 * tl * l, load * tl * l * l * self.j_over_p)
     }
 
     /// Advance θ̂ and ω̂ of `pll` (`theta`, `omega`: their values at t_k, before the PLL's own
@@ -165,7 +182,12 @@ impl SpeedObserverCoeffs {
         dtheta: f64,
         i: Dq,
     ) -> (f64, f64) {
-        let (g1, g2, g3) = self.gains(omega.abs());
+        // The schedule follows |ω̂| smoothed at λ0: at low speed the sampled EMF estimate makes Δθ
+        // alternate from sample to sample, ω̂ alternates with it through l₂, and gains that
+        // follow that alternation would rectify it into a speed error (they are larger on the
+        // faster sample).
+        st.omega_sched += (omega.abs() - st.omega_sched) * (self.pll.lambda0 * self.t_s).min(1.0);
+        let (g1, g2, g3) = self.gains(st.omega_sched);
         let accel = self.ts_p_over_j * (self.torque(i) - st.t_load);
         st.t_load -= g3 * dtheta;
         let theta_next = wrap_2pi(theta + self.t_s * omega + g1 * dtheta);
@@ -242,7 +264,11 @@ mod tests {
             th = wrap_2pi(th + 1e-6 * w);
             w += 1e-6 * p / j * (k_t * i.q - t_l);
         }
-        assert!(wrap_pi(th - th_hat).abs() < 1e-6, "angle {}", wrap_pi(th - th_hat));
+        assert!(
+            wrap_pi(th - th_hat).abs() < 1e-6,
+            "angle {}",
+            wrap_pi(th - th_hat)
+        );
         assert!((w - w_hat).abs() < 1e-3, "speed {} vs {}", w_hat, w);
         assert!((st.t_load - t_l).abs() < 1e-3, "load {}", st.t_load);
     }

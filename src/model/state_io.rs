@@ -90,7 +90,13 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
     f(&mut s.u_applied.beta);
     f(&mut s.speed_cmd);
     let sr = &mut s.start_ref;
-    for x in [&mut s.speed_obs.t_load, &mut sr.w_r, &mut sr.a_r, &mut sr.w_m] {
+    for x in [
+        &mut s.speed_obs.t_load,
+        &mut s.speed_obs.omega_sched,
+        &mut sr.w_r,
+        &mut sr.a_r,
+        &mut sr.w_m,
+    ] {
         f(x);
     }
     let su = &mut s.startup;
