@@ -291,6 +291,19 @@ def _profile(name):
         return json.load(f)
 
 
+def table3_runs(runs):
+    """S1-S5 with the table3 profile (packaging/profiles/table3.json: auto tuning with J, speed
+    observer, start reference; docs/speed-observer.md) on the paper's plant (table3.plant.json)."""
+    ctrl, plant = _profile("table3.json"), _profile("table3.plant.json")
+    out = []
+    for r in runs:
+        if r["observer"] == "IFSMO" and r["name"] in ("S1", "S2", "S3", "S4", "S5"):
+            q = {k: v for k, v in r.items() if k != "segments"}  # no in-process reference
+            q["controller"], q["plant"], q["observer"] = dict(ctrl), dict(plant), "IFSMO_table3"
+            out.append(q)
+    return out
+
+
 def realistic_runs(runs, quick):
     """S1-S5 (those selected) and S2L under the realistic-10k profile, every observer, with and
     without dead-time compensation (without: the controller is not told of the blanking time);
@@ -764,8 +777,8 @@ def write_report(out, runs, results, quick, elapsed, failures=None):
     L.append("")
     L.append("## Table 3 side by side")
     L.append("")
-    L.append("| speed | metric | paper FSMO | paper IFSMO | FSMO, sign (ours, the paper's baseline) | IFSMO (ours) | FSMO, saturation (ours, extra) | SMO+LPF (ours) | IFSMO in-process |")
-    L.append("|---|---|---|---|---|---|---|---|---|")
+    L.append("| speed | metric | paper FSMO | paper IFSMO | FSMO, sign (ours, the paper's baseline) | IFSMO (ours) | IFSMO, table3 (ours) | FSMO, saturation (ours, extra) | SMO+LPF (ours) | IFSMO in-process |")
+    L.append("|---|---|---|---|---|---|---|---|---|---|")
     for speed, name in ((100, "S2"), (1000, "S1")):
         def g(obs, key, scale=1.0, nd=2, src=res):
             segs = src.get((name, obs))
@@ -792,13 +805,18 @@ def write_report(out, runs, results, quick, elapsed, failures=None):
             pf = p["FSMO"][pk] if pk else "—"
             pi = p["IFSMO"][pk] if pk else "—"
             L.append(f"| {speed} r/min | {label} | {pf} | {pi} | {g('FSMO_sign', key, sc, nd)} | "
-                     f"{g('IFSMO', key, sc, nd)} | {g('FSMO', key, sc, nd)} | "
+                     f"{g('IFSMO', key, sc, nd)} | {g('IFSMO_table3', key, sc, nd)} | {g('FSMO', key, sc, nd)} | "
                      f"{g('SMO_LPF', key, sc, nd)} | {gi(key, sc, nd)} |")
     L.append("")
     L.append("The paper's FSMO is the conventional sign-function observer: `observer.fsmo_switch = sign` "
              "(the FSMO, sign column) chatters like the paper's baseline; with the same boundary layer as "
              "the IFSMO (`saturation`, extra column) the two observers score alike, so most of the "
              "improvement the paper reports comes from replacing the discontinuous switching function.")
+    L.append("")
+    L.append("IFSMO (ours) has Table 2's gains (the `paper` profile); IFSMO, table3 is the `table3` profile "
+             "(`packaging/profiles/table3.json`): auto tuning from the nameplate with J, the speed observer "
+             "and the current- and jerk-limited start reference with its torque fed forward, every value "
+             "a bandwidth or a ratio (docs/speed-observer.md).")
     L.append("")
     L.append("The paper's \"maximum speed error\" is read as the transient one (its 2 r/min at 1000 r/min "
              "is during the start). Its Section IV.B text gives 0.3 r/min fluctuation at 1000 r/min, "
@@ -829,8 +847,8 @@ def write_report(out, runs, results, quick, elapsed, failures=None):
              "motor.J = 0 (unknown, the FMU's default). Current limit 1.35·i_rated = 40.5 A "
              "against the paper profile's 100 A.")
     L.append("")
-    L.append("| scenario | segment n* [r/min] | metric | IFSMO (Table 2) | IFSMO auto | IFSMO auto, J unknown |")
-    L.append("|---|---|---|---|---|---|")
+    L.append("| scenario | segment n* [r/min] | metric | IFSMO (Table 2) | IFSMO auto | IFSMO auto, J unknown | IFSMO table3 |")
+    L.append("|---|---|---|---|---|---|---|")
     for name in ("S1", "S2", "S3", "S4", "S5"):
         base = res.get((name, "IFSMO"))
         if not base:
@@ -843,7 +861,7 @@ def write_report(out, runs, results, quick, elapsed, failures=None):
                 if key == "max_drop" and not seg.get("max_drop"):
                     continue
                 cells = []
-                for obs in ("IFSMO", "IFSMO_auto", "IFSMO_autoJ0"):
+                for obs in ("IFSMO", "IFSMO_auto", "IFSMO_autoJ0", "IFSMO_table3"):
                     segs = res.get((name, obs))
                     v = segs[i].get(key) if segs and i < len(segs) else None
                     cells.append(fmt(None if v is None else v * scale, nd))
@@ -948,7 +966,7 @@ def main():
     names = a.scenarios.split(",")
     scale = 0.5 if a.quick else 1.0
     runs = reference_runs(names, a.quick)
-    runs += sign_runs(runs) + auto_runs(runs) + ablation_runs(runs) + realistic_runs(runs, a.quick)
+    runs += sign_runs(runs) + auto_runs(runs) + table3_runs(runs) + ablation_runs(runs) + realistic_runs(runs, a.quick)
     os.makedirs(os.path.join(a.out, "traces"), exist_ok=True)
     for f in os.listdir(a.out):
         if f.endswith(".png"):
