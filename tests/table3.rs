@@ -204,9 +204,11 @@ fn zoo_step(m: &Motor, design: bool) -> (Metrics, f64) {
 /// no larger; and the zoo's own profile run (I/f start, 100 µs, load, reversal) still passes.
 ///
 /// Missed (measured, docs/speed-observer.md "Other motors"): servo-400w-estun's steady estimate
-/// error 0.46 r/min against auto tuning's 0.15 at 3000 r/min (the observer's triple pole at the
-/// PLL's λ0 = M/2 is close to the EMF observer's bandwidth M; its start is better: 32.6 against
-/// 199 r/min); industrial-2k2's zoo profile at 100 µs loses the reversal to −750 r/min.
+/// error 0.46 r/min against auto tuning's 0.15 at 3000 r/min, its fluctuation 0.0005 against
+/// 0.0002 r/min and its steady angle error 1.0·10⁻⁵ against 0.7·10⁻⁵ rad (the observer's triple
+/// pole at the PLL's λ0 = M/2 is close to the EMF observer's bandwidth M; its start is better:
+/// 11.6 against 199 r/min); industrial-2k2's steady angle error 2.8·10⁻⁵ against 1.5·10⁻⁵ rad
+/// and its rated-load drop 481.5 against 471.7 r/min.
 #[test]
 #[ignore = "known miss: zoo figures worse than auto tuning (docs/speed-observer.md)"]
 fn zoo_motors_not_worse_than_auto_tuning() {
@@ -272,3 +274,4 @@ fn zoo_motors_not_worse_than_auto_tuning() {
     }
     assert!(worse.is_empty(), "{worse:#?}");
 }
+

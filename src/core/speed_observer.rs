@@ -158,15 +158,20 @@ impl SpeedObserverCoeffs {
     ///
     /// Below ω_Δ the normalised detector's gain is |ω|/ω_Δ < 1, not 1: with a gain g the loop
     /// s³ + g·(l₁s² + l₂s + l₃) is stable only for g > 1/9 (Routh: g·l₁·l₂ > l₃), and an EMF
-    /// bias at standstill would wind T̂_L up. So the load state learns only above ω_Δ, fully
-    /// from 2ω_Δ (a linear fade between); below, the observer is the PLL's type-2 loop with the
-    /// torque fed forward, stable for any g > 0.
+    /// bias at standstill would wind T̂_L up. So the gains blend with b = clamp(|ω̂|/ω_Δ − 1, 0, 1)
+    /// from the PLL's own (2λ, λ², 0) below ω_Δ to the triple pole (3λ, 3λ², λ³) from 2ω_Δ:
+    /// l₁ = (2 + b)·λ, l₂ = (1 + 2b)·λ², l₃ = b·λ³ (Routh holds for every b at g = 1). Below ω_Δ
+    /// the observer is the PLL with the torque fed forward, stable for any g > 0, T̂_L held.
     #[inline]
     pub fn gains(&self, omega_abs: f64) -> (f64, f64, f64) {
         let l = self.ratio * scheduled_lambda(&self.pll, omega_abs);
         let tl = self.t_s * l;
-        let load = (omega_abs / self.pll.omega_crit - 1.0).clamp(0.0, 1.0);
-        (3.0 * tl, 3.0 * tl * l, load * tl * l * l * self.j_over_p)
+        let b = (omega_abs / self.pll.omega_crit - 1.0).clamp(0.0, 1.0);
+        (
+            (2.0 + b) * tl,
+            (1.0 + 2.0 * b) * tl * l,
+            b * tl * l * l * self.j_over_p,
+        )
     }
 
     /// Advance θ̂ and ω̂ of `pll` (`theta`, `omega`: their values at t_k, before the PLL's own
@@ -281,6 +286,12 @@ mod tests {
         assert!((g1 / c.t_s - 3.0 * l).abs() < 1e-9 * l);
         assert!((g2 / c.t_s - 3.0 * l * l).abs() < 1e-9 * l * l);
         assert!((g3 / c.t_s / c.j_over_p - l * l * l).abs() < 1e-6 * l * l * l);
+        // below ω_Δ: the PLL's own gains, no load learning
+        let lo = c.pll.lambda_min;
+        let (g1, g2, g3) = c.gains(0.0);
+        assert!((g1 / c.t_s - 2.0 * lo).abs() < 1e-9 * lo);
+        assert!((g2 / c.t_s - lo * lo).abs() < 1e-9 * lo * lo);
+        assert_eq!(g3, 0.0);
     }
 
     #[test]
