@@ -1,7 +1,9 @@
 //! The controller: everything the IfsmoController FMU computes from the measured currents.
 //!
 //! * [`params`]: its configuration; [`tuning`]: the gains derived from the motor data.
-//! * [`observer`] with its [`switching`] function, [`pll`]: the angle and speed estimate.
+//! * [`observer`] with its [`switching`] function, [`pll`]: the angle and speed estimate;
+//!   [`speed_observer`]: the speed and load-torque estimate from the angle error and the torque.
+//! * [`start_ref`]: the current- and jerk-limited start reference.
 //! * [`pi`]: the speed and current controllers; [`modulation`]: SVPWM and its voltage limit.
 //! * [`lock`]: the lock check and its θ + π correction; [`startup`]: the start-up sequencer and
 //!   supervision; [`ident`]: self-commissioning.
@@ -18,6 +20,8 @@ pub mod observer;
 pub mod params;
 pub mod pi;
 pub mod pll;
+pub mod speed_observer;
+pub mod start_ref;
 pub mod startup;
 pub mod switching;
 pub mod tuning;
