@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{86c53b8b-13c8-6837-0f2e-36b0b7df2e4e}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{d43fff6f-d897-d5e5-630c-77ac8e7bb530}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -101,7 +101,7 @@
       <Real unit="1" min="0.0" max="1.0" start="0.5"/>
     </ScalarVariable>
     <!-- index 8 -->
-    <ScalarVariable name="i_a" valueReference="20" description="measured phase current a: true + sensor.offset + noise, quantised to sensor.lsb; sampled at the carrier peak (switched) or the step end (averaged)" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="i_a" valueReference="20" description="measured phase current a: (1 + sensor.gain_a) * true + sensor.offset + sensor.offset_a + noise, quantised to sensor.lsb; sampled at the carrier peak (switched) or the step end (averaged)" causality="output" variability="continuous" initial="calculated">
       <Real unit="A"/>
     </ScalarVariable>
     <!-- index 9 -->
@@ -205,12 +205,36 @@
       <Real unit="A" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 34 -->
-    <ScalarVariable name="sensor.offset" valueReference="117" description="offset added to each measured phase current (the same on all three)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="sensor.offset" valueReference="117" description="offset added to each measured phase current, the same on all three (a common-mode error the controller&apos;s Clarke transform cancels; sensor.offset_a..c are per phase)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="-1000000.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
     <!-- index 35 -->
     <ScalarVariable name="sensor.seed" valueReference="118" description="seed of the sensor-noise generator (xoshiro256++ seeded by splitmix64): the same seed gives the same run bit for bit" causality="parameter" variability="fixed" initial="exact">
       <Integer start="0"/>
+    </ScalarVariable>
+    <!-- index 36 -->
+    <ScalarVariable name="sensor.offset_a" valueReference="119" description="offset of phase a&apos;s current sensor, added to sensor.offset (a shunt amplifier&apos;s input offset: different on each phase)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="-1000000.0" max="1000000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 37 -->
+    <ScalarVariable name="sensor.offset_b" valueReference="120" description="offset of phase b&apos;s current sensor, added to sensor.offset (a shunt amplifier&apos;s input offset: different on each phase)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="-1000000.0" max="1000000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 38 -->
+    <ScalarVariable name="sensor.offset_c" valueReference="121" description="offset of phase c&apos;s current sensor, added to sensor.offset (a shunt amplifier&apos;s input offset: different on each phase)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="A" min="-1000000.0" max="1000000.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 39 -->
+    <ScalarVariable name="sensor.gain_a" valueReference="122" description="relative gain error of phase a&apos;s current sensor: it reads (1 + sensor.gain_a) times the current (0.01 = 1 % high)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="-0.5" max="0.5" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 40 -->
+    <ScalarVariable name="sensor.gain_b" valueReference="123" description="relative gain error of phase b&apos;s current sensor: it reads (1 + sensor.gain_b) times the current (0.01 = 1 % high)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="-0.5" max="0.5" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 41 -->
+    <ScalarVariable name="sensor.gain_c" valueReference="124" description="relative gain error of phase c&apos;s current sensor: it reads (1 + sensor.gain_c) times the current (0.01 = 1 % high)" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="1" min="-0.5" max="0.5" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>
@@ -226,9 +250,9 @@
       <Unknown index="16" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
-      <Unknown index="8" dependencies="32 33 34 35"/>
-      <Unknown index="9" dependencies="32 33 34 35"/>
-      <Unknown index="10" dependencies="32 33 34 35"/>
+      <Unknown index="8" dependencies="32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="9" dependencies="32 33 34 35 36 37 38 39 40 41"/>
+      <Unknown index="10" dependencies="32 33 34 35 36 37 38 39 40 41"/>
       <Unknown index="11" dependencies="23"/>
       <Unknown index="12" dependencies="24"/>
       <Unknown index="13" dependencies=""/>

@@ -77,9 +77,10 @@ fn no_allocation_per_step_and_small_instances() {
     let mut before = ALLOCS.load(SeqCst);
     let mut at_start = 0;
     for k in 0..60_000u64 {
-        if k == 10 {
-            // The first samples raise a logged event (the start-up phase becomes closed_loop):
-            // a log message allocates, by design. From here on nothing may.
+        if k == 1000 {
+            // The first samples raise a logged event (the start-up phase becomes closed_loop
+            // once the current sensors' offsets are measured, 256 samples): a log message
+            // allocates, by design. From here on nothing may.
             at_start = ALLOCS.load(SeqCst) - before;
             before = ALLOCS.load(SeqCst);
         }
@@ -133,10 +134,12 @@ fn no_allocation_per_step_and_small_instances() {
     // place of PowGamma's 560 B) and the per-sample products and quotients of parameters held in
     // the drive's coefficients (+120 B), for 0.58 x the core step's instructions: 5458 B. 5 KiB:
     // the glue's copied table of read accessors dropped (the general path reads the static
-    // variable table) and its direct tables sized by the references they serve: 4746 B
+    // variable table) and its direct tables sized by the references they serve: 4746 B.
+    // 5.25 KiB: the current sensors' offset calibration (window sums, first sample and offsets,
+    // 9 f64 and its flags), the I/f integral and the convergence check's two means: 5206 B
     assert!(
-        c_bytes <= 5120,
-        "controller instance holds {c_bytes} B of heap (budget 5 KiB)"
+        c_bytes <= 5376,
+        "controller instance holds {c_bytes} B of heap (budget 5.25 KiB)"
     );
     assert!(
         p_bytes <= 4096,

@@ -6,6 +6,7 @@ use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::numeric::control::ident::IdEvent;
 use crate::numeric::control::params::MotorParams;
 use crate::numeric::control::tuning;
+use crate::numeric::OffsetCal;
 use crate::numeric::{
     Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
     IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
@@ -206,6 +207,24 @@ pub static LOSS_OF_LOCK: EnumType = EnumType {
     ],
 };
 
+pub static OFFSET_CAL: EnumType = EnumType {
+    name: "OffsetCalibration",
+    description: "when the current sensors' offsets are measured at standstill",
+    items: &[
+        (
+            "auto",
+            1,
+            "with tuning.mode = auto (a drive built from a nameplate), not with manual tuning",
+        ),
+        ("on", 2, "always"),
+        (
+            "off",
+            3,
+            "never: the measured currents are used as they come",
+        ),
+    ],
+};
+
 /// The model behind the IfsmoController FMU.
 #[derive(Clone, Debug)]
 pub struct Controller {
@@ -269,6 +288,13 @@ fn error_unit(v: f64) -> SpeedErrorUnit {
         SpeedErrorUnit::Electrical
     } else {
         SpeedErrorUnit::Mechanical
+    }
+}
+fn offset_cal(v: f64) -> OffsetCal {
+    match v as i32 {
+        2 => OffsetCal::On,
+        3 => OffsetCal::Off,
+        _ => OffsetCal::Auto,
     }
 }
 fn loss_of_lock(v: f64) -> LossOfLockAction {
@@ -615,6 +641,8 @@ pub static VARS: &[Var<Controller>] = &[
     tuned!(70, "tuned.startup.handover_time", Some("s"), "startup.handover_time in use", |p| p.startup.handover_time),
     tuned!(71, "tuned.startup.fault_time", Some("s"), "startup.fault_time in use", |p| p.startup.fault_time),
     tuned!(72, "tuned.speed_ctrl.accel_ff", Some("A.s2/rad"), "speed_ctrl.accel_ff in use", |p| p.speed.accel_ff),
+    tuned!(75, "tuned.control.offset_cal", Some("1"), "current-sensor offset calibration in use (1 = true)", |p| b(p.control.offset_cal.active(p.tuning.mode))),
+    tuned!(74, "tuned.startup.if_integral", Some("V/(A.s)"), "startup.if_integral in use", |p| p.startup.if_integral),
     tuned!(73, "tuned.control.dead_time_band", Some("A"), "control.dead_time_band in use", |p| p.control.dead_time_band),
     // ---- self-commissioning results (startup.mode = identify; 0 until measured) ----
     identified!(80, "id.R_s", REAL, Some("Ohm"), "identified stator resistance per phase (0 until measured)", |r| r.r_s),
@@ -748,6 +776,9 @@ pub static VARS: &[Var<Controller>] = &[
     param!(155, "control.dead_time_comp", BOOL, Tunable, None, None, None, None,
         "compensate the blanking time in the duty cycles (false: the observer is fed the voltage the blanking leaves, the duties are not changed)",
         |p| b(p.control.dead_time_comp), |p, v| p.control.dead_time_comp = v != 0.0),
+    param!(207, "control.offset_cal", VarType::Enumeration(&OFFSET_CAL), Tunable, None, None, None, None,
+        "measure the current sensors' per-phase offsets at standstill (256 samples at zero voltage before the first pulse, and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault",
+        |p| p.control.offset_cal as i32 as f64, |p, v| p.control.offset_cal = offset_cal(v)),
     param!(147, "control.dead_time_band", REAL, Tunable, Some("A"), None, Some(1e-9), Some(1e5),
         "phase current over which the sign used for the blanking error goes from -1 to +1 (auto tuning: 5 % of motor.i_rated)",
         |p| p.control.dead_time_band, |p, v| p.control.dead_time_band = v),
@@ -771,6 +802,9 @@ pub static VARS: &[Var<Controller>] = &[
     param!(177, "startup.virtual_resistance", REAL, Tunable, Some("Ohm"), None, Some(0.0), Some(1e4),
         "align and I/f: virtual resistance of the voltage-mode current control (damps the rotor's swing); 0 = current_ctrl.kp",
         |p| p.startup.virtual_resistance, |p, v| p.startup.virtual_resistance = v),
+    param!(206, "startup.if_integral", REAL, Tunable, Some("V/(A.s)"), None, Some(0.0), Some(1e9),
+        "I/f: integral gain of the voltage-mode current control in the forced frame (holds the current a load angle's back-EMF would take away; slow beside the rotor's swing); 0 = none",
+        |p| p.startup.if_integral, |p, v| p.startup.if_integral = v),
     param!(165, "startup.align_time", REAL, Tunable, Some("s"), None, Some(0.0), Some(10.0),
         "if_ramp align: total time (first third 90 deg behind the final axis)",
         |p| p.startup.align_time, |p, v| p.startup.align_time = v),

@@ -120,11 +120,23 @@ macro_rules! param {
     (@get $p:expr, method) => { $p.method as i32 as f64 };
     (@get $p:expr, model) => { $p.model as i32 as f64 };
     (@get $p:expr, seed) => { $p.seed as f64 };
+    (@get $p:expr, offset_a) => { $p.offset_abc[0] };
+    (@get $p:expr, offset_b) => { $p.offset_abc[1] };
+    (@get $p:expr, offset_c) => { $p.offset_abc[2] };
+    (@get $p:expr, gain_a) => { $p.gain_abc[0] };
+    (@get $p:expr, gain_b) => { $p.gain_abc[1] };
+    (@get $p:expr, gain_c) => { $p.gain_abc[2] };
     (@get $p:expr, $f:ident) => { $p.$f };
     (@set $p:expr, $v:ident, pole_pairs) => { $p.pole_pairs = $v as u32 };
     (@set $p:expr, $v:ident, method) => { $p.method = IntegrationMethod::from_value($v) };
     (@set $p:expr, $v:ident, model) => { $p.model = InverterModel::from_value($v) };
     (@set $p:expr, $v:ident, seed) => { $p.seed = $v as i32 };
+    (@set $p:expr, $v:ident, offset_a) => { $p.offset_abc[0] = $v };
+    (@set $p:expr, $v:ident, offset_b) => { $p.offset_abc[1] = $v };
+    (@set $p:expr, $v:ident, offset_c) => { $p.offset_abc[2] = $v };
+    (@set $p:expr, $v:ident, gain_a) => { $p.gain_abc[0] = $v };
+    (@set $p:expr, $v:ident, gain_b) => { $p.gain_abc[1] = $v };
+    (@set $p:expr, $v:ident, gain_c) => { $p.gain_abc[2] = $v };
     (@set $p:expr, $v:ident, $f:ident) => { $p.$f = $v };
 }
 
@@ -259,7 +271,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         "i_a",
         Some("A"),
         None,
-        "measured phase current a: true + sensor.offset + noise, quantised to sensor.lsb; sampled at the carrier peak (switched) or the step end (averaged)",
+        "measured phase current a: (1 + sensor.gain_a) * true + sensor.offset + sensor.offset_a + noise, quantised to sensor.lsb; sampled at the carrier peak (switched) or the step end (averaged)",
         |m| m.out.i_meas[0]
     ),
     output!(
@@ -539,7 +551,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         Some(-1e6),
         Some(1e6),
-        "offset added to each measured phase current (the same on all three)",
+        "offset added to each measured phase current, the same on all three (a common-mode error the controller's Clarke transform cancels; sensor.offset_a..c are per phase)",
         sensor.offset
     ),
     param!(
@@ -553,6 +565,78 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         "seed of the sensor-noise generator (xoshiro256++ seeded by splitmix64): the same seed gives the same run bit for bit",
         sensor.seed
+    ),
+    param!(
+        119,
+        "sensor.offset_a",
+        REAL,
+        Tunable,
+        Some("A"),
+        None,
+        Some(-1e6),
+        Some(1e6),
+        "offset of phase a's current sensor, added to sensor.offset (a shunt amplifier's input offset: different on each phase)",
+        sensor.offset_a
+    ),
+    param!(
+        120,
+        "sensor.offset_b",
+        REAL,
+        Tunable,
+        Some("A"),
+        None,
+        Some(-1e6),
+        Some(1e6),
+        "offset of phase b's current sensor, added to sensor.offset (a shunt amplifier's input offset: different on each phase)",
+        sensor.offset_b
+    ),
+    param!(
+        121,
+        "sensor.offset_c",
+        REAL,
+        Tunable,
+        Some("A"),
+        None,
+        Some(-1e6),
+        Some(1e6),
+        "offset of phase c's current sensor, added to sensor.offset (a shunt amplifier's input offset: different on each phase)",
+        sensor.offset_c
+    ),
+    param!(
+        122,
+        "sensor.gain_a",
+        REAL,
+        Tunable,
+        Some("1"),
+        None,
+        Some(-0.5),
+        Some(0.5),
+        "relative gain error of phase a's current sensor: it reads (1 + sensor.gain_a) times the current (0.01 = 1 % high)",
+        sensor.gain_a
+    ),
+    param!(
+        123,
+        "sensor.gain_b",
+        REAL,
+        Tunable,
+        Some("1"),
+        None,
+        Some(-0.5),
+        Some(0.5),
+        "relative gain error of phase b's current sensor: it reads (1 + sensor.gain_b) times the current (0.01 = 1 % high)",
+        sensor.gain_b
+    ),
+    param!(
+        124,
+        "sensor.gain_c",
+        REAL,
+        Tunable,
+        Some("1"),
+        None,
+        Some(-0.5),
+        Some(0.5),
+        "relative gain error of phase c's current sensor: it reads (1 + sensor.gain_c) times the current (0.01 = 1 % high)",
+        sensor.gain_c
     ),
 ];
 
@@ -632,6 +716,12 @@ impl Model for PlantModel {
                 "sensor.lsb",
                 "sensor.offset",
                 "sensor.seed",
+                "sensor.offset_a",
+                "sensor.offset_b",
+                "sensor.offset_c",
+                "sensor.gain_a",
+                "sensor.gain_b",
+                "sensor.gain_c",
             ],
             _ => &[],
         }

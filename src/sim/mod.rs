@@ -6,6 +6,7 @@
 //! while the plant integrates over [t_k, t_k+1] with the previous command. This is exactly what an
 //! FMI master does with the two FMUs at h = T_s.
 
+pub mod holdmap;
 pub mod json;
 pub mod metrics;
 pub mod scenario;

@@ -4,6 +4,7 @@
 //! * [`observer`] with its [`switching`] function, [`pll`]: the angle and speed estimate;
 //!   [`speed_observer`]: the speed and load-torque estimate from the angle error and the torque.
 //! * [`start_ref`]: the current- and jerk-limited start reference.
+//! * [`sensor_cal`]: the current sensors' offsets, measured at standstill.
 //! * [`pi`]: the speed and current controllers; [`modulation`]: SVPWM and its voltage limit.
 //! * [`lock`]: the lock check and its θ + π correction; [`startup`]: the start-up sequencer and
 //!   supervision; [`ident`]: self-commissioning.
@@ -20,6 +21,7 @@ pub mod observer;
 pub mod params;
 pub mod pi;
 pub mod pll;
+pub mod sensor_cal;
 pub mod speed_observer;
 pub mod start_ref;
 pub mod startup;

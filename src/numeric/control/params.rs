@@ -398,6 +398,27 @@ pub enum Kernels {
     Libm,
 }
 
+/// Whether the current sensors' offsets are calibrated at standstill (`control.offset_cal`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OffsetCal {
+    /// With auto tuning (a drive built from a nameplate, for a real inverter), not in manual
+    /// tuning (the paper's gains on an ideal inverter, bit for bit as before).
+    Auto = 1,
+    On = 2,
+    Off = 3,
+}
+
+impl OffsetCal {
+    /// In use with the tuning mode `mode`.
+    pub fn active(self, mode: TuningMode) -> bool {
+        match self {
+            Self::Auto => mode == TuningMode::Auto,
+            Self::On => true,
+            Self::Off => false,
+        }
+    }
+}
+
 /// Sampling and modulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlParams {
@@ -419,6 +440,9 @@ pub struct ControlParams {
     /// Phase current (A) over which the current-sign used for the blanking error goes from −1
     /// to +1.
     pub dead_time_band: f64,
+    /// Measure the current sensors' per-phase offsets at standstill before the first pulse and
+    /// while disabled, and subtract them.
+    pub offset_cal: OffsetCal,
 }
 
 impl Default for ControlParams {
@@ -432,6 +456,7 @@ impl Default for ControlParams {
             dead_time: 0.0,
             dead_time_comp: false,
             dead_time_band: 0.5,
+            offset_cal: OffsetCal::Auto,
         }
     }
 }
@@ -490,6 +515,10 @@ pub struct StartupParams {
     /// Align and I/f: virtual resistance (Ω) of the voltage-mode current control,
     /// u = R̂_s·i* + r_v·(i* − i) + feed-forward; 0 = current_ctrl.kp.
     pub virtual_resistance: f64,
+    /// I/f: integral gain (V/(A·s)) of the voltage-mode current control in the forced frame,
+    /// slow beside the rotor's swing, so that a load angle's back-EMF does not take the current
+    /// away (the current the load needs is held); 0 = none (a pure virtual resistance).
+    pub if_integral: f64,
     /// Align: total time (s); the first third at −90° (in the start direction) from the final axis.
     pub align_time: f64,
     /// I/f: current magnitude (A) of the forced current vector.
@@ -525,6 +554,7 @@ impl Default for StartupParams {
             lock_time: 1e-3,
             align_current: 30.0,
             virtual_resistance: 0.0,
+            if_integral: 0.0,
             align_time: 0.1,
             ramp_current: 30.0,
             ramp_time: 0.06,
@@ -549,6 +579,7 @@ impl StartupParams {
         in_range("startup.lock_time", self.lock_time, 0.0, 10.0)?;
         non_negative("startup.align_current", self.align_current)?;
         non_negative("startup.virtual_resistance", self.virtual_resistance)?;
+        non_negative("startup.if_integral", self.if_integral)?;
         in_range("startup.align_time", self.align_time, 0.0, 10.0)?;
         positive("startup.ramp_current", self.ramp_current)?;
         in_range("startup.ramp_time", self.ramp_time, 0.0, 100.0)?;

@@ -18,8 +18,11 @@
 //!   from 0 to the target ω_t = dir·min(handover_speed, |speed_ref|)·p in `ramp_time` (zero
 //!   acceleration at both ends, so the rotor's load-angle swing is barely excited), then follows
 //!   changes of the target at the ramp's peak acceleration. Once the ramp has ended the
-//!   convergence check runs every sample: |ω̂ − ω_f| ≤ check_band·|ω_f|, ||ê| − ψ_f|ω̂|| ≤
-//!   lock_emf_tol·ψ_f|ω̂|, |asin ε| ≤ lock_angle_tol, σ = dir and |wrap(θ̂ − θ_f)| < 90°. (The
+//!   convergence check runs every sample: |mean(ω̂ − ω_f)| ≤ check_band·|ω_f|,
+//!   |mean(|ê| − ψ_f|ω̂|)| ≤ lock_emf_tol·ψ_f|ω̄|, |asin ε| ≤ lock_angle_tol, σ = dir and
+//!   |wrap(θ̂ − θ_f)| < 90°, the means exponential with the time constant check_time/2 over the
+//!   I/f (the estimates carry the current sensors' noise, which a per-sample band would have to
+//!   be as wide as, and one noisy sample would restart the count). (The
 //!   normalised PLL has a second stable equilibrium θ̂ = θ + π with σ = −sgn ω̂, which the align
 //!   swing can leave it in; while the estimate contradicts the forced vector by more than 90° or
 //!   σ ≠ dir the PLL is re-seeded from θ_f, ω_f.) N = check_time/T_s consecutive passes hand
@@ -89,6 +92,9 @@ pub enum FaultKind {
     FailedStart = 3,
     /// Self-commissioning could not measure the motor (the log says why).
     Identification = 4,
+    /// A current sensor reads more at rest than a sensor's offset can be
+    /// ([`FaultEvent::offset`] says which phase and how much).
+    SensorOffset = 5,
 }
 
 /// What the drive did about it.
@@ -108,6 +114,8 @@ pub struct FaultEvent {
     /// Estimated mechanical speed (rad/s) and reference (rad/s) when it was detected.
     pub speed_est: f64,
     pub speed_ref: f64,
+    /// For [`FaultKind::SensorOffset`]: the phase (0 = a), its reading at rest and the limit (A).
+    pub offset: Option<(u8, f64, f64)>,
 }
 
 impl FaultEvent {
@@ -125,6 +133,7 @@ impl FaultEvent {
             2 => FaultKind::Stall,
             3 => FaultKind::FailedStart,
             4 => FaultKind::Identification,
+            5 => FaultKind::SensorOffset,
             _ => return Err(format!("serialized state: fault event {x} is unknown")),
         };
         let action = match x % 16 {
@@ -138,6 +147,7 @@ impl FaultEvent {
             restarts: 0,
             speed_est: 0.0,
             speed_ref: 0.0,
+            offset: None,
         }))
     }
 }
@@ -150,6 +160,14 @@ impl core::fmt::Display for FaultEvent {
             FaultKind::Stall => "stall: speed controller saturated at speed_ctrl.i_max and the speed error is not decreasing (load above the torque limit?)",
             FaultKind::FailedStart => "failed start: the observer did not pass the convergence check within startup.check_timeout",
             FaultKind::Identification => "identification failed (the preceding message says which measurement and why)",
+            FaultKind::SensorOffset => {
+                let (x, v, lim) = self.offset.unwrap_or((0, f64::NAN, f64::NAN));
+                return write!(
+                    f,
+                    "current sensor offset: phase {} reads {v:.4} A at rest with zero voltage, beyond the {lim:.4} A a sensor offset can plausibly be (10 % of speed_ctrl.i_max; a broken sensor, a wrong scaling, or a current flowing); stopping: zero voltage until enable = false",
+                    ["a", "b", "c"][x.min(2) as usize]
+                );
+            }
         };
         write!(
             f,
@@ -189,6 +207,16 @@ pub struct StartupState {
     pub speed_hold: f64,
     /// Consecutive passes of the convergence check.
     pub pass: u32,
+    /// The convergence check's means over the I/f (exponential, time constant check_time/2):
+    /// ω̂ − ω_f (rad/s electrical) and |ê| − ψ_f·|ω̂| (V).
+    pub dw_mean: f64,
+    pub de_mean: f64,
+    /// Integral of the I/f current control in the forced frame (V), `startup.if_integral`.
+    pub if_int_d: f64,
+    pub if_int_q: f64,
+    /// The I/f continues the identification's spin (no integral there: that spin is unloaded
+    /// by design and its measurements were made with the plain voltage mode).
+    pub resumed: bool,
     /// Consecutive samples unlocked / saturated-and-not-recovering in closed loop.
     pub bad_lock: u32,
     pub bad_stall: u32,
@@ -255,6 +283,8 @@ pub struct StartupCoeffs {
     n_timeout: u64,
     n_handover: u64,
     n_fault: u32,
+    /// Weight of a new sample in the convergence check's means: 1 − exp(−T_s/τ), τ = check_time/2.
+    a_check: f64,
 }
 
 fn samples(t: f64, t_s: f64) -> u64 {
@@ -276,6 +306,11 @@ impl StartupCoeffs {
             n_timeout: samples(params.check_timeout, t_s),
             n_handover: samples(params.handover_time, t_s),
             n_fault: samples(params.fault_time, t_s).clamp(1, u32::MAX as u64) as u32,
+            a_check: if params.check_time > 0.0 {
+                1.0 - (-2.0 * t_s / params.check_time).exp()
+            } else {
+                1.0
+            },
         }
     }
 
@@ -319,6 +354,11 @@ impl StartupCoeffs {
                         Self::enter(st, StartupPhase::OpenLoop);
                         st.theta_f = 0.0;
                         st.omega_f = 0.0;
+                        st.dw_mean = 0.0;
+                        st.de_mean = 0.0;
+                        st.if_int_d = 0.0;
+                        st.if_int_q = 0.0;
+                        st.resumed = false;
                         st.omega_ramp = self.target(st.dir, speed_ref);
                         continue;
                     }
@@ -372,7 +412,12 @@ impl StartupCoeffs {
                         let dw = (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s);
                         (st.omega_f + dw, 1.0)
                     };
-                    let i = s.align_current + (s.ramp_current - s.align_current) * frac;
+                    // the identification's spin continues with its own current
+                    let i = if st.resumed {
+                        st.i_ol
+                    } else {
+                        s.align_current + (s.ramp_current - s.align_current) * frac
+                    };
                     st.omega_f = omega;
                     st.i_ol = i;
                     let theta = st.theta_f;
@@ -397,17 +442,30 @@ impl StartupCoeffs {
     }
 
     /// Continue an I/f spin begun elsewhere (the identification's) after the ramp: forced angle
-    /// `theta` and speed `omega` (rad, rad/s electrical), direction `dir`; the convergence check
+    /// `theta` and speed `omega` (rad, rad/s electrical), direction `dir`, the spin's current
+    /// `i` (A, kept, without the I/f integral); the convergence check
     /// runs from the next sample and the forced speed moves to the target at the ramp's peak
     /// acceleration.
-    pub fn resume_open_loop(&self, st: &mut StartupState, dir: f64, theta: f64, omega: f64) {
+    pub fn resume_open_loop(
+        &self,
+        st: &mut StartupState,
+        dir: f64,
+        theta: f64,
+        omega: f64,
+        i: f64,
+    ) {
         Self::enter(st, StartupPhase::OpenLoop);
         st.dir = dir;
         st.theta_f = theta;
         st.omega_f = omega;
         st.omega_ramp = omega;
-        st.i_ol = self.params.ramp_current;
+        st.i_ol = i;
         st.n = self.n_ramp + 1;
+        st.dw_mean = 0.0;
+        st.de_mean = 0.0;
+        st.if_int_d = 0.0;
+        st.if_int_q = 0.0;
+        st.resumed = true;
     }
 
     /// In I/f, whether the PLL should be re-seeded from the forced angle and speed: its estimate
@@ -427,17 +485,26 @@ impl StartupCoeffs {
         let s = &self.params;
         st.n = st.n.saturating_add(1);
         let fault = match st.phase {
-            StartupPhase::OpenLoop if st.n > self.n_ramp && self.observable(st.omega_f) => {
-                let e_exp = self.psi_f * o.omega_hat.abs();
+            StartupPhase::OpenLoop if self.observable(st.omega_f) => {
+                // The speed and EMF errors are judged on their means over about check_time/2:
+                // the PLL's speed and the EMF estimate carry the current sensors' noise, which a
+                // per-sample band would have to be wide enough for (a single noisy sample would
+                // restart the count), while a mean error is what tells a converged estimate.
+                let a = self.a_check;
+                st.dw_mean += a * ((o.omega_hat - st.omega_f) - st.dw_mean);
+                st.de_mean += a * ((o.e_mag - self.psi_f * o.omega_hat.abs()) - st.de_mean);
+                let checked = st.n > self.n_ramp;
+                let e_exp = self.psi_f * (st.omega_f + st.dw_mean).abs();
                 // The rotor lags the forced vector by the load angle, |δ| < 90° in stable I/f;
                 // an estimate 180° off (a PLL equilibrium with σ = −sgn ω̂) must never pass.
-                let conv = (o.omega_hat - st.omega_f).abs() <= s.check_band * st.omega_f.abs()
-                    && (o.e_mag - e_exp).abs() <= s.lock_emf_tol * e_exp
+                let conv = checked
+                    && st.dw_mean.abs() <= s.check_band * st.omega_f.abs()
+                    && st.de_mean.abs() <= s.lock_emf_tol * e_exp
                     && o.angle_err <= s.lock_angle_tol
                     && o.sigma == st.dir
                     && o.angle_vs_forced.abs() < FRAC_PI_2;
                 st.pass = if conv { st.pass.saturating_add(1) } else { 0 };
-                let waited = st.n - self.n_ramp;
+                let waited = st.n.saturating_sub(self.n_ramp);
                 (s.on_loss_of_lock != LossOfLockAction::Ignore
                     && st.pass < self.n_check
                     && waited > self.n_timeout)
@@ -496,6 +563,7 @@ impl StartupCoeffs {
             restarts: st.restarts,
             speed_est: o.omega_hat / self.p,
             speed_ref: o.speed_ref,
+            offset: None,
         })
     }
 }

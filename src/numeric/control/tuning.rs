@@ -217,6 +217,12 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
 
     q.startup = startup(&p.startup, m, j_start, alpha_s, m_bw, lambda0, t_s);
     q.startup.virtual_resistance = virtual_resistance(m, j_start, q.startup.ramp_current, alpha_c);
+    q.startup.if_integral = if_integral(
+        m,
+        j_start,
+        q.startup.ramp_current,
+        q.startup.virtual_resistance,
+    );
     // supervision: a commanded reversal crosses zero at the ramp rate a (electrical a_e = p·a);
     // the lock check fails below lock_omega_min and wherever the PLL's speed lag 2·a_e/λ0 exceeds
     // the EMF tolerance, |ω| < 2·a_e/(λ0·tol): crossing both bands and re-locking takes
@@ -264,6 +270,26 @@ fn virtual_resistance(m: &MotorParams, j: f64, i: f64, alpha_c: f64) -> f64 {
     (r_total - m.r_s).clamp(1e-3 * r_max, r_max)
 }
 
+/// Integral gain k_i of the I/f current control: without it the voltage mode holds the current
+/// only through R_s + r_v, and a rotor at the load angle δ induces ψ_f·ω·sin δ along the current
+/// vector, which takes (ψ_f·ω·sin δ)/(R_s + r_v) of the current away just when the load needs it
+/// (the rotor pulls out). The integral's corner k_i/(R_s + r_v) sits at a quarter of the swing
+/// frequency ω_p, where it turns the damping current's phase by atan(1/4) = 14°, and at most a
+/// tenth of the voltage mode's own current bandwidth (R_s + r_v)/L_s, so that the integral never
+/// competes with the proportional path (with the lightest plausible rotor, J unknown, ω_p/4 can
+/// exceed it: the 2.2 kW machine's identification then lost lock after its I/f).
+fn if_integral(m: &MotorParams, j: f64, i: f64, r_v: f64) -> f64 {
+    let omega_p = (m.p() * m.torque_constant() * i / j).sqrt();
+    let r = m.r_s + r_v;
+    r * (omega_p / 4.0).min(0.1 * r / m.l_s)
+}
+
+/// Shaft torque a start from rest is designed for, as a fraction of the rated torque.
+const START_LOAD: f64 = 0.5;
+/// Largest load angle of the I/f current vector against that torque (rad, electrical): 60°
+/// leaves the rotor's swing 30° before the pull-out at 90°.
+const START_ANGLE: f64 = PI / 3.0;
+
 /// Start-up currents and times and the lock thresholds.
 fn startup(
     s: &StartupParams,
@@ -275,7 +301,10 @@ fn startup(
     t_s: f64,
 ) -> StartupParams {
     let k_t = m.torque_constant();
-    let i_if = 0.5 * m.i_rated;
+    // The I/f current carries a start against START_LOAD·T_rated (a hoist, a slope) at a load
+    // angle of at most START_ANGLE, with 25 % of its torque left for the ramp's acceleration:
+    // K_t·i·sin δ_max ≥ START_LOAD·K_t·i_rated + 0.25·K_t·i (within the current limit).
+    let i_if = (START_LOAD * m.i_rated / (START_ANGLE.sin() - 0.25)).min(1.35 * m.i_rated);
     let handover = 0.15 * m.n_rated;
     // the rotor at the align/forced vector is a pendulum: J δ'' = −p·K_t·i·sin δ (δ electrical)
     let omega_p = (m.p() * k_t * i_if / j).sqrt();

@@ -892,6 +892,7 @@ mod tests {
             lsb: 0.05,
             offset: 0.02,
             seed,
+            ..Default::default()
         };
         let run = |seed| {
             let p = PlantParams::default();

@@ -11,8 +11,14 @@ pub struct SensorParams {
     pub noise_rms: f64,
     /// Quantisation step (A); 0 = none.
     pub lsb: f64,
-    /// Offset added to each measured phase current (A).
+    /// Offset added to each measured phase current (A), the same on all three: a common-mode
+    /// error that the controller's Clarke transform cancels.
     pub offset: f64,
+    /// Per-phase offsets added on top of `offset` (A): what a shunt amplifier's input offset
+    /// gives, different on every phase.
+    pub offset_abc: [f64; 3],
+    /// Per-phase gain errors (relative: 0.01 = the phase reads 1 % high).
+    pub gain_abc: [f64; 3],
     /// Seed of the noise generator.
     pub seed: i32,
 }
@@ -32,14 +38,30 @@ impl SensorParams {
             "finite and >= 0 A (0 = no quantisation)",
         )?;
         check("sensor.offset", self.offset, true, "finite")?;
+        for x in 0..3 {
+            check(OFFSET_NAMES[x], self.offset_abc[x], true, "finite")?;
+            check(
+                GAIN_NAMES[x],
+                self.gain_abc[x],
+                (-0.5..=0.5).contains(&self.gain_abc[x]),
+                "finite, within [-0.5, 0.5] (a relative gain error)",
+            )?;
+        }
         Ok(())
     }
 
     /// No noise, no offset, no quantisation: the measurement is the true current, bit for bit.
     pub fn is_ideal(&self) -> bool {
-        self.noise_rms == 0.0 && self.lsb == 0.0 && self.offset == 0.0
+        self.noise_rms == 0.0
+            && self.lsb == 0.0
+            && self.offset == 0.0
+            && self.offset_abc == [0.0; 3]
+            && self.gain_abc == [0.0; 3]
     }
 }
+
+const OFFSET_NAMES: [&str; 3] = ["sensor.offset_a", "sensor.offset_b", "sensor.offset_c"];
+const GAIN_NAMES: [&str; 3] = ["sensor.gain_a", "sensor.gain_b", "sensor.gain_c"];
 
 /// xoshiro256++ (Blackman and Vigna), seeded through splitmix64.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -137,7 +159,9 @@ impl Sensor {
         self.rng = r;
     }
 
-    /// One sample of the three phase currents: Q(i + offset + σ n). Draws deviates only when
+    /// One sample of the three phase currents: Q((1 + g_x)·i_x + offset + offset_x + σ n), where
+    /// a zero gain error and a zero per-phase offset leave the value's bits as they are. Draws
+    /// deviates only when
     /// σ > 0 (two polar pairs per sample, the fourth deviate unused).
     pub fn measure(&mut self, i_true: [f64; 3]) -> [f64; 3] {
         let p = self.params;
@@ -153,7 +177,17 @@ impl Sensor {
         };
         let mut out = [0.0; 3];
         for x in 0..3 {
-            let v = i_true[x] + p.offset + p.noise_rms * n[x];
+            let i = if p.gain_abc[x] == 0.0 {
+                i_true[x]
+            } else {
+                (1.0 + p.gain_abc[x]) * i_true[x]
+            };
+            let i = if p.offset_abc[x] == 0.0 {
+                i
+            } else {
+                i + p.offset_abc[x]
+            };
+            let v = i + p.offset + p.noise_rms * n[x];
             out[x] = if p.lsb > 0.0 {
                 let q = (v / p.lsb).round() * p.lsb;
                 // an lsb so small that v/lsb overflows quantises nothing

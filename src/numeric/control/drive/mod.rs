@@ -20,6 +20,7 @@ use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{DriveParams, Kernels, ObserverKind, PllSelect, StartupMode};
 use super::pi::{current_pi, speed_error, speed_pi, CurrentPiState, SpeedPiState};
 use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
+use super::sensor_cal::{CalStep, SensorCalCoeffs, SensorCalState};
 use super::speed_observer::{SpeedObserverCoeffs, SpeedObserverState};
 use super::start_ref::{StartRefCoeffs, StartRefState};
 pub use super::startup::StartupPhase;
@@ -208,6 +209,8 @@ pub struct DriveState {
     /// Speed observer and start reference (`speed_obs.enable`, `start_ref.enable`).
     pub speed_obs: SpeedObserverState,
     pub start_ref: StartRefState,
+    /// The current sensors' offset calibration (`control.offset_cal`).
+    pub sensor_cal: SensorCalState,
 }
 
 impl DriveState {
@@ -255,6 +258,7 @@ struct Coeffs {
     /// The speed observer and the start reference, when enabled (general instance only).
     speed_obs: Option<SpeedObserverCoeffs>,
     start_ref: Option<StartRefCoeffs>,
+    sensor_cal: Option<SensorCalCoeffs>,
 }
 
 /// The compiled variants of the sample. The plain ones are for configurations with none of the
@@ -333,6 +337,11 @@ impl Coeffs {
                 .enable
                 .then(|| SpeedObserverCoeffs::new(&p.speed_obs, &p.motor, &p.pll, t_s)),
             start_ref: p.start_ref.enable.then(|| StartRefCoeffs::new(p)),
+            sensor_cal: p
+                .control
+                .offset_cal
+                .active(p.tuning.mode)
+                .then(|| SensorCalCoeffs::new(p.speed.i_max)),
         }
     }
 }
@@ -489,6 +498,55 @@ impl Drive {
     /// One sample with finite inputs.
     #[inline]
     fn step_finite(&mut self, inp: &DriveInputs) -> &DriveOutputs {
+        if let Some(cal) = self.coeffs.sensor_cal {
+            return self.step_calibrated(cal, inp);
+        }
+        self.step_variant(inp)
+    }
+
+    /// One sample behind the current sensors' offset calibration: the drive runs on the
+    /// corrected currents, disabled while a window is being measured before the first pulse; an
+    /// implausible offset stops it (zero voltage until `enable` goes false, as any fault).
+    fn step_calibrated(&mut self, cal: SensorCalCoeffs, inp: &DriveInputs) -> &DriveOutputs {
+        // a latched fault waits for enable = false with the offsets it has
+        let latched = self.state.startup.phase == StartupPhase::Fault && inp.enable;
+        let step = if latched {
+            CalStep::Run(cal.correct(&self.state.sensor_cal, inp.i_abc))
+        } else {
+            cal.step(&mut self.state.sensor_cal, inp.i_abc, inp.enable)
+        };
+        let (i_abc, enable, bad) = match step {
+            CalStep::Run(i) => (i, inp.enable, None),
+            CalStep::Hold(i) => (i, false, None),
+            CalStep::Implausible(x, v) => (inp.i_abc, false, Some((x as u8, v, cal.limit))),
+        };
+        let corrected = DriveInputs {
+            i_abc,
+            enable,
+            ..*inp
+        };
+        // the disabled drive resets its state; the calibration's is kept
+        let kept = self.state.sensor_cal;
+        self.step_variant(&corrected);
+        self.state.sensor_cal = kept;
+        if let Some(offset) = bad {
+            let st = &mut self.state;
+            st.startup.phase = StartupPhase::Fault;
+            st.out.startup_phase = StartupPhase::Fault;
+            st.out.event = Some(FaultEvent {
+                kind: super::startup::FaultKind::SensorOffset,
+                action: super::startup::FaultAction::Stop,
+                restarts: st.startup.restarts,
+                speed_est: st.out.speed_est,
+                speed_ref: inp.speed_ref,
+                offset: Some(offset),
+            });
+        }
+        &self.state.out
+    }
+
+    #[inline]
+    fn step_variant(&mut self, inp: &DriveInputs) -> &DriveOutputs {
         match self.coeffs.variant {
             SampleVariant::Paper => self.step_in::<true, false, false>(inp),
             SampleVariant::Sampled => self.step_in::<true, true, false>(inp),
@@ -617,7 +675,24 @@ impl Drive {
                 let cs = CosSin::of(theta);
                 let i_dq = park(i_ab, cs);
                 let i_ref = Dq::new(i_mag, 0.0);
-                let u = open_loop_voltage(prm, i_ref, i_dq, omega, u_max);
+                let su = &mut st.startup;
+                let ki = if su.resumed {
+                    0.0
+                } else {
+                    prm.startup.if_integral
+                };
+                let open = matches!(cmd, Command::OpenLoop { .. });
+                let x = if open {
+                    Dq::new(su.if_int_d, su.if_int_q)
+                } else {
+                    Dq::default()
+                };
+                let u = open_loop_voltage(prm, i_ref, i_dq, omega, x, u_max);
+                if open && ki > 0.0 && u.norm() < u_max {
+                    // integrate while the voltage is not limited (anti-windup)
+                    su.if_int_d += ki * t_s * (i_ref.d - i_dq.d);
+                    su.if_int_q += ki * t_s * (i_ref.q - i_dq.q);
+                }
                 (cs, omega, i_dq, i_ref, u)
             }
             Command::Handover { .. } | Command::Closed => {
@@ -651,6 +726,7 @@ impl Drive {
                                 Dq::new(su.i_ol, 0.0),
                                 i_f,
                                 su.omega_f,
+                                Dq::new(su.if_int_d, su.if_int_q),
                                 u_max,
                             );
                             let delta = CosSin::of(su.theta_f - theta_k);
@@ -910,9 +986,13 @@ impl Drive {
         }
         if st.ident.in_use.level == 1 && st.ident.stage == IdStage::Handover {
             let id = &st.ident;
-            self.coeffs
-                .startup
-                .resume_open_loop(&mut st.startup, id.dir, id.theta_f, id.omega_f);
+            self.coeffs.startup.resume_open_loop(
+                &mut st.startup,
+                id.dir,
+                id.theta_f,
+                id.omega_f,
+                self.coeffs.ident.spin_current(),
+            );
         } else if st.ident.in_use.level == 2 {
             st.speed_cmd = st.pll.omega / self.coeffs.p;
             return Some(IdEvent::Done {
@@ -962,6 +1042,7 @@ fn identification_fault(st: &DriveState) -> FaultEvent {
         restarts: st.startup.restarts,
         speed_est: 0.0,
         speed_ref: 0.0,
+        offset: None,
     }
 }
 
@@ -1002,7 +1083,14 @@ fn modulate(
 /// expected back-EMF ψ̂_f·ω_f on the forced q axis + the ω_f·L̂_s cross-coupling, with r_v =
 /// `startup.virtual_resistance` (or k_pc when that is 0). No integrator: r_v acts as a resistance, so a rotor that swings against the forced vector induces a
 /// current that damps it (a current-controlled I/f leaves the load-angle swing undamped).
-fn open_loop_voltage(prm: &DriveParams, i_ref: Dq, i: Dq, omega: f64, u_max: f64) -> Dq {
+fn open_loop_voltage(
+    prm: &DriveParams,
+    i_ref: Dq,
+    i: Dq,
+    omega: f64,
+    integral: Dq,
+    u_max: f64,
+) -> Dq {
     let kp = if prm.startup.virtual_resistance > 0.0 {
         prm.startup.virtual_resistance
     } else {
@@ -1013,6 +1101,12 @@ fn open_loop_voltage(prm: &DriveParams, i_ref: Dq, i: Dq, omega: f64, u_max: f64
         prm.motor.r_s * i_ref.d + kp * (i_ref.d - i.d) - w_l * i.q,
         prm.motor.r_s * i_ref.q + kp * (i_ref.q - i.q) + w_l * i.d + prm.motor.psi_f * omega,
     );
+    // the I/f integral (zero in the align and without startup.if_integral: no change of bits)
+    let u = if integral == Dq::default() {
+        u
+    } else {
+        Dq::new(u.d + integral.d, u.q + integral.q)
+    };
     let m = u.norm();
     if m > u_max {
         Dq::new(u.d * u_max / m, u.q * u_max / m)

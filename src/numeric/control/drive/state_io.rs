@@ -69,10 +69,23 @@ fn f64_fields(s: &mut DriveState, f: &mut dyn FnMut(&mut f64)) {
         &mut su.i_d0,
         &mut su.speed_hold,
         &mut su.stall_err0,
+        &mut su.dw_mean,
+        &mut su.de_mean,
+        &mut su.if_int_d,
+        &mut su.if_int_q,
     ] {
         f(x);
     }
     s.ident.visit_f64(f);
+    let cal = &mut s.sensor_cal;
+    for x in cal
+        .sum
+        .iter_mut()
+        .chain(cal.first.iter_mut())
+        .chain(cal.offset.iter_mut())
+    {
+        f(x);
+    }
     let out = &mut s.out;
     for x in out.u_abc.iter_mut().chain(out.duty.iter_mut()) {
         f(x);
@@ -122,6 +135,10 @@ fn put_drive_state(w: &mut dyn StateWriter, s: &DriveState) {
         su.bad_stall,
         su.restarts,
         s.mirror_count,
+        s.sensor_cal.n,
+        s.sensor_cal.valid as u32,
+        s.sensor_cal.measured as u32,
+        su.resumed as u32,
     ] {
         w.u32(x);
     }
@@ -158,6 +175,17 @@ fn get_drive_state(r: &mut dyn StateReader) -> Result<DriveState, String> {
     s.startup.bad_stall = r.u32()?;
     s.startup.restarts = r.u32()?;
     s.mirror_count = r.u32()?;
+    s.sensor_cal.n = r.u32()?;
+    let flag = |x: u32| match x {
+        0 => Ok(false),
+        1 => Ok(true),
+        x => Err(format!(
+            "serialized state: an offset calibration flag = {x} is not a Boolean"
+        )),
+    };
+    s.sensor_cal.valid = flag(r.u32()?)?;
+    s.sensor_cal.measured = flag(r.u32()?)?;
+    s.startup.resumed = flag(r.u32()?)?;
     let mut err = None;
     let mut stage = 0;
     s.ident.visit_int(&mut |x| match r.u64() {

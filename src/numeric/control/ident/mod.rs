@@ -22,8 +22,8 @@
 //! zero voltage — never a value presented as good.
 
 use crate::numeric::math::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
-use core::ops::ControlFlow;
 use core::f64::consts::{FRAC_PI_2, PI};
+use core::ops::ControlFlow;
 
 /// Largest half-period of the square-wave injection (samples).
 pub const N_HALF_MAX: usize = 8;
@@ -732,8 +732,7 @@ impl IdentCoeffs {
                     out.ev = Some(IdEvent::Measured {
                         name: "L_app (pulse)",
                         value: 0.5 * (st.l_app[0] + st.l_app[1]),
-                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1]))
-                            .abs(),
+                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1])).abs(),
                         time: self.time(st.n_total),
                     });
                 } else if st.amp >= 0.5 * u_max && w < 64 {
@@ -1052,7 +1051,7 @@ impl IdentCoeffs {
         u_max: f64,
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
-        let i_if = 0.5 * self.i_rated;
+        let i_if = self.spin_current();
         let e = self.emf(st, i).norm();
         let cs = CosSin::of(st.theta_f);
         let i_dq = park(i, cs);
@@ -1157,6 +1156,11 @@ impl IdentCoeffs {
         ControlFlow::Continue(u)
     }
 
+    /// The current of the align and I/f spin (A): half the rated current.
+    pub fn spin_current(&self) -> f64 {
+        0.5 * self.i_rated
+    }
+
     /// The mechanical speed (rad/s) the closed loop holds in this sample while identification
     /// runs there (None: the user's speed reference).
     pub fn hold_speed(&self, st: &IdentState) -> Option<f64> {
@@ -1189,7 +1193,9 @@ impl IdentCoeffs {
         match st.stage {
             IdStage::Handover => self.handover_sample(st, n, closed),
             IdStage::Psi => self.flux_sample(st, n, locked, omega, e_q),
-            IdStage::InertiaUp | IdStage::InertiaDown => self.inertia_sample(st, n, locked, omega, i_q),
+            IdStage::InertiaUp | IdStage::InertiaDown => {
+                self.inertia_sample(st, n, locked, omega, i_q)
+            }
             _ => None,
         }
     }
@@ -1212,7 +1218,14 @@ impl IdentCoeffs {
     }
 
     /// The flux test: ψ_f from the settled ratio of ê_q to |ω̂|, while locked.
-    fn flux_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, e_q: f64) -> Option<IdEvent> {
+    fn flux_sample(
+        &self,
+        st: &mut IdentState,
+        n: u64,
+        locked: bool,
+        omega: f64,
+        e_q: f64,
+    ) -> Option<IdEvent> {
         let mut ev = None;
         st.sub = if locked { 0 } else { st.sub + 1 };
         if st.sub as u64 > 2 * self.n_win {
@@ -1251,7 +1264,14 @@ impl IdentCoeffs {
     }
 
     /// The inertia test: the acceleration up and down a speed span against the mean i_q of each.
-    fn inertia_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, i_q: f64) -> Option<IdEvent> {
+    fn inertia_sample(
+        &self,
+        st: &mut IdentState,
+        n: u64,
+        locked: bool,
+        omega: f64,
+        i_q: f64,
+    ) -> Option<IdEvent> {
         let mut ev = None;
         let up = st.stage == IdStage::InertiaUp;
         st.sub = if locked { 0 } else { st.sub + 1 };

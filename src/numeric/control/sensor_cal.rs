@@ -1,0 +1,225 @@
+//! Current-sensor offset calibration at standstill.
+//!
+//! A shunt amplifier or a Hall sensor reads a few tenths of a percent of its range with no
+//! current flowing, and the offset differs from phase to phase. The common part cancels in the
+//! Clarke transform; the differential part is a constant current vector in the stator frame,
+//! which the rotating controller sees as a disturbance at the electrical frequency (a torque and
+//! speed ripple that grows linearly with the offset). A drive measures it before its first pulse.
+//!
+//! Here: while the drive is disabled (zero voltage) and before the first enabled sample, the
+//! three measured phase currents are averaged over windows of `N` samples. A window counts when
+//! every phase stayed within 2·`limit` of its first sample (nothing flows: the rotor is at rest);
+//! its means are then the offsets, subtracted from every later measurement. A mean beyond `limit`
+//! is not an offset a sensor can plausibly have (a broken sensor, a wrong scaling): the drive
+//! reports it and stays off. The first enabled sample waits for one window; a window in which a
+//! current flows (a rotor turned by its load, as a hoist's) ends at once, and the drive then
+//! starts with the offsets it has (none yet, or those of an earlier window) rather than let the
+//! load run the rotor away — the next window at rest, while disabled, measures them.
+//!
+//! Window length: the offset left after averaging N samples of noise σ is σ/√N; N = 256 leaves
+//! σ/16 (0.2 LSB at 3 LSB rms). Limit: 10 % of the current limit i_max, several times what real
+//! sensors show (about 1 % of an ADC range of ±2·i_max is 0.04·i_max) and far below a current
+//! that flows.
+
+/// Samples per calibration window.
+pub const WINDOW: u32 = 256;
+
+/// Calibration coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SensorCalCoeffs {
+    /// Samples per window.
+    pub n: u32,
+    /// Largest plausible offset and largest deviation from the mean at rest (A).
+    pub limit: f64,
+}
+
+/// Calibration state.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SensorCalState {
+    /// Samples in the current window.
+    pub n: u32,
+    /// Sum of each phase and its first sample in the current window (A).
+    pub sum: [f64; 3],
+    pub first: [f64; 3],
+    /// Offsets in use (A), subtracted from the measured currents.
+    pub offset: [f64; 3],
+    /// The drive may run: a window has been decided since the start (measured, or ended by a
+    /// flowing current).
+    pub valid: bool,
+    /// The offsets in use were measured (false: none yet, they are zero).
+    pub measured: bool,
+}
+
+/// What a sample of the calibration decides.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CalStep {
+    /// Run the drive with the corrected currents.
+    Run([f64; 3]),
+    /// Hold the drive at zero voltage (measuring; `enable` is treated as false).
+    Hold([f64; 3]),
+    /// A phase's offset is beyond the plausible limit: (phase 0..2, offset A).
+    Implausible(usize, f64),
+}
+
+impl SensorCalCoeffs {
+    pub fn new(i_max: f64) -> Self {
+        Self {
+            n: WINDOW,
+            limit: 0.1 * i_max,
+        }
+    }
+
+    /// One sample: `enable` is the drive's input. Windows run while the drive is disabled and
+    /// until the first one has passed.
+    pub fn step(&self, st: &mut SensorCalState, i_abc: [f64; 3], enable: bool) -> CalStep {
+        let measuring = !enable || !st.valid;
+        if !measuring {
+            st.n = 0;
+            return CalStep::Run(self.correct(st, i_abc));
+        }
+        if st.n == 0 {
+            st.sum = [0.0; 3];
+            st.first = i_abc;
+        }
+        let flowing = (0..3).any(|x| (i_abc[x] - st.first[x]).abs() > 2.0 * self.limit);
+        if flowing {
+            // not at rest: this window cannot measure an offset
+            st.n = 0;
+            st.valid |= enable;
+        } else {
+            for x in 0..3 {
+                st.sum[x] += i_abc[x];
+            }
+            st.n += 1;
+            if st.n >= self.n {
+                st.n = 0;
+                let mean = st.sum.map(|s| s / self.n as f64);
+                if let Some(x) = (0..3).find(|&x| mean[x].abs() > self.limit) {
+                    return CalStep::Implausible(x, mean[x]);
+                }
+                st.offset = mean;
+                st.valid = true;
+                st.measured = true;
+            }
+        }
+        let i = self.correct(st, i_abc);
+        if enable && st.valid {
+            CalStep::Run(i)
+        } else {
+            CalStep::Hold(i)
+        }
+    }
+
+    /// The measured currents less the offsets in use.
+    #[inline]
+    pub fn correct(&self, st: &SensorCalState, i_abc: [f64; 3]) -> [f64; 3] {
+        [
+            i_abc[0] - st.offset[0],
+            i_abc[1] - st.offset[1],
+            i_abc[2] - st.offset[2],
+        ]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn noise(k: u32, x: usize) -> f64 {
+        // a deterministic zero-mean sequence of ±1 mA steps
+        let h = (k.wrapping_mul(2_654_435_761) ^ (x as u32 * 40_503)) >> 16;
+        (h as f64 / 65_536.0 - 0.5) * 2e-3
+    }
+
+    /// Per-phase offsets at rest are measured to well within the noise, the enabled drive waits
+    /// for the first window, and the corrected currents then read the true current.
+    #[test]
+    fn measures_offsets_before_the_first_pulse() {
+        let c = SensorCalCoeffs::new(10.0);
+        let mut st = SensorCalState::default();
+        let off = [0.05, -0.03, 0.0];
+        let mut held = 0;
+        for k in 0..c.n {
+            let i = [0, 1, 2].map(|x| off[x] + noise(k, x));
+            match c.step(&mut st, i, true) {
+                CalStep::Hold(_) => held += 1,
+                CalStep::Run(_) => {}
+                CalStep::Implausible(..) => panic!("implausible"),
+            }
+        }
+        assert_eq!(held, c.n - 1, "the last sample of the window already runs");
+        assert!(st.valid);
+        for x in 0..3 {
+            assert!(
+                (st.offset[x] - off[x]).abs() < 1e-4,
+                "phase {x}: {}",
+                st.offset[x]
+            );
+        }
+        let CalStep::Run(i) = c.step(&mut st, [1.0 + off[0], -0.5 + off[1], -0.5], true) else {
+            panic!("must run once calibrated")
+        };
+        assert!((i[0] - 1.0).abs() < 1e-4 && (i[1] + 0.5).abs() < 1e-4);
+    }
+
+    /// A window with current flowing (a rotor turned by its load against the zero vector) is
+    /// not an offset: it ends at once and the enabled drive starts without offsets (disabled, it
+    /// keeps waiting); an offset beyond the limit at rest is reported with its phase.
+    #[test]
+    fn rejects_a_flowing_current_and_an_implausible_offset() {
+        let c = SensorCalCoeffs::new(10.0);
+        let flowing = |k: u32| {
+            let a = 3.0 * (k as f64 * 0.05).sin();
+            [a, -a, 0.0]
+        };
+        let mut st = SensorCalState::default();
+        for k in 0..3 * c.n {
+            let r = c.step(&mut st, flowing(k), false);
+            assert!(matches!(r, CalStep::Hold(_)), "disabled, sample {k}: {r:?}");
+        }
+        assert!(!st.valid && !st.measured);
+        let mut first_run = None;
+        for k in 0..c.n {
+            if let CalStep::Run(_) = c.step(&mut st, flowing(k), true) {
+                first_run.get_or_insert(k);
+            }
+        }
+        let k = first_run.expect("enabled with a current flowing, the drive must start");
+        assert!(k < 20, "started only at sample {k}");
+        assert!(st.valid && !st.measured && st.offset == [0.0; 3]);
+        let mut st = SensorCalState::default();
+        let mut seen = None;
+        for k in 0..c.n {
+            if let CalStep::Implausible(x, v) = c.step(&mut st, [0.0, 1.5 + noise(k, 1), 0.0], true)
+            {
+                seen = Some((x, v));
+            }
+        }
+        let (x, v) = seen.expect("an offset of 1.5 A beyond 1 A must be reported");
+        assert_eq!(x, 1);
+        assert!((v - 1.5).abs() < 1e-3);
+    }
+
+    /// While disabled the windows go on, so the offsets follow a drift; enabled and calibrated,
+    /// nothing is measured.
+    #[test]
+    fn recalibrates_while_disabled() {
+        let c = SensorCalCoeffs::new(10.0);
+        let mut st = SensorCalState::default();
+        for _ in 0..c.n {
+            c.step(&mut st, [0.02, 0.0, 0.0], false);
+        }
+        assert!((st.offset[0] - 0.02).abs() < 1e-12);
+        for _ in 0..c.n {
+            c.step(&mut st, [0.5, 0.0, 0.0], true);
+        }
+        assert!(
+            (st.offset[0] - 0.02).abs() < 1e-12,
+            "enabled: no new window"
+        );
+        for _ in 0..c.n {
+            c.step(&mut st, [0.04, 0.0, 0.0], false);
+        }
+        assert!((st.offset[0] - 0.04).abs() < 1e-12);
+    }
+}

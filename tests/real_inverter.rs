@@ -1,0 +1,92 @@
+//! The drive behind a real inverter (switched PWM, blanking of 1 % of the carrier period, a
+//! 12-bit ADC over ±2·i_max with 2 LSB rms of noise and per-phase offsets of +1 % / −0.6 % / 0 of
+//! its range), zoo motors from their nameplates with auto tuning, judged on the plant's true
+//! speed and angle (`ifsmo_fmu::sim::holdmap`, the same runs as `cargo run --release --bin
+//! holdmap`). The map itself: docs/holdmap.md.
+
+use ifsmo_fmu::sim::holdmap::{held, run, setup, Window};
+use ifsmo_fmu::sim::zoo::Motor;
+
+fn motor(name: &str) -> Motor {
+    Motor::load(std::path::Path::new(&format!(
+        "packaging/motors/{name}.json"
+    )))
+    .unwrap()
+}
+
+/// One steady window 2.8–3.0 s at `speed` (fraction of rated) with the load `load` (fraction of
+/// rated torque) from `t_load` s; also the lowest true speed of the run (% of rated).
+fn point(name: &str, offset_cal: bool, speed: f64, load: f64, t_load: f64) -> (Window, f64) {
+    let m = motor(name);
+    let s = setup(&m, 2.0, offset_cal).unwrap();
+    let t_rated = m.rated_torque;
+    let r = run(
+        &s,
+        &m,
+        speed * m.n_rated_rpm(),
+        3.0,
+        |t| if t >= t_load { load * t_rated } else { 0.0 },
+        &[(2.8, 3.0)],
+        None,
+    )
+    .unwrap();
+    eprintln!(
+        "{name} cal={offset_cal} speed {speed} load {load}: {:?}, lowest {:.1} %",
+        r.windows[0], r.min_speed_pct
+    );
+    (r.windows[0], r.min_speed_pct)
+}
+
+/// Per-phase sensor offsets are a constant current vector in the stator frame, a torque ripple
+/// at the electrical frequency: measured at standstill and subtracted, the drive holds within the
+/// steady bounds (speed within 1 % of the reference, fluctuation ≤ 1 % of rated, angle ≤ 2°);
+/// without the calibration the same run fluctuates at least three times as much (measured:
+/// 0.13 against 12.3 % of rated on the servo, 0.21 against 19.4 % on the 24 V motor).
+#[test]
+fn sensor_offsets_are_calibrated_away() {
+    for name in ["servo-400w-estun", "bldc-24v"] {
+        let (cal, _) = point(name, true, 0.5, 0.0, 9.0);
+        let (raw, _) = point(name, false, 0.5, 0.0, 9.0);
+        assert!(held(&cal, 0.5), "{name}: calibrated {cal:?}");
+        assert!(
+            raw.fluct_pct > 3.0 * cal.fluct_pct,
+            "{name}: raw {raw:?} vs calibrated {cal:?}"
+        );
+    }
+}
+
+/// Started from rest against an active 30 % and 50 % of rated torque (a hoist, a slope), the
+/// drive reaches the reference and locks within 3 s: the I/f current carries the load at a load
+/// angle ≤ 60° and its integral keeps that current against the load angle's back-EMF. (The
+/// backward swing before the align current catches the rotor is reported by the hold map, not
+/// bounded here: from an unknown angle it reaches 20–50 % of rated speed on these motors.)
+#[test]
+fn starts_against_load() {
+    for name in [
+        "anaheim-bly172s",
+        "bldc-24v",
+        "hoverboard-hub",
+        "servo-400w-estun",
+    ] {
+        for load in [0.3, 0.5] {
+            let (w, _) = point(name, true, 0.5, load, 0.0);
+            assert!(
+                w.locked && w.mean_err_pct.abs() <= 1.0,
+                "{name} against {load} of rated torque: {w:?}"
+            );
+        }
+    }
+}
+
+/// With 2 LSB of current noise the start hands over (the convergence check judges the mean
+/// speed and EMF errors, not single noisy samples): these two motors failed every start before.
+#[test]
+fn starts_with_current_noise() {
+    for name in ["hoverboard-hub", "gimbal-gbm2804"] {
+        let (w, _) = point(name, true, 0.5, 0.0, 9.0);
+        assert!(
+            w.locked && w.mean_err_pct.abs() <= 1.0 && w.angle_deg <= 2.0,
+            "{name}: {w:?}"
+        );
+    }
+}
