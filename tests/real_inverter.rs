@@ -17,8 +17,23 @@ fn motor(name: &str) -> Motor {
 /// One steady window 2.8–3.0 s at `speed` (fraction of rated) with the load `load` (fraction of
 /// rated torque) from `t_load` s; also the lowest true speed of the run (% of rated).
 fn point(name: &str, offset_cal: bool, speed: f64, load: f64, t_load: f64) -> (Window, f64) {
+    point_with(name, offset_cal, true, speed, load, t_load)
+}
+
+/// As [`point`]; `offsets` false: sensors without per-phase offsets.
+fn point_with(
+    name: &str,
+    offset_cal: bool,
+    offsets: bool,
+    speed: f64,
+    load: f64,
+    t_load: f64,
+) -> (Window, f64) {
     let m = motor(name);
-    let s = setup(&m, 2.0, offset_cal).unwrap();
+    let mut s = setup(&m, 2.0, offset_cal).unwrap();
+    if !offsets {
+        s.sensor.offset_abc = [0.0; 3];
+    }
     let t_rated = m.rated_torque;
     let r = run(
         &s,
@@ -59,7 +74,9 @@ fn sensor_offsets_are_calibrated_away() {
 /// drive reaches the reference and locks within 3 s: the I/f current carries the load at a load
 /// angle ≤ 60° and its integral keeps that current against the load angle's back-EMF. (The
 /// backward swing before the align current catches the rotor is reported by the hold map, not
-/// bounded here: from an unknown angle it reaches 20–50 % of rated speed on these motors.)
+/// bounded here: from an unknown angle it reaches 10–50 % of rated speed on these motors. The
+/// sensors here have no per-phase offsets: a rotor turned by its load from the first sample
+/// leaves no window at rest to measure them, docs/holdmap.md.)
 #[test]
 fn starts_against_load() {
     for name in [
@@ -69,7 +86,7 @@ fn starts_against_load() {
         "servo-400w-estun",
     ] {
         for load in [0.3, 0.5] {
-            let (w, _) = point(name, true, 0.5, load, 0.0);
+            let (w, _) = point_with(name, true, false, 0.5, load, 0.0);
             assert!(
                 w.locked && w.mean_err_pct.abs() <= 1.0,
                 "{name} against {load} of rated torque: {w:?}"
