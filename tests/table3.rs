@@ -4,8 +4,8 @@
 //!
 //! `cargo test --release --test table3 -- --nocapture` prints every figure.
 
-use ifsmo_fmu::numeric::{DriveParams, ObserverKind, PlantParams, TuningMode};
 use ifsmo_fmu::model::table3::{table3, with_table3_design};
+use ifsmo_fmu::numeric::{DriveParams, ObserverKind, PlantParams, TuningMode};
 use ifsmo_fmu::sim::zoo::{self, longest_false_lock, Motor};
 use ifsmo_fmu::sim::{self, Event, Metrics, Scenario, SegmentMetrics};
 
@@ -274,4 +274,3 @@ fn zoo_motors_not_worse_than_auto_tuning() {
     }
     assert!(worse.is_empty(), "{worse:#?}");
 }
-

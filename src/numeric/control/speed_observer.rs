@@ -29,11 +29,11 @@
 //!
 //! Forward Euler at T_s, like the PLL it replaces; no allocation, no I/O.
 
-use crate::numeric::math::frames::{wrap_2pi, CosSin, Dq};
-use super::params::PllParams;
 use super::params::MotorParams;
-use crate::numeric::check::ParamError;
+use super::params::PllParams;
 use super::pll::{scheduled_lambda, shape, PllCoeffs, PllMode, PllState};
+use crate::numeric::check::ParamError;
+use crate::numeric::math::frames::{wrap_2pi, CosSin, Dq};
 
 /// Configuration (part of `DriveParams`; the FMU's `speed_obs.*`).
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -22,8 +22,8 @@
 //! zero voltage — never a value presented as good.
 
 use crate::numeric::math::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
-use core::ops::ControlFlow;
 use core::f64::consts::{FRAC_PI_2, PI};
+use core::ops::ControlFlow;
 
 /// Largest half-period of the square-wave injection (samples).
 pub const N_HALF_MAX: usize = 8;
@@ -622,7 +622,7 @@ impl IdentCoeffs {
         let flow = match st.stage {
             IdStage::Pulse => self.pulse_sample(st, i, n, u_max, &mut out),
             IdStage::Level1 | IdStage::Level2 => self.level_sample(st, i, n, u_max, &mut out),
-            IdStage::InjectD | IdStage::InjectQ => self.inject_sample(st, i, n, u_max, &mut out),
+            IdStage::InjectD | IdStage::InjectQ => self.inject_sample(st, i, n, &mut out),
             IdStage::Align | IdStage::Spin => self.spin_sample(st, i, n, u_max, &mut out),
             _ => ControlFlow::Continue(AlphaBeta::ZERO),
         };
@@ -732,8 +732,7 @@ impl IdentCoeffs {
                     out.ev = Some(IdEvent::Measured {
                         name: "L_app (pulse)",
                         value: 0.5 * (st.l_app[0] + st.l_app[1]),
-                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1]))
-                            .abs(),
+                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1])).abs(),
                         time: self.time(st.n_total),
                     });
                 } else if st.amp >= 0.5 * u_max && w < 64 {
@@ -947,7 +946,6 @@ impl IdentCoeffs {
         st: &mut IdentState,
         i: AlphaBeta,
         n: u64,
-        u_max: f64,
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
         // the level-2 voltage frozen (its current stays), a square wave on top. It
@@ -1189,7 +1187,9 @@ impl IdentCoeffs {
         match st.stage {
             IdStage::Handover => self.handover_sample(st, n, closed),
             IdStage::Psi => self.flux_sample(st, n, locked, omega, e_q),
-            IdStage::InertiaUp | IdStage::InertiaDown => self.inertia_sample(st, n, locked, omega, i_q),
+            IdStage::InertiaUp | IdStage::InertiaDown => {
+                self.inertia_sample(st, n, locked, omega, i_q)
+            }
             _ => None,
         }
     }
@@ -1212,7 +1212,14 @@ impl IdentCoeffs {
     }
 
     /// The flux test: ψ_f from the settled ratio of ê_q to |ω̂|, while locked.
-    fn flux_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, e_q: f64) -> Option<IdEvent> {
+    fn flux_sample(
+        &self,
+        st: &mut IdentState,
+        n: u64,
+        locked: bool,
+        omega: f64,
+        e_q: f64,
+    ) -> Option<IdEvent> {
         let mut ev = None;
         st.sub = if locked { 0 } else { st.sub + 1 };
         if st.sub as u64 > 2 * self.n_win {
@@ -1251,7 +1258,14 @@ impl IdentCoeffs {
     }
 
     /// The inertia test: the acceleration up and down a speed span against the mean i_q of each.
-    fn inertia_sample(&self, st: &mut IdentState, n: u64, locked: bool, omega: f64, i_q: f64) -> Option<IdEvent> {
+    fn inertia_sample(
+        &self,
+        st: &mut IdentState,
+        n: u64,
+        locked: bool,
+        omega: f64,
+        i_q: f64,
+    ) -> Option<IdEvent> {
         let mut ev = None;
         let up = st.stage == IdStage::InertiaUp;
         st.sub = if locked { 0 } else { st.sub + 1 };
