@@ -31,6 +31,7 @@ use crate::numeric::math::frames::{
     clarke, inv_clarke, inv_park, park, wrap_pi, AlphaBeta, CosSin, Dq,
 };
 use core::fmt;
+use core::ops::ControlFlow;
 
 pub mod state_io;
 
@@ -500,6 +501,8 @@ impl Drive {
     /// One sample; `PLAIN`: one of the plain [`SampleVariant`]s, the optional stages' branches
     /// compiled out; with `PLAIN`, `HALF` is `coeffs.need_half` and `SEQ` the I/f sequencer
     /// (`startup.mode = if_ramp`, only with `HALF`); in the general variant both are unused.
+    /// Its phases, in order: 0. identification and the start-up sequencer, 1. measurement,
+    /// 2. control and modulation, 3. observer and PLL, 4. supervision, then the outputs.
     fn step_in<const PLAIN: bool, const HALF: bool, const SEQ: bool>(
         &mut self,
         inp: &DriveInputs,
@@ -515,11 +518,8 @@ impl Drive {
         let st = &mut self.state;
         let c = &self.coeffs;
         let prm = &self.active;
-        let t_s = prm.control.t_s;
         // the settings `PLAIN` excludes
         let libm = !PLAIN && c.libm;
-        let need_half = if PLAIN { HALF } else { c.need_half };
-        let delay_comp = (!PLAIN || HALF) && prm.control.delay_comp;
 
         if !inp.enable {
             st.hold_in_reset();
@@ -532,33 +532,10 @@ impl Drive {
         let identify = !PLAIN && prm.startup.mode == StartupMode::Identify;
         let mut speed_ref_in = inp.speed_ref;
         if identify {
-            let id = &mut st.ident;
-            let running = !matches!(id.stage, IdStage::Done | IdStage::Failed);
-            if inp.speed_ref == 0.0 && running {
-                // no speed reference: identification waits (and starts over) at zero voltage
-                st.hold_in_reset();
-                st.k += 1;
-                return &st.out;
-            }
-            if id.stage == IdStage::Off {
-                c.ident.begin(id, inp.speed_ref.signum());
-            }
-            if id.stage == IdStage::Failed {
-                st.reset_estimator();
-                st.k += 1;
-                st.out = DriveOutputs {
-                    startup_phase: StartupPhase::Fault,
-                    event: applied_event.map(|_| identification_fault(st)),
-                    ..DriveOutputs::default()
-                };
-                st.id_event = applied_event;
-                return &st.out;
-            }
-            if id.stage.owns_voltage() {
-                return Self::identify_standstill(prm, c, st, inp);
-            }
-            if let Some(w) = c.ident.hold_speed(id) {
-                speed_ref_in = w;
+            match Self::identify_sample(prm, c, st, inp, applied_event) {
+                ControlFlow::Break(()) => return &st.out,
+                ControlFlow::Continue(Some(w)) => speed_ref_in = w,
+                ControlFlow::Continue(None) => {}
             }
         }
         // 0. start-up sequencer: what the current control does in this sample
@@ -583,144 +560,233 @@ impl Drive {
         }
 
         // 1. measurement at t_k
-        let i_ab = clarke(inp.i_abc);
-        let theta_k = st.pll.theta;
-        let omega_k = st.pll.omega;
-        // cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector: carried
-        // over from the PLL's last step by rotation, recomputed exactly every RESYNC samples
-        // (the rotations' rounding drift stays below RESYNC·2.2·10⁻¹⁶)
-        let cs_k = st.pll.cos_sin(libm || st.k % RESYNC == 0);
-        let e_hat_k = st.observer.e_hat;
-        // ê_k in the estimated frame: the feedforward and the PLL's phase detector
-        let e_dq_k = park(e_hat_k, cs_k);
-        let u_max = if prm.control.voltage_limit {
-            svpwm_limit(inp.u_dc)
-        } else {
-            f64::INFINITY
-        };
-        // closed loop: i_q* and the speed error x₁, for the start-up supervision
-        let mut speed_loop = None;
-        // the current for the acceleration of the ramped speed reference (A)
-        let mut i_accel = 0.0;
+        let m = Measured::at(prm, st, inp, libm);
 
         // 2. control in the frame of the command → u_dq*, then inverse Park at the angle of the
         //    interval the command is applied in
-        let (cs_c, omega_c, i_dq, i_ref, u_dq) = match cmd {
-            Command::Align { theta, i: i_mag }
-            | Command::OpenLoop {
-                theta, i: i_mag, ..
-            } => {
-                let omega = match cmd {
-                    Command::OpenLoop { omega, .. } => omega,
-                    _ => 0.0,
-                };
-                let cs = CosSin::of(theta);
-                let i_dq = park(i_ab, cs);
-                let i_ref = Dq::new(i_mag, 0.0);
-                let u = open_loop_voltage(prm, i_ref, i_dq, omega, u_max);
-                (cs, omega, i_dq, i_ref, u)
-            }
+        let ctl = match cmd {
+            Command::Align { theta, i } => forced_control(prm, &m, theta, i, 0.0),
+            Command::OpenLoop { theta, omega, i } => forced_control(prm, &m, theta, i, omega),
             Command::Handover { .. } | Command::Closed => {
-                let i_dq = park(i_ab, cs_k);
-                // with the speed observer, the EMF of its speed estimate (ê lags an acceleration)
-                let e_ff = match (PLAIN, c.speed_obs) {
-                    (false, Some(_)) => Dq::new(0.0, prm.motor.psi_f * omega_k),
-                    _ => e_dq_k,
-                };
-                let ff = if prm.current.emf_feedforward {
-                    let w_l = omega_k * prm.motor.l_s;
-                    Dq::new(e_ff.d - w_l * i_dq.q, e_ff.q + w_l * i_dq.d)
-                } else {
-                    Dq::default()
-                };
-                let (speed_ref, i_d_ref) = match cmd {
-                    Command::Handover {
-                        blend,
-                        speed_ref,
-                        first,
-                    } => {
-                        if first {
-                            // bumpless: the open-loop current reference and voltage of this
-                            // sample, expressed in the estimated frame, become the initial
-                            // references and the controllers' integrators
-                            let su = &mut st.startup;
-                            let cs_f = CosSin::of(su.theta_f);
-                            let i_f = park(i_ab, cs_f);
-                            let u_f = open_loop_voltage(
-                                prm,
-                                Dq::new(su.i_ol, 0.0),
-                                i_f,
-                                su.omega_f,
-                                u_max,
-                            );
-                            let delta = CosSin::of(su.theta_f - theta_k);
-                            let rot = |v: Dq| {
-                                let r = inv_park(v, delta);
-                                Dq::new(r.alpha, r.beta)
-                            };
-                            let i0 = rot(Dq::new(su.i_ol, 0.0));
-                            let u0 = rot(u_f);
-                            su.i_d0 = i0.d;
-                            let kp = prm.current.kp;
-                            st.current_pi.integral = Dq::new(
-                                u0.d - kp * (i0.d - i_dq.d) - ff.d,
-                                u0.q - kp * (i0.q - i_dq.q) - ff.q,
-                            );
-                            let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
-                            st.speed_pi.integral = i0.q - prm.speed.kp * x1;
-                        }
-                        st.speed_cmd = speed_ref;
-                        st.start_ref = StartRefState::at(speed_ref);
-                        (speed_ref, st.startup.i_d0 * blend)
-                    }
-                    _ => {
-                        let r = prm.speed.ramp_rate;
-                        if r > 0.0 {
-                            let dv = r * t_s;
-                            let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
-                            st.speed_cmd += step;
-                            // the current the ramp's acceleration needs, while the estimate
-                            // is trusted (through zero speed it is not, and the PI alone acts)
-                            if st.out.observer_locked {
-                                i_accel = prm.speed.accel_ff * (step / t_s);
-                            }
-                        } else {
-                            st.speed_cmd = speed_ref_in;
-                        }
-                        if let (false, Some(sr)) = (PLAIN, &c.start_ref) {
-                            (st.speed_cmd, i_accel) = sr.step(&mut st.start_ref, speed_ref_in);
-                        }
-                        if let (false, Some(so)) = (PLAIN, &c.speed_obs) {
-                            i_accel += so.load_current(&st.speed_obs);
-                        }
-                        (st.speed_cmd, 0.0)
-                    }
-                };
-                // PI on the speed error plus the ramp's acceleration current
-                let i_max = prm.speed.i_max;
-                let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
-                let i_q_ref = clamp(
-                    speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
-                    -i_max,
-                    i_max,
-                );
-                speed_loop = Some((i_q_ref, x1));
-                let i_ref = Dq::new(i_d_ref, i_q_ref);
-                let u = current_pi(
-                    &prm.current,
-                    &mut st.current_pi,
-                    i_ref,
-                    i_dq,
-                    ff,
-                    u_max,
-                    c.current_ki_ts,
-                );
-                (cs_k, omega_k, i_dq, i_ref, u)
+                Self::closed_control::<PLAIN>(prm, c, st, cmd, &m, speed_ref_in)
             }
             Command::Off => unreachable!("handled above"),
         };
-        // Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
-        // EMF model and (closed loop, one sample of delay) the delay compensation.
+        let rot = Self::rotations::<PLAIN, HALF>(prm, c, st, m.omega_k, libm);
+        let u_obs = Self::command_voltage::<PLAIN, HALF>(prm, st, inp, &ctl, m.omega_k, rot, libm);
+
+        // 3. observer and PLL from t_k to t_k+1
+        Self::estimate::<PLAIN, HALF>(c, st, &m, rot, cmd, speed_ref_in, ctl.i_dq);
+
+        // 4. supervision: the lock check and the θ + π correction (see super::lock).
+        let sup = Self::supervise::<PLAIN>(prm, c, st, libm, if_ramp, identify, speed_ref_in, &ctl);
+
+        st.k += 1;
+        let out = &mut st.out;
+        out.theta_est = st.pll.theta;
+        out.omega_est = st.pll.omega;
+        out.speed_est = st.pll.omega * c.inv_p;
+        out.e_ab_est = st.observer.e_hat;
+        out.observer_locked = sup.locked;
+        out.startup_phase = sup.phase;
+        out.event = sup.event;
+        if identify {
+            st.id_event = sup.id_event.or(applied_event);
+            if let Some(IdEvent::Failed(_)) = st.id_event {
+                st.out.event = Some(identification_fault(st));
+            }
+        }
+        st.u_applied = u_obs;
+        &st.out
+    }
+
+    /// Phase 0, identification (general variant, `startup.mode = identify`): `Break` when the
+    /// sample is done (the outputs written), else the speed its closed-loop test holds, if any.
+    #[inline(always)]
+    fn identify_sample(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &mut DriveState,
+        inp: &DriveInputs,
+        applied_event: Option<IdEvent>,
+    ) -> ControlFlow<(), Option<f64>> {
+        let id = &mut st.ident;
+        let running = !matches!(id.stage, IdStage::Done | IdStage::Failed);
+        if inp.speed_ref == 0.0 && running {
+            // no speed reference: identification waits (and starts over) at zero voltage
+            st.hold_in_reset();
+            st.k += 1;
+            return ControlFlow::Break(());
+        }
+        if id.stage == IdStage::Off {
+            c.ident.begin(id, inp.speed_ref.signum());
+        }
+        if id.stage == IdStage::Failed {
+            st.reset_estimator();
+            st.k += 1;
+            st.out = DriveOutputs {
+                startup_phase: StartupPhase::Fault,
+                event: applied_event.map(|_| identification_fault(st)),
+                ..DriveOutputs::default()
+            };
+            st.id_event = applied_event;
+            return ControlFlow::Break(());
+        }
+        if id.stage.owns_voltage() {
+            Self::identify_standstill(prm, c, st, inp);
+            return ControlFlow::Break(());
+        }
+        ControlFlow::Continue(c.ident.hold_speed(id))
+    }
+
+    /// Phase 2 in the estimated frame (hand-over and closed loop): the speed PI (its reference
+    /// ramped, or the hand-over's) and the current PIs with their feedforward.
+    #[inline(always)]
+    fn closed_control<const PLAIN: bool>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &mut DriveState,
+        cmd: Command,
+        m: &Measured,
+        speed_ref_in: f64,
+    ) -> Controlled {
+        let omega_k = m.omega_k;
+        let i_dq = park(m.i_ab, m.cs_k);
+        // with the speed observer, the EMF of its speed estimate (ê lags an acceleration)
+        let e_ff = match (PLAIN, c.speed_obs) {
+            (false, Some(_)) => Dq::new(0.0, prm.motor.psi_f * omega_k),
+            _ => m.e_dq_k,
+        };
+        let ff = if prm.current.emf_feedforward {
+            let w_l = omega_k * prm.motor.l_s;
+            Dq::new(e_ff.d - w_l * i_dq.q, e_ff.q + w_l * i_dq.d)
+        } else {
+            Dq::default()
+        };
+        // the current for the acceleration of the ramped speed reference (A)
+        let (speed_ref, i_d_ref, i_accel) = match cmd {
+            Command::Handover {
+                blend,
+                speed_ref,
+                first,
+            } => {
+                if first {
+                    Self::bumpless_handover(prm, c, st, m, i_dq, ff, speed_ref);
+                }
+                st.speed_cmd = speed_ref;
+                st.start_ref = StartRefState::at(speed_ref);
+                (speed_ref, st.startup.i_d0 * blend, 0.0)
+            }
+            _ => Self::speed_reference::<PLAIN>(prm, c, st, speed_ref_in),
+        };
+        // PI on the speed error plus the ramp's acceleration current
+        let i_max = prm.speed.i_max;
+        let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
+        let i_q_ref = clamp(
+            speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
+            -i_max,
+            i_max,
+        );
+        let i_ref = Dq::new(i_d_ref, i_q_ref);
+        let u = current_pi(
+            &prm.current,
+            &mut st.current_pi,
+            i_ref,
+            i_dq,
+            ff,
+            m.u_max,
+            c.current_ki_ts,
+        );
+        Controlled {
+            cs_c: m.cs_k,
+            omega_c: omega_k,
+            i_dq,
+            i_ref,
+            u_dq: u,
+            speed_loop: Some((i_q_ref, x1)),
+        }
+    }
+
+    /// The first hand-over sample, bumpless: the open-loop current reference and voltage of
+    /// this sample, expressed in the estimated frame, become the initial references and the
+    /// controllers' integrators.
+    #[inline(always)]
+    fn bumpless_handover(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &mut DriveState,
+        m: &Measured,
+        i_dq: Dq,
+        ff: Dq,
+        speed_ref: f64,
+    ) {
+        let su = &mut st.startup;
+        let cs_f = CosSin::of(su.theta_f);
+        let i_f = park(m.i_ab, cs_f);
+        let u_f = open_loop_voltage(prm, Dq::new(su.i_ol, 0.0), i_f, su.omega_f, m.u_max);
+        let delta = CosSin::of(su.theta_f - m.theta_k);
+        let rot = |v: Dq| {
+            let r = inv_park(v, delta);
+            Dq::new(r.alpha, r.beta)
+        };
+        let i0 = rot(Dq::new(su.i_ol, 0.0));
+        let u0 = rot(u_f);
+        su.i_d0 = i0.d;
+        let kp = prm.current.kp;
+        st.current_pi.integral = Dq::new(
+            u0.d - kp * (i0.d - i_dq.d) - ff.d,
+            u0.q - kp * (i0.q - i_dq.q) - ff.q,
+        );
+        let x1 = speed_error(&prm.speed, speed_ref, m.omega_k, c.p, c.inv_p);
+        st.speed_pi.integral = i0.q - prm.speed.kp * x1;
+    }
+
+    /// The closed loop's speed reference: slew-rate limited (with the current its acceleration
+    /// needs) or the start reference's, plus the speed observer's load current. Returns the
+    /// reference, i_d* = 0 and the acceleration current (A).
+    #[inline(always)]
+    fn speed_reference<const PLAIN: bool>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &mut DriveState,
+        speed_ref_in: f64,
+    ) -> (f64, f64, f64) {
+        let t_s = prm.control.t_s;
+        let mut i_accel = 0.0;
+        let r = prm.speed.ramp_rate;
+        if r > 0.0 {
+            let dv = r * t_s;
+            let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
+            st.speed_cmd += step;
+            // the current the ramp's acceleration needs, while the estimate is trusted
+            // (through zero speed it is not, and the PI alone acts)
+            if st.out.observer_locked {
+                i_accel = prm.speed.accel_ff * (step / t_s);
+            }
+        } else {
+            st.speed_cmd = speed_ref_in;
+        }
+        if let (false, Some(sr)) = (PLAIN, &c.start_ref) {
+            (st.speed_cmd, i_accel) = sr.step(&mut st.start_ref, speed_ref_in);
+        }
+        if let (false, Some(so)) = (PLAIN, &c.speed_obs) {
+            i_accel += so.load_current(&st.speed_obs);
+        }
+        (st.speed_cmd, 0.0, i_accel)
+    }
+
+    /// Rotations by ½ω̂T_s and ω̂T_s, shared by the PLL's mid-interval detector, the observer's
+    /// EMF model and (closed loop, one sample of delay) the delay compensation.
+    #[inline(always)]
+    fn rotations<const PLAIN: bool, const HALF: bool>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &DriveState,
+        omega_k: f64,
+        libm: bool,
+    ) -> Rotations {
+        let t_s = prm.control.t_s;
+        let need_half = if PLAIN { HALF } else { c.need_half };
         let (half, full) = if libm {
             let x = omega_k * t_s;
             (CosSin::of(0.5 * x), CosSin::of(x))
@@ -731,6 +797,26 @@ impl Drive {
             // (the half-sample rotation is not used)
             (CosSin::IDENTITY, CosSin::small(omega_k * t_s))
         };
+        Rotations { half, full }
+    }
+
+    /// The end of phase 2: the voltage command in α-β at the angle of the interval it is
+    /// applied in (delay compensation), its modulation and the outputs known so far. Returns
+    /// the voltage the observer is fed in the next sample.
+    #[inline(always)]
+    fn command_voltage<const PLAIN: bool, const HALF: bool>(
+        prm: &DriveParams,
+        st: &mut DriveState,
+        inp: &DriveInputs,
+        ctl: &Controlled,
+        omega_k: f64,
+        rot: Rotations,
+        libm: bool,
+    ) -> AlphaBeta {
+        let t_s = prm.control.t_s;
+        let delay_comp = (!PLAIN || HALF) && prm.control.delay_comp;
+        let (half, full) = (rot.half, rot.full);
+        let omega_c = ctl.omega_c;
         let cs_inv = if delay_comp {
             let x = omega_c * (0.5 + prm.control.n_delay) * t_s;
             let rot = if libm {
@@ -740,32 +826,52 @@ impl Drive {
             } else {
                 CosSin::small(x)
             };
-            cs_c.plus(rot)
+            ctl.cs_c.plus(rot)
         } else {
-            cs_c
+            ctl.cs_c
         };
-        let u_cmd = inv_park(u_dq, cs_inv);
+        let i_ref = ctl.i_ref;
+        let u_cmd = inv_park(ctl.u_dq, cs_inv);
         let (u_abc, duty, u_obs) =
             modulate(prm, !PLAIN, u_cmd, || inv_park(i_ref, cs_inv), inp.u_dc);
         // the outputs known so far (the rest below)
         st.out.u_abc = u_abc;
         st.out.u_ab = u_cmd;
         st.out.duty = duty;
-        st.out.i_dq = i_dq;
+        st.out.i_dq = ctl.i_dq;
         st.out.i_dq_ref = i_ref;
+        u_obs
+    }
 
-        // 3. observer and PLL from t_k to t_k+1
+    /// Phase 3: the observer and the PLL from t_k to t_k+1, and the speed observer in closed
+    /// loop (in align and I/f the PLL alone, as without it).
+    #[inline(always)]
+    fn estimate<const PLAIN: bool, const HALF: bool>(
+        c: &Coeffs,
+        st: &mut DriveState,
+        m: &Measured,
+        rot: Rotations,
+        cmd: Command,
+        speed_ref_in: f64,
+        i_dq: Dq,
+    ) {
+        let omega_k = m.omega_k;
         c.observer
-            .step_rot::<PLAIN>(&mut st.observer, i_ab, st.u_applied, omega_k, full);
+            .step_rot::<PLAIN>(&mut st.observer, m.i_ab, st.u_applied, omega_k, rot.full);
         let w_c = if !PLAIN && c.pll.mode == PllMode::Atan2 {
             c.observer.lpf_cutoff(omega_k)
         } else {
             0.0 // not used
         };
-        let rot = Rotations { half, full };
-        c.pll
-            .step::<PLAIN, HALF>(&mut st.pll, cs_k, rot, e_hat_k, e_dq_k, speed_ref_in, w_c);
-        // the speed observer in closed loop (in align and I/f the PLL alone, as without it)
+        c.pll.step::<PLAIN, HALF>(
+            &mut st.pll,
+            m.cs_k,
+            rot,
+            m.e_hat_k,
+            m.e_dq_k,
+            speed_ref_in,
+            w_c,
+        );
         if let (false, Some(so), Command::Closed | Command::Handover { .. }) =
             (PLAIN, &c.speed_obs, cmd)
         {
@@ -773,14 +879,28 @@ impl Drive {
             so.apply(
                 &mut st.pll,
                 &mut st.speed_obs,
-                theta_k,
+                m.theta_k,
                 omega_k,
                 dtheta,
                 i_dq,
             );
         }
+    }
 
-        // 4. supervision: the lock check and the θ + π correction (see super::lock).
+    /// Phase 4: the lock check and the θ + π correction, the start-up sequencer's supervision
+    /// (with the I/f sequencer) and the identification's closed-loop tests.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn supervise<const PLAIN: bool>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &mut DriveState,
+        libm: bool,
+        if_ramp: bool,
+        identify: bool,
+        speed_ref_in: f64,
+        ctl: &Controlled,
+    ) -> Supervised {
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
         let e_new = st.observer.e_hat;
@@ -805,6 +925,7 @@ impl Drive {
         );
         let mut locked = c.lock.locked(st.lock_count);
         let mut id_event = None;
+        let speed_loop = ctl.speed_loop;
         let (phase, event) = if if_ramp {
             let su = &st.startup;
             // θ_f has advanced to t_k+1 like θ̂
@@ -840,32 +961,20 @@ impl Drive {
             }
             if identify && event.is_none() {
                 let closed = st.startup.phase == StartupPhase::ClosedLoop;
-                id_event = c
-                    .ident
-                    .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, i_dq.q);
+                id_event =
+                    c.ident
+                        .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, ctl.i_dq.q);
             }
             (phase, event)
         } else {
             (StartupPhase::ClosedLoop, None)
         };
-
-        st.k += 1;
-        let out = &mut st.out;
-        out.theta_est = st.pll.theta;
-        out.omega_est = st.pll.omega;
-        out.speed_est = st.pll.omega * c.inv_p;
-        out.e_ab_est = st.observer.e_hat;
-        out.observer_locked = locked;
-        out.startup_phase = phase;
-        out.event = event;
-        if identify {
-            st.id_event = id_event.or(applied_event);
-            if let Some(IdEvent::Failed(_)) = st.id_event {
-                st.out.event = Some(identification_fault(st));
-            }
+        Supervised {
+            locked,
+            phase,
+            event,
+            id_event,
         }
-        st.u_applied = u_obs;
-        &st.out
     }
 
     /// A standstill or I/f sample of the identification: its own voltage command, the
@@ -930,6 +1039,96 @@ impl Drive {
     /// The identified values (0 until known), for the `id.*` outputs.
     pub fn identified(&self) -> &IdResult {
         &self.state.ident.result
+    }
+}
+
+/// Phase 1 of a sample: the measurement at t_k and the estimate the sample starts from.
+#[derive(Clone, Copy)]
+struct Measured {
+    i_ab: AlphaBeta,
+    theta_k: f64,
+    omega_k: f64,
+    /// cos/sin of θ̂_k, shared by Park, inverse Park and the PLL's phase detector.
+    cs_k: CosSin,
+    e_hat_k: AlphaBeta,
+    /// ê_k in the estimated frame: the feedforward and the PLL's phase detector.
+    e_dq_k: Dq,
+    /// The voltage limit (V; infinite without `control.voltage_limit`).
+    u_max: f64,
+}
+
+impl Measured {
+    #[inline(always)]
+    fn at(prm: &DriveParams, st: &DriveState, inp: &DriveInputs, libm: bool) -> Self {
+        let i_ab = clarke(inp.i_abc);
+        let theta_k = st.pll.theta;
+        let omega_k = st.pll.omega;
+        // cos/sin of θ̂_k: carried over from the PLL's last step by rotation, recomputed
+        // exactly every RESYNC samples (the rotations' rounding drift stays below
+        // RESYNC·2.2·10⁻¹⁶)
+        let cs_k = st.pll.cos_sin(libm || st.k % RESYNC == 0);
+        let e_hat_k = st.observer.e_hat;
+        let e_dq_k = park(e_hat_k, cs_k);
+        let u_max = if prm.control.voltage_limit {
+            svpwm_limit(inp.u_dc)
+        } else {
+            f64::INFINITY
+        };
+        Self {
+            i_ab,
+            theta_k,
+            omega_k,
+            cs_k,
+            e_hat_k,
+            e_dq_k,
+            u_max,
+        }
+    }
+}
+
+/// Phase 2's result: the frame of the command (its cos/sin and speed), the measured and the
+/// reference current in it, the voltage command and, in closed loop, the speed loop's i_q* and
+/// speed error x₁ (for the start-up supervision).
+#[derive(Clone, Copy)]
+struct Controlled {
+    cs_c: CosSin,
+    omega_c: f64,
+    i_dq: Dq,
+    i_ref: Dq,
+    u_dq: Dq,
+    speed_loop: Option<(f64, f64)>,
+}
+
+/// Phase 4's result.
+#[derive(Clone, Copy)]
+struct Supervised {
+    locked: bool,
+    phase: StartupPhase,
+    event: Option<FaultEvent>,
+    id_event: Option<IdEvent>,
+}
+
+/// Phase 2 in the forced frame (align and I/f): the open-loop voltage law along the angle
+/// `theta` rotating at `omega`, current magnitude `i_mag`.
+#[inline(always)]
+fn forced_control(
+    prm: &DriveParams,
+    m: &Measured,
+    theta: f64,
+    i_mag: f64,
+    omega: f64,
+) -> Controlled {
+    let cs = CosSin::of(theta);
+    let i_dq = park(m.i_ab, cs);
+    let i_ref = Dq::new(i_mag, 0.0);
+    let u = open_loop_voltage(prm, i_ref, i_dq, omega, m.u_max);
+    Controlled {
+        cs_c: cs,
+        omega_c: omega,
+        i_dq,
+        i_ref,
+        u_dq: u,
+        speed_loop: None,
     }
 }
 
