@@ -297,6 +297,36 @@ impl Settle {
     }
 }
 
+/// Sums of the pulse test (A).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PulseSums {
+    /// The current along the pulse axis at the start of the cycle.
+    pub i_start: f64,
+    /// Σ of the residual currents after +U, −U of the axis in progress (four pulses).
+    pub resid: f64,
+    /// The first resistance of the α pulses (Ω).
+    pub r0_alpha: f64,
+}
+
+/// Window sums of the resistance test.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WindowSums {
+    /// Σ of the voltage applied along α (V).
+    pub u: f64,
+    /// Σ of the α and the β current (A).
+    pub i_alpha: f64,
+    pub i_beta: f64,
+}
+
+/// Sums of the inertia test (A).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct InertiaSums {
+    /// Σ of i_q over the middle of the span in progress.
+    pub i_q: f64,
+    /// The mean i_q of the way up.
+    pub i_q_up: f64,
+}
+
 /// Plain-data state of the identification (saved with the FMU state).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct IdentState {
@@ -306,8 +336,16 @@ pub struct IdentState {
     pub n_total: u64,
     /// Direction of the spin (±1).
     pub dir: f64,
-    /// Pulse index / align sub-stage.
-    pub sub: u32,
+    /// Pulse test: the pulse in progress (0–63 on the α axis, 64–127 on β).
+    pub pulse_n: u32,
+    /// Resistance test, first level: 0 while a rough R_s comes from PI current control, 1 once
+    /// the voltage mode measures.
+    pub level_step: u32,
+    /// Align: 0 with the vector at −90°·dir until the rotor is at rest, 1 turning it to 0,
+    /// 2 at rest again.
+    pub align_step: u32,
+    /// Flux and inertia tests: consecutive samples without lock.
+    pub unlocked: u32,
     /// Pulse or injection amplitude (V).
     pub amp: f64,
     /// Integrators of the first resistance step's current PI (α-β) (V).
@@ -320,8 +358,13 @@ pub struct IdentState {
     /// Σ of the pulse responses at the current amplitude, and the pulse width (samples; 0 = 1).
     pub pulse_sum: f64,
     pub pulse_w: u32,
-    /// Window sums of the applied voltage and the current (levels) (V, A).
-    pub acc: [f64; 3],
+    /// Pulse test: the current at the cycle's start, the residuals of the axis in progress, the
+    /// first resistance of the α axis.
+    pub pulse: PulseSums,
+    /// Resistance test: the window sums of the applied voltage and the current.
+    pub window: WindowSums,
+    /// Inertia test: the sum of i_q over the span in progress and the mean of the way up.
+    pub inertia: InertiaSums,
     /// Apparent inductances of the α and β pulses (H).
     pub l_app: [f64; 2],
     pub settle: Settle,
@@ -392,11 +435,14 @@ impl IdentState {
         ] {
             f(x);
         }
+        // the three sums of the stage family in progress share three places (the other
+        // families' are zero there)
+        let mut sums = self.sums();
         let st = &mut self.settle;
         for x in self
             .l_app
             .iter_mut()
-            .chain(self.acc.iter_mut())
+            .chain(sums.iter_mut())
             .chain(st.h_num.iter_mut())
             .chain(st.h_den.iter_mut())
             .chain(self.bins.iter_mut())
@@ -405,13 +451,80 @@ impl IdentState {
         {
             f(x);
         }
+        self.set_sums(sums);
+    }
+
+    /// The sums of the stage family in progress, in their serialised order.
+    fn sums(&self) -> [f64; 3] {
+        let (p, w, j) = (&self.pulse, &self.window, &self.inertia);
+        match self.stage {
+            IdStage::Pulse if self.pulse_n < 64 => [p.resid, p.r0_alpha, p.i_start],
+            IdStage::Pulse => [p.r0_alpha, p.resid, p.i_start],
+            IdStage::Level1 | IdStage::Level2 => [w.u, w.i_alpha, w.i_beta],
+            IdStage::InertiaUp | IdStage::InertiaDown => [j.i_q, j.i_q_up, 0.0],
+            _ => [0.0; 3],
+        }
+    }
+
+    /// Inverse of [`IdentState::sums`] (the stage and the pulse index read before).
+    fn set_sums(&mut self, x: [f64; 3]) {
+        self.clear_sums();
+        match self.stage {
+            IdStage::Pulse if self.pulse_n < 64 => {
+                [self.pulse.resid, self.pulse.r0_alpha, self.pulse.i_start] = x
+            }
+            IdStage::Pulse => [self.pulse.r0_alpha, self.pulse.resid, self.pulse.i_start] = x,
+            IdStage::Level1 | IdStage::Level2 => {
+                [self.window.u, self.window.i_alpha, self.window.i_beta] = x
+            }
+            IdStage::InertiaUp | IdStage::InertiaDown => {
+                [self.inertia.i_q, self.inertia.i_q_up, _] = x
+            }
+            _ => {}
+        }
+    }
+
+    fn clear_sums(&mut self) {
+        self.pulse = PulseSums::default();
+        self.window = WindowSums::default();
+        self.inertia = InertiaSums::default();
+    }
+
+    /// The counter of the stage family in progress (one serialised place).
+    fn counter(&self) -> u32 {
+        match self.stage {
+            IdStage::Pulse => self.pulse_n,
+            IdStage::Level1 | IdStage::Level2 => self.level_step,
+            IdStage::Align => self.align_step,
+            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked,
+            _ => 0,
+        }
+    }
+
+    /// Inverse of [`IdentState::counter`] (the stage read before).
+    fn set_counter(&mut self, x: u32) {
+        self.clear_counters();
+        match self.stage {
+            IdStage::Pulse => self.pulse_n = x,
+            IdStage::Level1 | IdStage::Level2 => self.level_step = x,
+            IdStage::Align => self.align_step = x,
+            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked = x,
+            _ => {}
+        }
+    }
+
+    fn clear_counters(&mut self) {
+        self.pulse_n = 0;
+        self.level_step = 0;
+        self.align_step = 0;
+        self.unlocked = 0;
     }
 
     /// Every integer field in a fixed order, as u64 (FMU state serialisation; the stage code
     /// is checked by the reader).
     pub fn visit_int(&mut self, f: &mut dyn FnMut(&mut u64)) {
         let mut stage = self.stage as u64;
-        let mut sub = self.sub as u64;
+        let mut sub = self.counter() as u64;
         let mut nh = self.n_half as u64;
         let mut phase = self.settle.phase as u64;
         let mut level = self.result.level as u64;
@@ -432,7 +545,7 @@ impl IdentState {
             f(x);
         }
         self.stage = IdStage::from_code(stage as u32).unwrap_or(IdStage::Failed);
-        self.sub = sub as u32;
+        self.set_counter(sub as u32);
         self.n_half = (nh as u32).min(N_HALF_MAX as u32);
         self.settle.phase = (phase as u32).min(5);
         self.result.level = (level as u32).min(2);
@@ -443,7 +556,7 @@ impl IdentState {
     fn enter(&mut self, stage: IdStage) {
         self.stage = stage;
         self.n = 0;
-        self.sub = 0;
+        self.clear_counters();
         self.settle = Settle::default();
     }
 }
@@ -507,6 +620,8 @@ impl IdentCoeffs {
 
     fn fail(&self, st: &mut IdentState, e: IdFail) -> Option<IdEvent> {
         st.enter(IdStage::Failed);
+        // (nothing reads them again; zero, they serialise as every other stage's)
+        st.clear_sums();
         Some(IdEvent::Failed(e))
     }
 
@@ -657,7 +772,7 @@ impl IdentCoeffs {
         // small (a short T_s against L_s): then w doubles.
         let w = st.pulse_w.max(1) as u64;
         let c = n % (8 * w);
-        let axis = if st.sub < 64 { 0 } else { 1 };
+        let axis = if st.pulse_n < 64 { 0 } else { 1 };
         let dir = if axis == 0 {
             AlphaBeta::new(1.0, 0.0)
         } else {
@@ -682,78 +797,21 @@ impl IdentCoeffs {
             ));
         }
         if c == 1 {
-            st.acc[2] = comp(i);
+            st.pulse.i_start = comp(i);
         }
         if c == w + 1 {
-            st.pulse_sum += comp(i) - st.acc[2];
+            st.pulse_sum += comp(i) - st.pulse.i_start;
         }
         if c == 2 * w + 1 {
             // after +U then −U the current is left at −(U/R)(1 − a)², a = e^(−w·T_s·R/L):
             // the residual over the response is −(1 − a), so R ≈ −(residual/Δi)·L_app/
             // (w·T_s) (a first value for the resistance test's voltage mode)
-            st.acc[axis] += comp(i) - st.acc[2];
-            let k = st.sub % 64;
-            st.sub += 1;
+            st.pulse.resid += comp(i) - st.pulse.i_start;
+            let k = st.pulse_n % 64;
+            st.pulse_n += 1;
             // four pulses per amplitude
             if k % 4 == 3 {
-                let mean = st.pulse_sum / 4.0;
-                let resid = st.acc[axis] / 4.0;
-                st.pulse_sum = 0.0;
-                st.acc[axis] = 0.0;
-                let target = 0.1 * self.i_rated;
-                if mean >= 0.5 * target {
-                    let t_p = w as f64 * self.t_s;
-                    st.l_app[axis] = st.amp * t_p / mean;
-                    st.acc[axis] = -resid / mean * st.l_app[axis] / t_p;
-                    if axis == 0 {
-                        st.sub = 64;
-                        st.n = 0;
-                        st.amp = 1e-3;
-                        st.i_prev = i;
-                        return ControlFlow::Break((
-                            IdCommand {
-                                u: AlphaBeta::ZERO,
-                                i_ref: out.i_ref,
-                            },
-                            None,
-                        ));
-                    }
-                    let r0 = 0.5 * (st.acc[0] + st.acc[1]);
-                    st.enter(IdStage::Level1);
-                    st.acc = [0.0; 3];
-                    // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
-                    // inverter's blanking at zero current spoilt it: the PI step instead
-                    let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                    if r0 > 0.0 && r0 < l_app / (w as f64 * self.t_s) {
-                        // the pulses' resistance starts the voltage mode directly
-                        st.result.r_s = r0;
-                        st.sub = 1;
-                    }
-                    out.ev = Some(IdEvent::Measured {
-                        name: "L_app (pulse)",
-                        value: 0.5 * (st.l_app[0] + st.l_app[1]),
-                        unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1])).abs(),
-                        time: self.time(st.n_total),
-                    });
-                } else if st.amp >= 0.5 * u_max && w < 64 {
-                    // the largest amplitude for one sample is not enough: twice as long
-                    st.pulse_w = 2 * w as u32;
-                    st.n = 0;
-                } else if st.amp >= 0.5 * u_max {
-                    out.ev = self.fail(
-                        st,
-                        IdFail::NoCurrent {
-                            axis: if axis == 0 { 'a' } else { 'b' },
-                            u: st.amp,
-                            di: mean,
-                            limit: 0.5 * target,
-                        },
-                    );
-                } else {
-                    // the next amplitude: aim at the target, at most ×4, at least ×1.5
-                    let scale = if mean > 0.0 { target / mean } else { 4.0 };
-                    st.amp = (st.amp * scale.clamp(1.5, 4.0)).min(0.5 * u_max);
-                }
+                self.pulse_amplitude(st, i, axis, w, u_max, out)?;
             }
         }
         let u = if c < w {
@@ -766,6 +824,80 @@ impl IdentCoeffs {
         ControlFlow::Continue(dir * u)
     }
 
+    /// Four pulses at one amplitude done: the apparent inductance of the axis and a first
+    /// resistance when the response is large enough (then the β axis, or the resistance test),
+    /// otherwise a longer pulse, a larger amplitude or no current at all.
+    fn pulse_amplitude(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        axis: usize,
+        w: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>)> {
+        let mean = st.pulse_sum / 4.0;
+        let resid = st.pulse.resid / 4.0;
+        st.pulse_sum = 0.0;
+        st.pulse.resid = 0.0;
+        let target = 0.1 * self.i_rated;
+        if mean >= 0.5 * target {
+            let t_p = w as f64 * self.t_s;
+            st.l_app[axis] = st.amp * t_p / mean;
+            let r0_axis = -resid / mean * st.l_app[axis] / t_p;
+            if axis == 0 {
+                st.pulse.r0_alpha = r0_axis;
+                st.pulse_n = 64;
+                st.n = 0;
+                st.amp = 1e-3;
+                st.i_prev = i;
+                return ControlFlow::Break((
+                    IdCommand {
+                        u: AlphaBeta::ZERO,
+                        i_ref: out.i_ref,
+                    },
+                    None,
+                ));
+            }
+            let r0 = 0.5 * (st.pulse.r0_alpha + r0_axis);
+            st.enter(IdStage::Level1);
+            st.clear_sums();
+            // physically 0 < R₀ < L_app/T_s (1 − a < 1); outside, noise or the
+            // inverter's blanking at zero current spoilt it: the PI step instead
+            let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+            if r0 > 0.0 && r0 < l_app / (w as f64 * self.t_s) {
+                // the pulses' resistance starts the voltage mode directly
+                st.result.r_s = r0;
+                st.level_step = 1;
+            }
+            out.ev = Some(IdEvent::Measured {
+                name: "L_app (pulse)",
+                value: 0.5 * (st.l_app[0] + st.l_app[1]),
+                unc: ((st.l_app[0] - st.l_app[1]) / (st.l_app[0] + st.l_app[1])).abs(),
+                time: self.time(st.n_total),
+            });
+        } else if st.amp >= 0.5 * u_max && w < 64 {
+            // the largest amplitude for one sample is not enough: twice as long
+            st.pulse_w = 2 * w as u32;
+            st.n = 0;
+        } else if st.amp >= 0.5 * u_max {
+            out.ev = self.fail(
+                st,
+                IdFail::NoCurrent {
+                    axis: if axis == 0 { 'a' } else { 'b' },
+                    u: st.amp,
+                    di: mean,
+                    limit: 0.5 * target,
+                },
+            );
+        } else {
+            // the next amplitude: aim at the target, at most ×4, at least ×1.5
+            let scale = if mean > 0.0 { target / mean } else { 4.0 };
+            st.amp = (st.amp * scale.clamp(1.5, 4.0)).min(0.5 * u_max);
+        }
+        ControlFlow::Continue(())
+    }
+
     /// The two current levels of the resistance test: one sample.
     fn level_sample(
         &self,
@@ -775,46 +907,7 @@ impl IdentCoeffs {
         u_max: f64,
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
-        let level = if st.stage == IdStage::Level1 {
-            0.2
-        } else {
-            0.4
-        };
-        // the first level rises over 20 windows: a rotor far from the test axis falls
-        // into it with the little energy of a small current (damped), not the full one
-        let rise = if st.stage == IdStage::Level1 && st.sub == 0 {
-            1.0
-        } else if st.stage == IdStage::Level1 {
-            (n as f64 / (20 * self.n_win) as f64).min(1.0)
-        } else {
-            1.0
-        };
-        out.i_ref = AlphaBeta::new(level * self.i_rated * rise, 0.0);
-        let u = if st.stage == IdStage::Level1 && st.sub == 0 {
-            // a rough R_s first: PI current control of a quarter of the level for two
-            // windows (the rotor turns towards the vector, undamped by this control, so
-            // the torque is kept small)
-            let u = self.standstill_pi(st, out.i_ref * 0.25, i, u_max);
-            st.settle.num += st.u_prev.alpha;
-            st.settle.den += i.alpha;
-            if n + 1 == self.n_win {
-                st.settle = Settle::default();
-            } else if n + 1 >= 2 * self.n_win {
-                let r = st.settle.num / st.settle.den;
-                st.result.r_s = if r > 0.0 { r } else { 0.0 };
-                st.settle = Settle::default();
-                st.sub = 1;
-            }
-            u
-        } else {
-            // voltage mode with a virtual resistance equal to the rough R_s and no
-            // integrator: u = R̂·i* + R̂·(i* − i). The rotor swinging towards the vector
-            // induces a current through about 2·R_s, which damps it; the current
-            // settles near i* (the level need not be exact: R_s = Δū/Δī)
-            let r = st.result.r_s;
-            let r_v = self.virtual_r(r, 0.5 * (st.l_app[0] + st.l_app[1]));
-            out.i_ref * (r + r_v) - i * r_v
-        };
+        let (u, rise) = self.level_voltage(st, i, n, u_max, out);
         if u.norm() >= u_max * 0.999 && n > self.n_win {
             out.ev = self.fail(
                 st,
@@ -831,7 +924,89 @@ impl IdentCoeffs {
                 out.ev,
             ));
         }
-        let measuring = st.stage == IdStage::Level2 || st.sub == 1;
+        if let Some(m) = self.level_window(st, i, rise, out.i_ref) {
+            self.level_settled(st, m, u_max, out)?;
+        }
+        // (the first level twice as long: a rotor that starts near the unstable 180° of
+        // the test axis creeps out of it slowly when the voltage mode damps it heavily)
+        let limit = if st.stage == IdStage::Level1 { 2 } else { 1 } * self.n_timeout;
+        if st.n > limit && st.stage != IdStage::Failed {
+            let stage = st.stage;
+            out.ev = self.fail(
+                st,
+                IdFail::NotSettled {
+                    stage,
+                    time: self.time(n),
+                },
+            );
+        }
+        ControlFlow::Continue(u)
+    }
+
+    /// The resistance test's voltage: PI current control of a quarter of the first level for a
+    /// rough R_s, then the voltage mode. Sets the current reference; returns the voltage and
+    /// the first level's rise (0–1).
+    fn level_voltage(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        n: u64,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> (AlphaBeta, f64) {
+        let level = if st.stage == IdStage::Level1 {
+            0.2
+        } else {
+            0.4
+        };
+        // the first level rises over 20 windows: a rotor far from the test axis falls
+        // into it with the little energy of a small current (damped), not the full one
+        let rise = if st.stage == IdStage::Level1 && st.level_step == 0 {
+            1.0
+        } else if st.stage == IdStage::Level1 {
+            (n as f64 / (20 * self.n_win) as f64).min(1.0)
+        } else {
+            1.0
+        };
+        out.i_ref = AlphaBeta::new(level * self.i_rated * rise, 0.0);
+        let u = if st.stage == IdStage::Level1 && st.level_step == 0 {
+            // a rough R_s first: PI current control of a quarter of the level for two
+            // windows (the rotor turns towards the vector, undamped by this control, so
+            // the torque is kept small)
+            let u = self.standstill_pi(st, out.i_ref * 0.25, i, u_max);
+            st.settle.num += st.u_prev.alpha;
+            st.settle.den += i.alpha;
+            if n + 1 == self.n_win {
+                st.settle = Settle::default();
+            } else if n + 1 >= 2 * self.n_win {
+                let r = st.settle.num / st.settle.den;
+                st.result.r_s = if r > 0.0 { r } else { 0.0 };
+                st.settle = Settle::default();
+                st.level_step = 1;
+            }
+            u
+        } else {
+            // voltage mode with a virtual resistance equal to the rough R_s and no
+            // integrator: u = R̂·i* + R̂·(i* − i). The rotor swinging towards the vector
+            // induces a current through about 2·R_s, which damps it; the current
+            // settles near i* (the level need not be exact: R_s = Δū/Δī)
+            let r = st.result.r_s;
+            let r_v = self.virtual_r(r, 0.5 * (st.l_app[0] + st.l_app[1]));
+            out.i_ref * (r + r_v) - i * r_v
+        };
+        (u, rise)
+    }
+
+    /// The resistance test's windows while it measures: the settled ratio ū/ī, if this sample
+    /// completes it.
+    fn level_window(
+        &self,
+        st: &mut IdentState,
+        i: AlphaBeta,
+        rise: f64,
+        i_ref: AlphaBeta,
+    ) -> Option<Measured> {
+        let measuring = st.stage == IdStage::Level2 || st.level_step == 1;
         // apparent resistance ū/ī of the applied voltage and the current
         let m = if measuring {
             st.settle
@@ -846,13 +1021,17 @@ impl IdentCoeffs {
         // still swinging: its EMF drives current across the vector) does not count
         let mut m = m;
         if measuring {
-            st.acc[0] += st.u_prev.alpha;
-            st.acc[1] += i.alpha;
-            st.acc[2] += i.beta;
+            st.window.u += st.u_prev.alpha;
+            st.window.i_alpha += i.alpha;
+            st.window.i_beta += i.beta;
             if st.settle.n == 0 {
-                let [u_w, i_w, i_b] = st.acc;
-                st.acc = [0.0; 3];
-                let off = (i_w / (self.n_win as f64 * out.i_ref.alpha) - 1.0).abs() > 0.1;
+                let WindowSums {
+                    u: u_w,
+                    i_alpha: i_w,
+                    i_beta: i_b,
+                } = st.window;
+                st.clear_sums();
+                let off = (i_w / (self.n_win as f64 * i_ref.alpha) - 1.0).abs() > 0.1;
                 // (only at the full level: at a small current the inverter's blanking
                 // voltage dominates ū; only with the rotor at rest, whose swing EMF is
                 // in ū otherwise; and by at most a factor of 2 per window)
@@ -872,72 +1051,69 @@ impl IdentCoeffs {
                 }
             }
         }
-        if let Some(m) = m {
-            st.acc = [0.0; 3];
-            let cnt = 4.0 * self.n_win as f64;
-            let (u_mean, i_mean) = (m.num / cnt, m.den / cnt);
-            if st.stage == IdStage::Level1 {
-                st.u1 = u_mean;
-                st.i1 = i_mean;
-                let r = st.result.r_s;
-                st.enter(IdStage::Level2);
-                st.result.r_s = r;
-            } else {
-                let r = (u_mean - st.u1) / (i_mean - st.i1);
-                if r.is_nan() || r <= 0.0 {
-                    out.ev = self.fail(
-                        st,
-                        IdFail::Implausible {
-                            name: "R_s",
-                            value: r,
-                            limit: 0.0,
-                        },
-                    );
-                    return ControlFlow::Break((
-                        IdCommand {
-                            u: AlphaBeta::ZERO,
-                            i_ref: out.i_ref,
-                        },
-                        out.ev,
-                    ));
-                }
-                st.result.r_s = r;
-                st.u_bias = u_mean;
-                st.i1 = i_mean;
-                // the spread of the level-2 ratio, scaled to the difference
-                let unc = m.unc * u_mean / (u_mean - st.u1);
-                out.ev = Some(IdEvent::Measured {
-                    name: "R_s",
-                    value: r,
-                    unc,
-                    time: self.time(st.n_total),
-                });
-                // injection half period ≈ a quarter of the apparent time constant
-                let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
-                let nh = (0.25 * l_app / (r * self.t_s)).round();
-                st.n_half = (nh as u32).clamp(1, N_HALF_MAX as u32);
-                let x = st.n_half as f64 * self.t_s * r / l_app;
-                // ripple amplitude 0.1·i_rated: a = (U_h/R)·tanh(x/2)
-                let amp = 0.1 * self.i_rated * r / (0.5 * x).tanh();
-                st.amp = amp.min(0.5 * (u_max - u_mean.abs()).max(0.0));
-                st.bins = [0.0; 2 * N_HALF_MAX];
-                st.enter(IdStage::InjectD);
+        m
+    }
+
+    /// A level settled: level 1 starts level 2; level 2 gives R_s = Δū/Δī and sets up the
+    /// injection.
+    fn level_settled(
+        &self,
+        st: &mut IdentState,
+        m: Measured,
+        u_max: f64,
+        out: &mut StepOut,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>)> {
+        st.clear_sums();
+        let cnt = 4.0 * self.n_win as f64;
+        let (u_mean, i_mean) = (m.num / cnt, m.den / cnt);
+        if st.stage == IdStage::Level1 {
+            st.u1 = u_mean;
+            st.i1 = i_mean;
+            let r = st.result.r_s;
+            st.enter(IdStage::Level2);
+            st.result.r_s = r;
+        } else {
+            let r = (u_mean - st.u1) / (i_mean - st.i1);
+            if r.is_nan() || r <= 0.0 {
+                out.ev = self.fail(
+                    st,
+                    IdFail::Implausible {
+                        name: "R_s",
+                        value: r,
+                        limit: 0.0,
+                    },
+                );
+                return ControlFlow::Break((
+                    IdCommand {
+                        u: AlphaBeta::ZERO,
+                        i_ref: out.i_ref,
+                    },
+                    out.ev,
+                ));
             }
+            st.result.r_s = r;
+            st.u_bias = u_mean;
+            st.i1 = i_mean;
+            // the spread of the level-2 ratio, scaled to the difference
+            let unc = m.unc * u_mean / (u_mean - st.u1);
+            out.ev = Some(IdEvent::Measured {
+                name: "R_s",
+                value: r,
+                unc,
+                time: self.time(st.n_total),
+            });
+            // injection half period ≈ a quarter of the apparent time constant
+            let l_app = 0.5 * (st.l_app[0] + st.l_app[1]);
+            let nh = (0.25 * l_app / (r * self.t_s)).round();
+            st.n_half = (nh as u32).clamp(1, N_HALF_MAX as u32);
+            let x = st.n_half as f64 * self.t_s * r / l_app;
+            // ripple amplitude 0.1·i_rated: a = (U_h/R)·tanh(x/2)
+            let amp = 0.1 * self.i_rated * r / (0.5 * x).tanh();
+            st.amp = amp.min(0.5 * (u_max - u_mean.abs()).max(0.0));
+            st.bins = [0.0; 2 * N_HALF_MAX];
+            st.enter(IdStage::InjectD);
         }
-        // (the first level twice as long: a rotor that starts near the unstable 180° of
-        // the test axis creeps out of it slowly when the voltage mode damps it heavily)
-        let limit = if st.stage == IdStage::Level1 { 2 } else { 1 } * self.n_timeout;
-        if st.n > limit && st.stage != IdStage::Failed {
-            let stage = st.stage;
-            out.ev = self.fail(
-                st,
-                IdFail::NotSettled {
-                    stage,
-                    time: self.time(n),
-                },
-            );
-        }
-        ControlFlow::Continue(u)
+        ControlFlow::Continue(())
     }
 
     /// The square-wave injection on each axis (inductances): one sample.
@@ -1058,101 +1234,112 @@ impl IdentCoeffs {
         let u = crate::numeric::math::frames::inv_park(u_dq, cs);
         out.i_ref = crate::numeric::math::frames::inv_park(Dq::new(i_if, 0.0), cs);
         if st.stage == IdStage::Align {
-            // sub 0: the vector at −90°·dir until the rotor is at rest; sub 1: turned
-            // to 0 over 10 windows; sub 2: at rest again. At rest: the window mean of
-            // |e| is back within 20 % of its peak (or twice the noise floor of sub 0's
-            // first window).
-            if st.sub == 1 {
-                let turn = (n as f64 / (10 * self.n_win) as f64).min(1.0);
-                st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2 * (1.0 - turn));
-                if turn >= 1.0 {
-                    st.sub = 2;
-                    st.n = 0;
-                    st.e_peak = 0.0;
-                }
-            } else {
-                st.settle.num += e;
-                st.settle.n += 1;
-                if st.settle.n >= self.n_win {
-                    let mean = st.settle.num / self.n_win as f64;
-                    st.settle.num = 0.0;
-                    st.settle.n = 0;
-                    st.e_floor = st.e_floor.min(mean);
-                    st.e_peak = st.e_peak.max(mean);
-                    let windows = st.n / self.n_win;
-                    let at_rest = mean <= (0.2 * st.e_peak).max(2.0 * st.e_floor);
-                    if windows >= 4 && at_rest {
-                        if st.sub == 0 {
-                            st.sub = 1;
-                            st.n = 0;
-                        } else {
-                            st.enter(IdStage::Spin);
-                            st.omega_f = 0.0;
-                        }
-                    }
-                }
-                if st.n > self.n_timeout {
-                    out.ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage: IdStage::Align,
-                            time: self.time(st.n),
-                        },
-                    );
-                }
-            }
+            self.align_sample(st, n, e, out);
         } else {
-            // raised-cosine ramp to 0.2·ω_rated: peak acceleration (π/2)·ω/T_r is 25 %
-            // of what the I/f torque gives the heaviest plausible rotor (rated
-            // acceleration time 0.1 s): T_r = (π/2)·0.2·τ_h/(0.25·0.5)
-            let w = self.w_spin();
-            let t_r = FRAC_PI_2 * 0.2 * TAU_HEAVY / (0.25 * 0.5);
-            let n_r = (t_r / self.t_s).ceil() as u64;
-            let x = if n < n_r {
-                0.5 * (1.0 - (PI * n as f64 / n_r as f64).cos())
-            } else {
-                1.0
-            };
-            st.omega_f = st.dir * w * x;
-            // the fed-forward flux follows |e|/|ω_f| with a time constant of a tenth
-            // of the ramp (above 10 % of the test speed, where |e| is resolved)
-            if st.omega_f.abs() > 0.1 * w {
-                let k = (10.0 * self.t_s / t_r).min(1.0);
-                st.psi_ff += k * (e / st.omega_f.abs() - st.psi_ff);
-            }
-            if n >= n_r {
-                if let Some(m) = st.settle.add(e, w, self.n_win, 0.01) {
-                    // 5× the EMF estimate's floor at rest (the smallest window mean of
-                    // the align; capped at 0.2 % of the voltage range for a rotor that
-                    // never came to rest there)
-                    let limit = 5.0 * st.e_floor.clamp(1e-6 * u_max, 2e-3 * u_max);
-                    let e_mean = m.num / (4.0 * self.n_win as f64);
-                    if e_mean < limit {
-                        out.ev = self.fail(st, IdFail::EmfTooSmall { e: e_mean, limit });
-                    } else {
-                        st.result.psi_f = m.ratio;
-                        st.result.level = 1;
-                        out.ev = Some(IdEvent::Measured {
-                            name: "psi_f (I/f)",
-                            value: m.ratio,
-                            unc: m.unc,
-                            time: self.time(st.n_total),
-                        });
-                        st.enter(IdStage::Handover);
-                    }
-                } else if n - n_r > self.n_timeout {
-                    out.ev = self.fail(
-                        st,
-                        IdFail::NotSettled {
-                            stage: IdStage::Spin,
-                            time: self.time(n - n_r),
-                        },
-                    );
-                }
-            }
-            st.theta_f = wrap_2pi(st.theta_f + st.omega_f * self.t_s);
+            self.spin_ramp_sample(st, n, e, u_max, out);
         }
         ControlFlow::Continue(u)
+    }
+
+    /// Align: the rotor brought to rest at the test's start angle.
+    fn align_sample(&self, st: &mut IdentState, n: u64, e: f64, out: &mut StepOut) {
+        // step 0: the vector at −90°·dir until the rotor is at rest; step 1: turned
+        // to 0 over 10 windows; step 2: at rest again. At rest: the window mean of
+        // |e| is back within 20 % of its peak (or twice the noise floor of step 0's
+        // first window).
+        if st.align_step == 1 {
+            let turn = (n as f64 / (10 * self.n_win) as f64).min(1.0);
+            st.theta_f = wrap_2pi(-st.dir * FRAC_PI_2 * (1.0 - turn));
+            if turn >= 1.0 {
+                st.align_step = 2;
+                st.n = 0;
+                st.e_peak = 0.0;
+            }
+        } else {
+            st.settle.num += e;
+            st.settle.n += 1;
+            if st.settle.n >= self.n_win {
+                let mean = st.settle.num / self.n_win as f64;
+                st.settle.num = 0.0;
+                st.settle.n = 0;
+                st.e_floor = st.e_floor.min(mean);
+                st.e_peak = st.e_peak.max(mean);
+                let windows = st.n / self.n_win;
+                let at_rest = mean <= (0.2 * st.e_peak).max(2.0 * st.e_floor);
+                if windows >= 4 && at_rest {
+                    if st.align_step == 0 {
+                        st.align_step = 1;
+                        st.n = 0;
+                    } else {
+                        st.enter(IdStage::Spin);
+                        st.omega_f = 0.0;
+                    }
+                }
+            }
+            if st.n > self.n_timeout {
+                out.ev = self.fail(
+                    st,
+                    IdFail::NotSettled {
+                        stage: IdStage::Align,
+                        time: self.time(st.n),
+                    },
+                );
+            }
+        }
+    }
+
+    /// Spin: the forced vector ramped to the test speed, the fed-forward flux adapted, and
+    /// ψ_f from the settled ratio |e|/|ω_f|.
+    fn spin_ramp_sample(&self, st: &mut IdentState, n: u64, e: f64, u_max: f64, out: &mut StepOut) {
+        // raised-cosine ramp to 0.2·ω_rated: peak acceleration (π/2)·ω/T_r is 25 %
+        // of what the I/f torque gives the heaviest plausible rotor (rated
+        // acceleration time 0.1 s): T_r = (π/2)·0.2·τ_h/(0.25·0.5)
+        let w = self.w_spin();
+        let t_r = FRAC_PI_2 * 0.2 * TAU_HEAVY / (0.25 * 0.5);
+        let n_r = (t_r / self.t_s).ceil() as u64;
+        let x = if n < n_r {
+            0.5 * (1.0 - (PI * n as f64 / n_r as f64).cos())
+        } else {
+            1.0
+        };
+        st.omega_f = st.dir * w * x;
+        // the fed-forward flux follows |e|/|ω_f| with a time constant of a tenth
+        // of the ramp (above 10 % of the test speed, where |e| is resolved)
+        if st.omega_f.abs() > 0.1 * w {
+            let k = (10.0 * self.t_s / t_r).min(1.0);
+            st.psi_ff += k * (e / st.omega_f.abs() - st.psi_ff);
+        }
+        if n >= n_r {
+            if let Some(m) = st.settle.add(e, w, self.n_win, 0.01) {
+                // 5× the EMF estimate's floor at rest (the smallest window mean of
+                // the align; capped at 0.2 % of the voltage range for a rotor that
+                // never came to rest there)
+                let limit = 5.0 * st.e_floor.clamp(1e-6 * u_max, 2e-3 * u_max);
+                let e_mean = m.num / (4.0 * self.n_win as f64);
+                if e_mean < limit {
+                    out.ev = self.fail(st, IdFail::EmfTooSmall { e: e_mean, limit });
+                } else {
+                    st.result.psi_f = m.ratio;
+                    st.result.level = 1;
+                    out.ev = Some(IdEvent::Measured {
+                        name: "psi_f (I/f)",
+                        value: m.ratio,
+                        unc: m.unc,
+                        time: self.time(st.n_total),
+                    });
+                    st.enter(IdStage::Handover);
+                }
+            } else if n - n_r > self.n_timeout {
+                out.ev = self.fail(
+                    st,
+                    IdFail::NotSettled {
+                        stage: IdStage::Spin,
+                        time: self.time(n - n_r),
+                    },
+                );
+            }
+        }
+        st.theta_f = wrap_2pi(st.theta_f + st.omega_f * self.t_s);
     }
 
     /// The mechanical speed (rad/s) the closed loop holds in this sample while identification
@@ -1221,8 +1408,8 @@ impl IdentCoeffs {
         e_q: f64,
     ) -> Option<IdEvent> {
         let mut ev = None;
-        st.sub = if locked { 0 } else { st.sub + 1 };
-        if st.sub as u64 > 2 * self.n_win {
+        st.unlocked = if locked { 0 } else { st.unlocked + 1 };
+        if st.unlocked as u64 > 2 * self.n_win {
             ev = self.fail(
                 st,
                 IdFail::LostLock {
@@ -1268,8 +1455,8 @@ impl IdentCoeffs {
     ) -> Option<IdEvent> {
         let mut ev = None;
         let up = st.stage == IdStage::InertiaUp;
-        st.sub = if locked { 0 } else { st.sub + 1 };
-        if st.sub as u64 > 2 * self.n_win {
+        st.unlocked = if locked { 0 } else { st.unlocked + 1 };
+        if st.unlocked as u64 > 2 * self.n_win {
             ev = self.fail(st, IdFail::LostLock { stage: st.stage });
             return ev;
         }
@@ -1286,16 +1473,16 @@ impl IdentCoeffs {
             r[2] += w;
             r[3] += t * w;
             r[4] += t * t;
-            st.acc[0] += i_q;
+            st.inertia.i_q += i_q;
         }
         let end = if up { x >= 0.9 } else { x <= 0.1 };
         if end {
             let r = st.reg;
             let slope = (r[0] * r[3] - r[1] * r[2]) / (r[0] * r[4] - r[1] * r[1]);
-            let i_mean = st.acc[0] / r[0];
-            let i_up = st.acc[1];
+            let i_mean = st.inertia.i_q / r[0];
+            let i_up = st.inertia.i_q_up;
             st.reg = [0.0; 5];
-            st.acc = [0.0; 3];
+            st.clear_sums();
             if r[0] < 10.0 {
                 ev = self.fail(
                     st,
@@ -1309,7 +1496,7 @@ impl IdentCoeffs {
             if up {
                 st.a_up = slope;
                 st.enter(IdStage::InertiaDown);
-                st.acc[1] = i_mean;
+                st.inertia.i_q_up = i_mean;
             } else {
                 // J·a_up = K_t·ī_up − T_L, J·a_down = K_t·ī_down − T_L
                 let (a_up, a_dn) = (st.a_up, slope);
