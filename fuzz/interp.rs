@@ -20,6 +20,7 @@ use ifsmo_fmu::fmi2::types::*;
 use ifsmo_fmu::model::controller::Controller;
 use ifsmo_fmu::model::plant::PlantModel;
 use ifsmo_fmu::model::{AccessType, Causality, Model, Var, Variability};
+use ifsmo_fmu::numeric::Code;
 use std::cell::Cell;
 use std::ffi::{c_char, c_int, CStr, CString};
 use std::marker::PhantomData;
@@ -196,7 +197,7 @@ fn parse_shadow<M: Model>(buf: &[u8]) -> Shadow {
     let o = 16 + guid_of::<M>().len();
     let f = |i: usize| f64::from_le_bytes(buf[i..i + 8].try_into().unwrap());
     Shadow {
-        state: State::from_u8(buf[o]).expect("accepted state"),
+        state: State::from_code(buf[o]).expect("accepted state"),
         terminated: buf[o + 1] != 0,
         time: f(o + 2),
         start: f(o + 10),

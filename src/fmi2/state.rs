@@ -1,17 +1,21 @@
 //! The FMI 2.0 Co-Simulation state machine (FMI 2.0.4, section 4.2.4) as a table.
 
-/// Instance states.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[repr(u8)]
-pub enum State {
-    Instantiated = 0,
-    InitializationMode = 1,
-    StepComplete = 2,
-    StepFailed = 3,
-    StepCanceled = 4,
-    Terminated = 5,
-    Error = 6,
-    Fatal = 7,
+use crate::numeric::code::coded_enum;
+
+coded_enum! {
+    /// Instance states.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    #[repr(u8)]
+    pub enum State {
+        Instantiated = 0,
+        InitializationMode = 1,
+        StepComplete = 2,
+        StepFailed = 3,
+        StepCanceled = 4,
+        Terminated = 5,
+        Error = 6,
+        Fatal = 7,
+    }
 }
 
 impl State {
@@ -26,20 +30,6 @@ impl State {
             State::Error => "Error",
             State::Fatal => "Fatal",
         }
-    }
-
-    pub fn from_u8(x: u8) -> Option<Self> {
-        Some(match x {
-            0 => State::Instantiated,
-            1 => State::InitializationMode,
-            2 => State::StepComplete,
-            3 => State::StepFailed,
-            4 => State::StepCanceled,
-            5 => State::Terminated,
-            6 => State::Error,
-            7 => State::Fatal,
-            _ => return None,
-        })
     }
 
     const fn bit(self) -> u8 {

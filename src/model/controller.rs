@@ -4,8 +4,10 @@
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
 use crate::numeric::control::ident::IdEvent;
+use crate::numeric::control::ident::IdStage;
 use crate::numeric::control::params::MotorParams;
 use crate::numeric::control::tuning;
+use crate::numeric::Code;
 use crate::numeric::{
     Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
     IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
@@ -18,12 +20,12 @@ pub static TUNING_MODE: EnumType = EnumType {
     items: &[
         (
             "manual",
-            1,
+            TuningMode::Manual as i32,
             "the gains as set in observer.*, pll.*, current_ctrl.*, speed_ctrl.* and startup.*",
         ),
         (
             "auto",
-            2,
+            TuningMode::Auto as i32,
             "every gain derived from the motor data (motor.*), control.Ts and the tuning.* bandwidths; the values in use are the tuned.* outputs",
         ),
     ],
@@ -35,17 +37,17 @@ pub static OBSERVER_KIND: EnumType = EnumType {
     items: &[
         (
             "IFSMO",
-            1,
+            ObserverKind::Ifsmo as i32,
             "improved full-order sliding-mode observer (the paper's)",
         ),
         (
             "FSMO",
-            2,
+            ObserverKind::Fsmo as i32,
             "conventional full-order SMO with fixed-gain PLL (the paper's baseline)",
         ),
         (
             "SMO_LPF",
-            3,
+            ObserverKind::SmoLpf as i32,
             "SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078)",
         ),
     ],
@@ -57,17 +59,17 @@ pub static STARTUP_MODE: EnumType = EnumType {
     items: &[
         (
             "direct",
-            1,
+            StartupMode::Direct as i32,
             "closed loop from standstill with estimated angle 0 (the paper's)",
         ),
         (
             "if_ramp",
-            2,
+            StartupMode::IfRamp as i32,
             "align, I/f ramp, convergence check, blended handover (unknown initial angle)",
         ),
         (
             "identify",
-            3,
+            StartupMode::Identify as i32,
             "measure R_s, L_s, psi_f (and J when motor.J = 0) with the motor connected, auto-tune from them, then start as if_ramp; needs only motor.pole_pairs, motor.i_rated, motor.n_rated",
         ),
     ],
@@ -77,13 +79,17 @@ pub static PLL_SHAPING: EnumType = EnumType {
     name: "PllShaping",
     description: "PLL phase-error shaping",
     items: &[
-        ("paper", 1, "eps + eps^3/3 (eq. 27 as printed)"),
+        (
+            "paper",
+            PllShaping::Paper as i32,
+            "eps + eps^3/3 (eq. 27 as printed)",
+        ),
         (
             "asin",
-            2,
+            PllShaping::Asin as i32,
             "asin(eps): exact inverse of the normalised phase detector",
         ),
-        ("linear", 3, "eps"),
+        ("linear", PllShaping::Linear as i32, "eps"),
     ],
 };
 
@@ -91,8 +97,12 @@ pub static FSMO_SWITCH: EnumType = EnumType {
     name: "FsmoSwitch",
     description: "FSMO switching function",
     items: &[
-        ("saturation", 1, "sat(i_err/Delta)"),
-        ("sign", 2, "sgn(i_err)"),
+        (
+            "saturation",
+            FsmoSwitch::Saturation as i32,
+            "sat(i_err/Delta)",
+        ),
+        ("sign", FsmoSwitch::Sign as i32, "sgn(i_err)"),
     ],
 };
 
@@ -100,8 +110,16 @@ pub static SPEED_ERROR_UNIT: EnumType = EnumType {
     name: "SpeedErrorUnit",
     description: "which speed the speed PI's error is measured in",
     items: &[
-        ("mechanical", 1, "rad/s mechanical"),
-        ("electrical", 2, "rad/s electrical (eq. 32 as printed)"),
+        (
+            "mechanical",
+            SpeedErrorUnit::Mechanical as i32,
+            "rad/s mechanical",
+        ),
+        (
+            "electrical",
+            SpeedErrorUnit::Electrical as i32,
+            "rad/s electrical (eq. 32 as printed)",
+        ),
     ],
 };
 
@@ -109,19 +127,19 @@ pub static STARTUP_PHASE: EnumType = EnumType {
     name: "StartupPhase",
     description: "phase of the start-up sequence",
     items: &[
-        ("stopped", 0, "disabled: zero voltage"),
-        ("align", 1, "d-axis alignment"),
-        ("open_loop", 2, "open-loop I/f ramp"),
-        ("handover", 3, "blend to closed loop"),
-        ("closed_loop", 4, "sensorless closed loop"),
+        ("stopped", StartupPhase::Stopped as i32, "disabled: zero voltage"),
+        ("align", StartupPhase::Align as i32, "d-axis alignment"),
+        ("open_loop", StartupPhase::OpenLoop as i32, "open-loop I/f ramp"),
+        ("handover", StartupPhase::Handover as i32, "blend to closed loop"),
+        ("closed_loop", StartupPhase::ClosedLoop as i32, "sensorless closed loop"),
         (
             "fault",
-            5,
+            StartupPhase::Fault as i32,
             "stopped after loss of lock, stall, failed start or failed identification: zero voltage until enable = false",
         ),
         (
             "identify",
-            6,
+            StartupPhase::Identify as i32,
             "self-commissioning at standstill and in its own I/f spin (startup.mode = identify)",
         ),
     ],
@@ -133,52 +151,72 @@ pub static ID_STAGE: EnumType = EnumType {
     items: &[
         (
             "off",
-            0,
+            IdStage::Off as i32,
             "not identifying, or waiting for a non-zero speed_ref",
         ),
         (
             "pulse",
-            1,
+            IdStage::Pulse as i32,
             "one-sample voltage pulses: does current flow, apparent inductance",
         ),
-        ("level1", 2, "DC current 0.2*i_rated at standstill"),
+        (
+            "level1",
+            IdStage::Level1 as i32,
+            "DC current 0.2*i_rated at standstill",
+        ),
         (
             "level2",
-            3,
+            IdStage::Level2 as i32,
             "DC current 0.4*i_rated at standstill: R_s from the two levels",
         ),
-        ("inject_d", 4, "square-wave voltage on the d axis: L_d"),
-        ("inject_q", 5, "square-wave voltage on the q axis: L_q"),
-        ("align", 6, "rotor aligned by a damped current vector"),
+        (
+            "inject_d",
+            IdStage::InjectD as i32,
+            "square-wave voltage on the d axis: L_d",
+        ),
+        (
+            "inject_q",
+            IdStage::InjectQ as i32,
+            "square-wave voltage on the q axis: L_q",
+        ),
+        (
+            "align",
+            IdStage::Align as i32,
+            "rotor aligned by a damped current vector",
+        ),
         (
             "spin",
-            7,
+            IdStage::Spin as i32,
             "I/f spin to 0.2*n_rated: first flux estimate from the EMF",
         ),
         (
             "handover",
-            8,
+            IdStage::Handover as i32,
             "start-up sequencer's convergence check and handover, tuned from the values so far",
         ),
         (
             "psi",
-            9,
+            IdStage::Psi as i32,
             "sensorless closed loop at 0.2*n_rated: flux from the observer's EMF",
         ),
-        ("inertia_up", 10, "acceleration with a constant q current"),
+        (
+            "inertia_up",
+            IdStage::InertiaUp as i32,
+            "acceleration with a constant q current",
+        ),
         (
             "inertia_down",
-            11,
+            IdStage::InertiaDown as i32,
             "deceleration with the opposite q current: J",
         ),
         (
             "done",
-            12,
+            IdStage::Done as i32,
             "identified values applied, auto tuning re-run, running to speed_ref",
         ),
         (
             "failed",
-            13,
+            IdStage::Failed as i32,
             "a measurement was not possible (the log says why): zero voltage until enable = false",
         ),
     ],
@@ -190,17 +228,17 @@ pub static LOSS_OF_LOCK: EnumType = EnumType {
     items: &[
         (
             "ignore",
-            1,
+            LossOfLockAction::Ignore as i32,
             "no supervision: keep running closed loop (the paper's behaviour)",
         ),
         (
             "restart",
-            2,
+            LossOfLockAction::Restart as i32,
             "log a warning and re-enter the start-up sequence; stop after startup.max_restarts",
         ),
         (
             "stop",
-            3,
+            LossOfLockAction::Stop as i32,
             "log a warning, zero voltage, and end the simulation (fmi2Discard, Terminated = true)",
         ),
     ],
@@ -243,54 +281,10 @@ fn b(x: bool) -> f64 {
     x as u8 as f64
 }
 
-fn observer_kind(v: f64) -> ObserverKind {
-    match v as i32 {
-        2 => ObserverKind::Fsmo,
-        3 => ObserverKind::SmoLpf,
-        _ => ObserverKind::Ifsmo,
-    }
-}
-fn shaping(v: f64) -> PllShaping {
-    match v as i32 {
-        1 => PllShaping::Paper,
-        3 => PllShaping::Linear,
-        _ => PllShaping::Asin,
-    }
-}
-fn fsmo_switch(v: f64) -> FsmoSwitch {
-    if v as i32 == 2 {
-        FsmoSwitch::Sign
-    } else {
-        FsmoSwitch::Saturation
-    }
-}
-fn error_unit(v: f64) -> SpeedErrorUnit {
-    if v as i32 == 2 {
-        SpeedErrorUnit::Electrical
-    } else {
-        SpeedErrorUnit::Mechanical
-    }
-}
-fn loss_of_lock(v: f64) -> LossOfLockAction {
-    match v as i32 {
-        2 => LossOfLockAction::Restart,
-        3 => LossOfLockAction::Stop,
-        _ => LossOfLockAction::Ignore,
-    }
-}
-fn tuning_mode(v: f64) -> TuningMode {
-    if v as i32 == 1 {
-        TuningMode::Manual
-    } else {
-        TuningMode::Auto
-    }
-}
-fn startup_mode(v: f64) -> StartupMode {
-    match v as i32 {
-        2 => StartupMode::IfRamp,
-        3 => StartupMode::Identify,
-        _ => StartupMode::Direct,
-    }
+/// The variant of an Enumeration parameter's value (`fallback` for a value that is no code:
+/// the table's range check refuses those before a value reaches the model).
+fn decode<E: Code>(v: f64, fallback: E) -> E {
+    E::from_code(v as i32).unwrap_or(fallback)
 }
 
 const RPM: Option<&str> = Some("rpm");
@@ -460,12 +454,12 @@ pub static IFSMO_SWITCH: EnumType = EnumType {
     items: &[
         (
             "boundary_layer",
-            1,
+            IfsmoSwitch::BoundaryLayer as i32,
             "sgn(s) outside the layer, tanh(pi s/Delta) inside, eq. (6)",
         ),
         (
             "sign",
-            2,
+            IfsmoSwitch::Sign as i32,
             "sgn(s) everywhere (the surface without its boundary layer)",
         ),
     ],
@@ -476,10 +470,14 @@ pub static IFSMO_SURFACE: EnumType = EnumType {
     items: &[
         (
             "power",
-            1,
+            IfsmoSurface::Power as i32,
             "s = i_err + chi |i_err|^gamma sgn(i_err), eq. (7)",
         ),
-        ("linear", 2, "s = i_err (chi = 0: the boundary layer alone)"),
+        (
+            "linear",
+            IfsmoSurface::Linear as i32,
+            "s = i_err (chi = 0: the boundary layer alone)",
+        ),
     ],
 };
 pub static PLL_SELECT: EnumType = EnumType {
@@ -488,42 +486,21 @@ pub static PLL_SELECT: EnumType = EnumType {
     items: &[
         (
             "by_observer",
-            1,
+            PllSelect::ByObserver as i32,
             "normalised for IFSMO, fixed-gain for FSMO, atan2 tracker for SMO_LPF",
         ),
         (
             "normalised",
-            2,
+            PllSelect::Normalised as i32,
             "normalised, speed-scheduled PLL with either full-order observer",
         ),
         (
             "fixed",
-            3,
+            PllSelect::Fixed as i32,
             "fixed-gain PLL designed at pll.omega_design with either full-order observer",
         ),
     ],
 };
-fn ifsmo_switch(v: f64) -> IfsmoSwitch {
-    if v as i32 == 2 {
-        IfsmoSwitch::Sign
-    } else {
-        IfsmoSwitch::BoundaryLayer
-    }
-}
-fn ifsmo_surface(v: f64) -> IfsmoSurface {
-    if v as i32 == 2 {
-        IfsmoSurface::Linear
-    } else {
-        IfsmoSurface::Power
-    }
-}
-fn pll_select(v: f64) -> PllSelect {
-    match v as i32 {
-        2 => PllSelect::Normalised,
-        3 => PllSelect::Fixed,
-        _ => PllSelect::ByObserver,
-    }
-}
 
 pub static VARS: &[Var<Controller>] = &[
     // ---- inputs ----
@@ -625,7 +602,7 @@ pub static VARS: &[Var<Controller>] = &[
     identified!(85, "id.L_d", REAL, Some("H"), "identified d-axis inductance (0 until measured)", |r| r.l_d),
     identified!(86, "id.L_q", REAL, Some("H"), "identified q-axis inductance (0 until measured)", |r| r.l_q),
     crate::var!(Controller, Output, 87, "id_stage", VarType::Enumeration(&ID_STAGE), Discrete, None, None, None, None,
-        "stage of the self-commissioning", |m| m.drive.state().ident.stage as i32 as f64),
+        "stage of the self-commissioning", |m| m.drive.state().ident.stage.code() as f64),
     // ---- parameters: motor data the controller assumes ----
     param!(100, "motor.R_s", REAL, Tunable, Some("Ohm"), None, Some(0.0), Some(1e3),
         "stator resistance assumed by the controller", |p| p.motor.r_s, |p, v| p.motor.r_s = v),
@@ -647,7 +624,7 @@ pub static VARS: &[Var<Controller>] = &[
     // ---- tuning ----
     param!(156, "tuning.mode", VarType::Enumeration(&TUNING_MODE), Fixed, None, None, None, None,
         "auto: every gain derived from the motor data and control.Ts (values in use: the tuned.* outputs); manual: the gains as set",
-        |p| p.tuning.mode as i32 as f64, |p, v| p.tuning.mode = tuning_mode(v)),
+        |p| p.tuning.mode.code() as f64, |p, v| p.tuning.mode = decode(v, TuningMode::Auto)),
     param!(157, "tuning.current_bandwidth", REAL, Tunable, Some("rad/s"), None, Some(0.0), Some(1e8),
         "auto tuning: current-loop bandwidth, at most 0.25/control.Ts; 0 = 5 x the top electrical speed (1.25 x rated), at least 2pi x 50 Hz, at most 0.25/control.Ts",
         |p| p.tuning.current_bandwidth, |p, v| p.tuning.current_bandwidth = v),
@@ -660,7 +637,7 @@ pub static VARS: &[Var<Controller>] = &[
     // ---- observer ----
     param!(110, "observer.kind", VarType::Enumeration(&OBSERVER_KIND), Fixed, None, None, None, None,
         "back-EMF observer: IFSMO, FSMO or SMO_LPF",
-        |p| p.observer.kind as i32 as f64, |p, v| p.observer.kind = observer_kind(v)),
+        |p| p.observer.kind.code() as f64, |p, v| p.observer.kind = decode(v, ObserverKind::Ifsmo)),
     param!(111, "observer.k", REAL, Tunable, Some("V"), None, Some(1e-6), Some(1e5),
         "current-observer switching gain k (Table 2); must exceed the back-EMF amplitude",
         |p| p.observer.k, |p, v| p.observer.k = v),
@@ -676,7 +653,7 @@ pub static VARS: &[Var<Controller>] = &[
         |p| p.observer.delta, |p, v| p.observer.delta = v),
     param!(116, "observer.fsmo_switch", VarType::Enumeration(&FSMO_SWITCH), Tunable, None, None, None, None,
         "FSMO switching function: saturation sat(i_err/Delta) or sign",
-        |p| p.observer.fsmo_switch as i32 as f64, |p, v| p.observer.fsmo_switch = fsmo_switch(v)),
+        |p| p.observer.fsmo_switch.code() as f64, |p, v| p.observer.fsmo_switch = decode(v, FsmoSwitch::Saturation)),
     param!(117, "observer.lpf_ratio", REAL, Tunable, Some("1"), None, Some(1e-3), Some(1e3),
         "SMO_LPF: low-pass cut-off as a multiple of the estimated electrical speed",
         |p| p.observer.lpf_ratio, |p, v| p.observer.lpf_ratio = v),
@@ -693,7 +670,7 @@ pub static VARS: &[Var<Controller>] = &[
         "floor of the scheduled PLL bandwidth (<= pll.lambda0)", |p| p.pll.lambda_min, |p, v| p.pll.lambda_min = v),
     param!(123, "pll.shaping", VarType::Enumeration(&PLL_SHAPING), Tunable, None, None, None, None,
         "phase-error shaping: paper (eps + eps^3/3), asin or linear",
-        |p| p.pll.shaping as i32 as f64, |p, v| p.pll.shaping = shaping(v)),
+        |p| p.pll.shaping.code() as f64, |p, v| p.pll.shaping = decode(v, PllShaping::Asin)),
     param!(124, "pll.omega_design", REAL, Tunable, Some("rad/s"), None, Some(1e-3), Some(1e6),
         "FSMO fixed-gain PLL: electrical speed its gains are designed at",
         |p| p.pll.omega_design, |p, v| p.pll.omega_design = v),
@@ -720,7 +697,7 @@ pub static VARS: &[Var<Controller>] = &[
         "limit of the q-current reference", |p| p.speed.i_max, |p, v| p.speed.i_max = v),
     param!(143, "speed_ctrl.error_unit", VarType::Enumeration(&SPEED_ERROR_UNIT), Tunable, None, None, None, None,
         "unit of the speed error the speed PI acts on: mechanical rad/s, or electrical rad/s as printed in the paper (speed_ctrl.kp and ki then act pole_pairs times stronger)",
-        |p| p.speed.error_unit as i32 as f64, |p, v| p.speed.error_unit = error_unit(v)),
+        |p| p.speed.error_unit.code() as f64, |p, v| p.speed.error_unit = decode(v, SpeedErrorUnit::Mechanical)),
     param!(144, "speed_ctrl.int_band", REAL, Tunable, Some("rad/s"), None, Some(1e-9), Some(1e6),
         "speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)",
         |p| p.speed.int_band, |p, v| p.speed.int_band = v),
@@ -754,7 +731,7 @@ pub static VARS: &[Var<Controller>] = &[
     // ---- start-up and supervision ----
     param!(160, "startup.mode", VarType::Enumeration(&STARTUP_MODE), Fixed, None, None, None, None,
         "start-up sequence: direct (the paper's), if_ramp (unknown rotor angle) or identify (measure the motor first)",
-        |p| p.startup.mode as i32 as f64, |p, v| p.startup.mode = startup_mode(v)),
+        |p| p.startup.mode.code() as f64, |p, v| p.startup.mode = decode(v, StartupMode::Direct)),
     param!(161, "startup.lock_omega_min", REAL, Tunable, Some("rad/s"), None, Some(0.0), Some(1e5),
         "lock check: minimum |omega_est| (electrical)", |p| p.startup.lock_omega_min, |p, v| p.startup.lock_omega_min = v),
     param!(162, "startup.lock_emf_tol", REAL, Tunable, Some("1"), None, Some(1e-6), Some(10.0),
@@ -797,7 +774,7 @@ pub static VARS: &[Var<Controller>] = &[
         |p| p.startup.handover_time, |p, v| p.startup.handover_time = v),
     param!(173, "startup.on_loss_of_lock", VarType::Enumeration(&LOSS_OF_LOCK), Tunable, None, None, None, None,
         "reaction to loss of lock, stall or failed start: ignore, restart or stop",
-        |p| p.startup.on_loss_of_lock as i32 as f64, |p, v| p.startup.on_loss_of_lock = loss_of_lock(v)),
+        |p| p.startup.on_loss_of_lock.code() as f64, |p, v| p.startup.on_loss_of_lock = decode(v, LossOfLockAction::Ignore)),
     param!(174, "startup.fault_time", REAL, Tunable, Some("s"), None, Some(0.0), Some(10.0),
         "loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long",
         |p| p.startup.fault_time, |p, v| p.startup.fault_time = v),
@@ -807,13 +784,13 @@ pub static VARS: &[Var<Controller>] = &[
     // ablation of the IFSMO's mechanisms and the PLL apart from the observer (docs/observers.md)
     param!(190, "observer.ifsmo_switch", VarType::Enumeration(&IFSMO_SWITCH), Tunable, None, None, None, None,
         "IFSMO switching function: boundary_layer (eq. 6) or sign (the surface alone, which is then the FSMO's sign function)",
-        |p| p.observer.ifsmo_switch as i32 as f64, |p, v| p.observer.ifsmo_switch = ifsmo_switch(v)),
+        |p| p.observer.ifsmo_switch.code() as f64, |p, v| p.observer.ifsmo_switch = decode(v, IfsmoSwitch::BoundaryLayer)),
     param!(191, "observer.ifsmo_surface", VarType::Enumeration(&IFSMO_SURFACE), Tunable, None, None, None, None,
         "IFSMO sliding surface: power (eq. 7) or linear (s = i_err, the boundary layer alone, as chi = 0 also in auto tuning)",
-        |p| p.observer.ifsmo_surface as i32 as f64, |p, v| p.observer.ifsmo_surface = ifsmo_surface(v)),
+        |p| p.observer.ifsmo_surface.code() as f64, |p, v| p.observer.ifsmo_surface = decode(v, IfsmoSurface::Power)),
     param!(192, "pll.select", VarType::Enumeration(&PLL_SELECT), Tunable, None, None, None, None,
         "PLL phase detector: by_observer, or normalised / fixed with either full-order observer (SMO_LPF keeps its atan2 tracker)",
-        |p| p.pll.select as i32 as f64, |p, v| p.pll.select = pll_select(v)),
+        |p| p.pll.select.code() as f64, |p, v| p.pll.select = decode(v, PllSelect::ByObserver)),
     // speed observer and start reference (docs/speed-observer.md; off by default)
     param!(200, "speed_obs.enable", BOOL, Tunable, None, None, None, None,
         "speed observer: the PLL's loop filter replaced by the equation of motion, driven by the torque 1.5*p*psi_f*i_q and the PLL's angle error, with a load-torque state (needs motor.J > 0)",
@@ -1147,5 +1124,31 @@ impl Model for Controller {
         self.drive.set_state(s);
         self.t_start = t_start;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each Enumeration type of the table lists exactly the codes of its enum, in order.
+    #[test]
+    fn enumeration_items_are_the_codes() {
+        fn same<E: Code>(t: &EnumType) {
+            let items: Vec<i32> = t.items.iter().map(|i| i.1).collect();
+            let codes: Vec<i32> = E::ALL.iter().map(|e| e.code()).collect();
+            assert_eq!(items, codes, "{}", t.name);
+        }
+        same::<TuningMode>(&TUNING_MODE);
+        same::<ObserverKind>(&OBSERVER_KIND);
+        same::<StartupMode>(&STARTUP_MODE);
+        same::<PllShaping>(&PLL_SHAPING);
+        same::<FsmoSwitch>(&FSMO_SWITCH);
+        same::<SpeedErrorUnit>(&SPEED_ERROR_UNIT);
+        same::<IdStage>(&ID_STAGE);
+        same::<LossOfLockAction>(&LOSS_OF_LOCK);
+        same::<IfsmoSwitch>(&IFSMO_SWITCH);
+        same::<IfsmoSurface>(&IFSMO_SURFACE);
+        same::<PllSelect>(&PLL_SELECT);
     }
 }

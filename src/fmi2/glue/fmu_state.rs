@@ -2,6 +2,7 @@
 //! (format, version, checksum, and every value checked when read back).
 
 use super::*;
+use crate::numeric::Code;
 
 pub(super) const SNAPSHOT_MAGIC: u64 = 0x4946_534d_4f5f_534e; // "IFSMO_SN"
 
@@ -165,7 +166,7 @@ pub(super) fn deserialize_sim<M: Model>(buf: &[u8]) -> Result<Sim<M>, String> {
     if u64::from_le_bytes(sum.try_into().expect("8 bytes")) != fnv64(body) {
         return Err("serialized state is corrupted (checksum mismatch)".into());
     }
-    let state = State::from_u8(r.bytes(1)?[0]).ok_or("serialized state: unknown FMI state")?;
+    let state = State::from_code(r.bytes(1)?[0]).ok_or("serialized state: unknown FMI state")?;
     let terminated = r.bytes(1)?[0] != 0;
     let time = r.f64()?;
     let start_time = r.f64()?;

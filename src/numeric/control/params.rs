@@ -4,6 +4,7 @@
 //! with the values the paper does not give chosen by the tuning study in `docs/tuning.md`.
 
 use crate::numeric::check::{in_range, non_negative, positive, ParamError};
+use crate::numeric::code::coded_enum;
 
 /// Machine data the controller assumes (may differ from the plant: mismatch studies).
 ///
@@ -81,13 +82,15 @@ impl MotorParams {
     }
 }
 
-/// Where the gains come from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum TuningMode {
-    /// The gains as set (observer.*, pll.*, current_ctrl.*, speed_ctrl.*, startup.*).
-    Manual = 1,
-    /// Every gain derived from the motor data, T_s and the three bandwidths (docs/tuning.md).
-    Auto = 2,
+coded_enum! {
+    /// Where the gains come from.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum TuningMode {
+        /// The gains as set (observer.*, pll.*, current_ctrl.*, speed_ctrl.*, startup.*).
+        Manual = 1,
+        /// Every gain derived from the motor data, T_s and the three bandwidths (docs/tuning.md).
+        Auto = 2,
+    }
 }
 
 /// The design knobs of auto tuning (0 = chosen from T_s and the motor, docs/tuning.md).
@@ -124,53 +127,63 @@ impl TuningParams {
     }
 }
 
-/// Which back-EMF observer runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum ObserverKind {
-    /// The paper's improved full-order SMO, eqs. (5)–(7).
-    Ifsmo = 1,
-    /// The paper's baseline full-order SMO (s = ĩ) with a fixed-gain PLL.
-    Fsmo = 2,
-    /// Reduced SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078 style).
-    SmoLpf = 3,
+coded_enum! {
+    /// Which back-EMF observer runs.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum ObserverKind {
+        /// The paper's improved full-order SMO, eqs. (5)–(7).
+        Ifsmo = 1,
+        /// The paper's baseline full-order SMO (s = ĩ) with a fixed-gain PLL.
+        Fsmo = 2,
+        /// Reduced SMO + speed-tracking low-pass filter + atan2 (Kim 2011 / AN1078 style).
+        SmoLpf = 3,
+    }
 }
 
-/// Switching function of the FSMO baseline.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FsmoSwitch {
-    /// sat(ĩ/Δ): the same boundary layer width as IFSMO (a fair comparison).
-    Saturation = 1,
-    /// sgn(ĩ): the textbook discontinuous form (chatters at any sampling rate).
-    Sign = 2,
+coded_enum! {
+    /// Switching function of the FSMO baseline.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum FsmoSwitch {
+        /// sat(ĩ/Δ): the same boundary layer width as IFSMO (a fair comparison).
+        Saturation = 1,
+        /// sgn(ĩ): the textbook discontinuous form (chatters at any sampling rate).
+        Sign = 2,
+    }
 }
 
-/// Switching function of the IFSMO (the ablation of its two mechanisms).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IfsmoSwitch {
-    /// sgn(s) outside the layer, tanh(π·s/Δ) inside, eq. (6).
-    BoundaryLayer = 1,
-    /// sgn(s), which is sgn(ĩ) since s is monotone in ĩ: the surface without its layer.
-    Sign = 2,
+coded_enum! {
+    /// Switching function of the IFSMO (the ablation of its two mechanisms).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum IfsmoSwitch {
+        /// sgn(s) outside the layer, tanh(π·s/Δ) inside, eq. (6).
+        BoundaryLayer = 1,
+        /// sgn(s), which is sgn(ĩ) since s is monotone in ĩ: the surface without its layer.
+        Sign = 2,
+    }
 }
 
-/// Sliding surface of the IFSMO.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum IfsmoSurface {
-    /// s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7).
-    Power = 1,
-    /// s = ĩ (χ = 0 whatever observer.chi or the tuning says): the boundary layer alone.
-    Linear = 2,
+coded_enum! {
+    /// Sliding surface of the IFSMO.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum IfsmoSurface {
+        /// s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7).
+        Power = 1,
+        /// s = ĩ (χ = 0 whatever observer.chi or the tuning says): the boundary layer alone.
+        Linear = 2,
+    }
 }
 
-/// Which phase detector the PLL uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PllSelect {
-    /// By observer: normalised for the IFSMO, fixed-gain for the FSMO, atan2 tracker for SMO+LPF.
-    ByObserver = 1,
-    /// The normalised, speed-scheduled PLL with any full-order observer.
-    Normalised = 2,
-    /// The fixed-gain PLL designed at pll.omega_design with any full-order observer.
-    Fixed = 3,
+coded_enum! {
+    /// Which phase detector the PLL uses.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum PllSelect {
+        /// By observer: normalised for the IFSMO, fixed-gain for the FSMO, atan2 tracker for SMO+LPF.
+        ByObserver = 1,
+        /// The normalised, speed-scheduled PLL with any full-order observer.
+        Normalised = 2,
+        /// The fixed-gain PLL designed at pll.omega_design with any full-order observer.
+        Fixed = 3,
+    }
 }
 
 /// Observer gains (the paper's Table 2 and the boundary layer it omits).
@@ -232,15 +245,17 @@ impl ObserverParams {
     }
 }
 
-/// Phase-error shaping of the PLL (docs/paper.md §7).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum PllShaping {
-    /// ε + ε³/3, eq. (27) as printed (the paper's "signal suppressor").
-    Paper = 1,
-    /// asin(ε): the exact inverse of the normalised phase detector.
-    Asin = 2,
-    /// ε.
-    Linear = 3,
+coded_enum! {
+    /// Phase-error shaping of the PLL (docs/paper.md §7).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum PllShaping {
+        /// ε + ε³/3, eq. (27) as printed (the paper's "signal suppressor").
+        Paper = 1,
+        /// asin(ε): the exact inverse of the normalised phase detector.
+        Asin = 2,
+        /// ε.
+        Linear = 3,
+    }
 }
 
 /// PLL that turns the EMF estimate into angle and speed (eqs. 25–31, corrected).
@@ -329,13 +344,15 @@ impl CurrentCtrlParams {
     }
 }
 
-/// Which speed the speed PI's error is measured in (docs/paper.md §12).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum SpeedErrorUnit {
-    /// x₁ = ω_m* − ω̂_m (rad/s mechanical).
-    Mechanical = 1,
-    /// x₁ = ω_e* − ω̂_e (rad/s electrical), eq. (32) as printed.
-    Electrical = 2,
+coded_enum! {
+    /// Which speed the speed PI's error is measured in (docs/paper.md §12).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum SpeedErrorUnit {
+        /// x₁ = ω_m* − ω̂_m (rad/s mechanical).
+        Mechanical = 1,
+        /// x₁ = ω_e* − ω̂_e (rad/s electrical), eq. (32) as printed.
+        Electrical = 2,
+    }
 }
 
 /// Speed PI, eq. (32), output i_q*.
@@ -446,28 +463,32 @@ impl ControlParams {
     }
 }
 
-/// How the drive starts (docs/paper.md §14).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum StartupMode {
-    /// The paper's: closed loop from standstill with θ̂(0) = 0.
-    Direct = 1,
-    /// Align, open-loop I/f ramp, convergence check, blended handover.
-    IfRamp = 2,
-    /// Self-commissioning: measure R_s, L_s, ψ_f (and J when `motor.J` = 0), auto-tune from
-    /// them, then continue as `IfRamp` (`numeric::control::ident`).
-    Identify = 3,
+coded_enum! {
+    /// How the drive starts (docs/paper.md §14).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum StartupMode {
+        /// The paper's: closed loop from standstill with θ̂(0) = 0.
+        Direct = 1,
+        /// Align, open-loop I/f ramp, convergence check, blended handover.
+        IfRamp = 2,
+        /// Self-commissioning: measure R_s, L_s, ψ_f (and J when `motor.J` = 0), auto-tune from
+        /// them, then continue as `IfRamp` (`numeric::control::ident`).
+        Identify = 3,
+    }
 }
 
-/// What the drive does when it loses lock in closed loop, stalls, or a start fails
-/// (docs/conventions.md, supervision).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LossOfLockAction {
-    /// No supervision: the drive keeps running closed loop (the paper's behaviour).
-    Ignore = 1,
-    /// Re-enter the start-up sequence (align, I/f ramp, …), up to `max_restarts` times, then stop.
-    Restart = 2,
-    /// Zero voltage, latched until `enable` goes false; the FMU terminates (fmi2Discard).
-    Stop = 3,
+coded_enum! {
+    /// What the drive does when it loses lock in closed loop, stalls, or a start fails
+    /// (docs/conventions.md, supervision).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum LossOfLockAction {
+        /// No supervision: the drive keeps running closed loop (the paper's behaviour).
+        Ignore = 1,
+        /// Re-enter the start-up sequence (align, I/f ramp, …), up to `max_restarts` times, then stop.
+        Restart = 2,
+        /// Zero voltage, latched until `enable` goes false; the FMU terminates (fmi2Discard).
+        Stop = 3,
+    }
 }
 
 /// Start-up sequence (mode `if_ramp`) and lock supervision.

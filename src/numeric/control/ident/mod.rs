@@ -21,6 +21,7 @@
 //! half. A condition that makes a value meaningless ends identification with an [`IdFail`] and
 //! zero voltage — never a value presented as good.
 
+use crate::numeric::code::{coded_enum, Code};
 use crate::numeric::math::frames::{park, wrap_2pi, AlphaBeta, CosSin, Dq};
 use core::f64::consts::{FRAC_PI_2, PI};
 use core::ops::ControlFlow;
@@ -33,50 +34,35 @@ pub const TAU_LIGHT: f64 = 0.5 * super::tuning::TAU_M_LIGHT;
 /// Rated acceleration time assumed for the heaviest rotor (s): sets the I/f ramp while J is unknown.
 const TAU_HEAVY: f64 = 0.3;
 
-/// Identification stage (the `id_stage` output).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum IdStage {
-    /// Waiting for a non-zero speed reference (its sign is the direction of the spin).
-    #[default]
-    Off = 0,
-    Pulse = 1,
-    Level1 = 2,
-    Level2 = 3,
-    InjectD = 4,
-    InjectQ = 5,
-    Align = 6,
-    Spin = 7,
-    Handover = 8,
-    Psi = 9,
-    InertiaUp = 10,
-    InertiaDown = 11,
-    /// Finished: the identified values are applied and the drive runs to `speed_ref`.
-    Done = 12,
-    /// Stopped by an [`IdFail`] (zero voltage until `enable` goes false).
-    Failed = 13,
+coded_enum! {
+    /// Identification stage (the `id_stage` output).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IdStage {
+        /// Waiting for a non-zero speed reference (its sign is the direction of the spin).
+        #[default]
+        Off = 0,
+        Pulse = 1,
+        Level1 = 2,
+        Level2 = 3,
+        InjectD = 4,
+        InjectQ = 5,
+        Align = 6,
+        Spin = 7,
+        Handover = 8,
+        Psi = 9,
+        InertiaUp = 10,
+        InertiaDown = 11,
+        /// Finished: the identified values are applied and the drive runs to `speed_ref`.
+        Done = 12,
+        /// Stopped by an [`IdFail`] (zero voltage until `enable` goes false).
+        Failed = 13,
+    }
 }
 
 impl IdStage {
+    /// The stage of a code (the serialised state's u32).
     pub fn from_code(x: u32) -> Option<Self> {
-        use IdStage::*;
-        [
-            Off,
-            Pulse,
-            Level1,
-            Level2,
-            InjectD,
-            InjectQ,
-            Align,
-            Spin,
-            Handover,
-            Psi,
-            InertiaUp,
-            InertiaDown,
-            Done,
-            Failed,
-        ]
-        .get(x as usize)
-        .copied()
+        <Self as Code>::from_code(x)
     }
 
     /// Whether the identification sequencer itself commands the voltage in this stage.
