@@ -34,7 +34,7 @@ def spec(observers, parameters):
     return "\n".join(lines) + "\n"
 
 
-SPEC = spec(["IFSMO", "FSMO"], {"motor.R_s": ("factors", [0.7, 1.3]), "motor.L_s": ("factors", [0.8, 1.2])})
+SWEEP_TOML = spec(["IFSMO", "FSMO"], {"motor.R_s": ("factors", [0.7, 1.3]), "motor.L_s": ("factors", [0.8, 1.2])})
 # pll.lambda_min above pll.lambda0 (6000 rad/s, the FMU's default, which the paper profile keeps)
 # is refused by the controller at initialization: that point cannot run.
 FAILING = spec(["IFSMO"], {"pll.lambda_min": ("values", [200.0, 20000.0]), "motor.R_s": ("factors", [1.0])})
@@ -104,7 +104,7 @@ def rows(out):
 def test_cluster_sweep_equals_local_cluster(cluster, tmp_path):
     from dask.distributed import Client
     path = tmp_path / "s.toml"
-    path.write_text(SPEC)
+    path.write_text(SWEEP_TOML)
     t0 = time.time()
     r = sweep(path, tmp_path / "remote", "--scheduler", cluster)
     remote_s = time.time() - t0
