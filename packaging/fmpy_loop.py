@@ -119,6 +119,27 @@ class Stopped(RuntimeError):
     stopped the drive); a result of the point, not a failure to run it."""
 
 
+class Setpoints:
+    """A scenario's events as a closed loop reaches them: `events` = [(t, "speed", r/min) |
+    (t, "load", N·m)] in time order; `at(t)` applies every event due by t (1 ps of slack) and
+    returns the speed reference and the load torque. The one event loop of the FMPy masters
+    (cosimulate below and tests/python/cosim.py)."""
+
+    def __init__(self, events):
+        self.events, self.next = events, 0
+        self.speed, self.load = 0.0, 0.0
+
+    def at(self, t):
+        ev = self.events
+        while self.next < len(ev) and ev[self.next][0] <= t + 1e-12:
+            if ev[self.next][1] == "speed":
+                self.speed = ev[self.next][2]
+            else:
+                self.load = ev[self.next][2]
+            self.next += 1
+        return self.speed, self.load
+
+
 def cosimulate(run, controller, plant, scale=1.0):
     """Closed loop at h = T_s, Jacobi (both units step from t_k with the outputs of t_k).
     `controller`, `plant`: the FMUs (paths or fmu_blob()s).
@@ -159,23 +180,17 @@ def cosimulate(run, controller, plant, scale=1.0):
         c_set, c_get, c_step, c_getb = (_raw(ctrl, f) for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep", "fmi2GetBoolean"))
         p_set, p_get, p_step = (_raw(plant, f) for f in ("fmi2SetReal", "fmi2GetReal", "fmi2DoStep"))
         cc, pc = ctrl.component, plant.component
-        events = sorted(run["events"])
+        setpoints = Setpoints(sorted(run["events"]))
         rec_c = np.empty((n, 11))  # controller outputs, c_out_names order
         rec_p = np.empty((n, 5))  # plant outputs i_a, i_b, i_c, theta_e, omega_m
         rec_x = np.empty((n, 3))  # speed reference (r/min), load (N·m), observer_locked
         warn = np.zeros(n)
         c_view, p_view = np.frombuffer(c_out), np.frombuffer(p_out)
         p_get(pc, p_out_vr, 5, p_out)
-        speed, load, ev = 0.0, 0.0, 0
         c_in[3] = run["u_dc"]
         for k in range(n):
             t = k * t_s
-            while ev < len(events) and events[ev][0] <= t + 1e-12:
-                if events[ev][1] == "speed":
-                    speed = events[ev][2]
-                else:
-                    load = events[ev][2]
-                ev += 1
+            speed, load = setpoints.at(t)
             c_in[0], c_in[1], c_in[2], c_in[4] = p_out[0], p_out[1], p_out[2], speed / RPM
             p_in[3] = load
             # fmi2Warning (1) is a supervision event of the controller (a restart of the start-up),

@@ -7,6 +7,7 @@ import ctypes
 import math
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np
@@ -17,6 +18,8 @@ from fmi2raw import make_logger
 
 RPM = 60.0 / (2.0 * math.pi)
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(ROOT, "packaging"))
+from fmpy_loop import Setpoints  # noqa: E402  (the event loop of packaging/reproduce.py's master)
 FMU_DIR = os.path.join(ROOT, "target", "fmu")
 
 
@@ -131,16 +134,11 @@ def closed_loop(events, duration, controller_params=None, plant_params=None, u_d
         rows = []
         u = [0.0, 0.0, 0.0]
         y = plant.outputs()
-        speed, load, ev = 0.0, 0.0, 0
+        setpoints = Setpoints(events)
         cs = ctrl.slave
         for k in range(n):
             t = k * t_s
-            while ev < len(events) and events[ev][0] <= t + 1e-12:
-                if events[ev][1] == "speed":
-                    speed = events[ev][2]
-                else:
-                    load = events[ev][2]
-                ev += 1
+            speed, load = setpoints.at(t)
             cs.setReal(c_in, [y[0], y[1], y[2], u_dc, speed / RPM])
             cs.doStep(t, t_s)
             plant.step(u, load, t, t_s)
