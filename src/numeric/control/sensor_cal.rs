@@ -87,8 +87,8 @@ impl SensorCalCoeffs {
             st.n = 0;
             st.valid |= enable;
         } else {
-            for x in 0..3 {
-                st.sum[x] += i_abc[x];
+            for (sum, i) in st.sum.iter_mut().zip(i_abc) {
+                *sum += i;
             }
             st.n += 1;
             if st.n >= self.n {
@@ -149,9 +149,9 @@ mod tests {
         }
         assert_eq!(held, c.n - 1, "the last sample of the window already runs");
         assert!(st.valid);
-        for x in 0..3 {
+        for (x, want) in off.iter().enumerate() {
             assert!(
-                (st.offset[x] - off[x]).abs() < 1e-4,
+                (st.offset[x] - want).abs() < 1e-4,
                 "phase {x}: {}",
                 st.offset[x]
             );
