@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{d43fff6f-d897-d5e5-630c-77ac8e7bb530}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{e918abc8-bc57-2cdf-e1c6-da52ee88c576}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -60,6 +60,7 @@
       <Enumeration>
         <Item name="averaged" value="1" description="the phase voltages u_a, u_b, u_c are applied as given (the PWM-period average)"/>
         <Item name="switched" value="2" description="the duty cycles duty_a..c on a centre-aligned carrier at inverter.f_pwm switch the legs between the DC rails; blanking time and device drop; exact integration between switching instants"/>
+        <Item name="textbook" value="3" description="the textbook average with blanking: each leg applies duty*u_dc - sgn(i)*u_dc*inverter.dead_time*inverter.f_pwm over the step, the sign that of the phase current at the step&apos;s start (no ripple, no device drop)"/>
       </Enumeration>
     </SimpleType>
   </TypeDefinitions>

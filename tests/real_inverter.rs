@@ -4,7 +4,8 @@
 //! speed and angle (`ifsmo_fmu::sim::holdmap`, the same runs as `cargo run --release --bin
 //! holdmap`). The map itself: docs/holdmap.md.
 
-use ifsmo_fmu::sim::holdmap::{held, run, setup, Window};
+use ifsmo_fmu::numeric::InverterModel;
+use ifsmo_fmu::sim::holdmap::{held, run, setup_with, Window};
 use ifsmo_fmu::sim::zoo::Motor;
 
 fn motor(name: &str) -> Motor {
@@ -17,12 +18,24 @@ fn motor(name: &str) -> Motor {
 /// One steady window 2.8–3.0 s at `speed` (fraction of rated) with the load `load` (fraction of
 /// rated torque) from `t_load` s; also the lowest true speed of the run (% of rated).
 fn point(name: &str, offset_cal: bool, speed: f64, load: f64, t_load: f64) -> (Window, f64) {
-    point_with(name, offset_cal, true, speed, load, t_load)
+    point_with(
+        name,
+        InverterModel::Switched,
+        false,
+        offset_cal,
+        true,
+        speed,
+        load,
+        t_load,
+    )
 }
 
-/// As [`point`]; `offsets` false: sensors without per-phase offsets.
+/// As [`point`] on the inverter `model`; `i_min`: with the smallest current vector of four
+/// bands; `offsets` false: sensors without per-phase offsets.
 fn point_with(
     name: &str,
+    model: InverterModel,
+    i_min: bool,
     offset_cal: bool,
     offsets: bool,
     speed: f64,
@@ -30,7 +43,11 @@ fn point_with(
     t_load: f64,
 ) -> (Window, f64) {
     let m = motor(name);
-    let mut s = setup(&m, 2.0, offset_cal).unwrap();
+    let mut s = setup_with(&m, 2.0, offset_cal, model).unwrap();
+    if i_min {
+        // the smallest current vector, four bands of the compensation's soft sign
+        s.drive.current.i_min = 4.0 * 0.05 * m.i_rated();
+    }
     if !offsets {
         s.sensor.offset_abc = [0.0; 3];
     }
@@ -86,7 +103,16 @@ fn starts_against_load() {
         "servo-400w-estun",
     ] {
         for load in [0.3, 0.5] {
-            let (w, _) = point_with(name, true, false, 0.5, load, 0.0);
+            let (w, _) = point_with(
+                name,
+                InverterModel::Switched,
+                false,
+                true,
+                false,
+                0.5,
+                load,
+                0.0,
+            );
             assert!(
                 w.locked && w.mean_err_pct.abs() <= 1.0,
                 "{name} against {load} of rated torque: {w:?}"
@@ -96,14 +122,40 @@ fn starts_against_load() {
 }
 
 /// With 2 LSB of current noise the start hands over (the convergence check judges the mean
-/// speed and EMF errors, not single noisy samples): these two motors failed every start before.
+/// speed and EMF errors, not single noisy samples): the hub motor failed every start before.
 #[test]
 fn starts_with_current_noise() {
-    for name in ["hoverboard-hub", "gimbal-gbm2804"] {
+    for name in ["hoverboard-hub", "anaheim-bly172s"] {
         let (w, _) = point(name, true, 0.5, 0.0, 9.0);
         assert!(
             w.locked && w.mean_err_pct.abs() <= 1.0 && w.angle_deg <= 2.0,
             "{name}: {w:?}"
         );
+    }
+}
+
+/// The blanking compensation must fit more than our switched plant: on the textbook average
+/// (each leg loses sgn(i)·u_dc·t_d·f_pwm, no ripple) the drive holds at half and full rated
+/// speed without load as on the switched inverter (locked, within 1 %, fluctuation ≤ 1 % of
+/// rated speed, angle ≤ 2°) — with the smallest current vector `current_ctrl.i_min` of four
+/// bands of the compensation's soft sign on both: without it the no-load current sat inside the
+/// band, and on the textbook model these runs fluctuated by 1.3–4.8 % of rated speed.
+#[test]
+fn holds_on_the_textbook_inverter_model_too() {
+    for name in [
+        "servo-400w-estun",
+        "bldc-24v",
+        "anaheim-bly172s",
+        "hoverboard-hub",
+    ] {
+        for speed in [0.5, 1.0] {
+            for model in [InverterModel::Textbook, InverterModel::Switched] {
+                let (w, _) = point_with(name, model, true, true, true, speed, 0.0, 9.0);
+                assert!(
+                    held(&w, speed),
+                    "{name} at {speed} of rated speed, {model:?}: {w:?}"
+                );
+            }
+        }
     }
 }

@@ -5,7 +5,7 @@
 //! rest against 30 % and 50 % of rated torque. Judged on the plant's true speed and angle.
 //!
 //!     cargo run --release --bin holdmap -- [--only NAME] [--lsb-noise 2] [--out target/holdmap]
-//!         [--trace SPEED,LOAD,LOAD_AT] [--no-offset-cal]
+//!         [--trace SPEED,LOAD,LOAD_AT] [--no-offset-cal] [--inverter switched|textbook]
 //!
 //! `--trace` runs one operating point per motor instead (speed and load as fractions of rated,
 //! the load applied from LOAD_AT s) and writes `trace-NAME.csv` every 10th sample;
@@ -15,7 +15,8 @@
 //! the lowest speed held at rated torque). The carrier is 10 kHz unless the motor needs more
 //! (see [`carrier`]); the blanking time stays 1 % of the period, T_s is the carrier period.
 
-use ifsmo_fmu::sim::holdmap::{held, run, setup, Run, Window};
+use ifsmo_fmu::numeric::InverterModel;
+use ifsmo_fmu::sim::holdmap::{held, run, setup_with, Run, Window};
 use ifsmo_fmu::sim::zoo::Motor;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -36,8 +37,13 @@ struct Row {
 
 const SPEEDS: [f64; 3] = [0.1, 0.5, 1.0];
 
-fn motor_rows(m: &Motor, noise_lsb: f64, offset_cal: bool) -> Result<Vec<Row>, String> {
-    let s = setup(m, noise_lsb, offset_cal)?;
+fn motor_rows(
+    m: &Motor,
+    noise_lsb: f64,
+    offset_cal: bool,
+    model: InverterModel,
+) -> Result<Vec<Row>, String> {
+    let s = setup_with(m, noise_lsb, offset_cal, model)?;
     let t_rated = m.rated_torque;
     let mut rows = Vec::new();
     let mut push = |case: &str, sf: f64, lf: f64, w: Window, r: &Run, ok: bool| {
@@ -97,6 +103,7 @@ fn main() -> ExitCode {
     let mut out = PathBuf::from("target/holdmap");
     let mut trace: Option<(f64, f64, f64)> = None;
     let mut offset_cal = true;
+    let mut model = InverterModel::Switched;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         if a == "--no-offset-cal" {
@@ -110,6 +117,13 @@ fn main() -> ExitCode {
                 noise_lsb = v.parse().unwrap()
             }
             ("--out", Some(v)) => out = v.into(),
+            ("--inverter", Some(v)) if v == "switched" || v == "textbook" => {
+                model = if v == "switched" {
+                    InverterModel::Switched
+                } else {
+                    InverterModel::Textbook
+                }
+            }
             ("--trace", Some(v)) => {
                 let x: Vec<f64> = v.split(',').filter_map(|x| x.parse().ok()).collect();
                 if x.len() != 3 {
@@ -119,7 +133,7 @@ fn main() -> ExitCode {
                 trace = Some((x[0], x[1], x[2]));
             }
             _ => {
-                eprintln!("holdmap: bad argument {a} (accepted: --only NAME, --lsb-noise X >= 0, --out DIR, --trace SPEED,LOAD,LOAD_AT, --no-offset-cal)");
+                eprintln!("holdmap: bad argument {a} (accepted: --only NAME, --lsb-noise X >= 0, --out DIR, --trace SPEED,LOAD,LOAD_AT, --no-offset-cal, --inverter switched|textbook)");
                 return ExitCode::from(2);
             }
         }
@@ -149,7 +163,7 @@ fn main() -> ExitCode {
     }
     if let Some((sf, lf, t_load)) = trace {
         for m in &motors {
-            let s = match setup(m, noise_lsb, offset_cal) {
+            let s = match setup_with(m, noise_lsb, offset_cal, model) {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("holdmap: {e}");
@@ -189,7 +203,7 @@ fn main() -> ExitCode {
             .map(|ms| {
                 sc.spawn(move || {
                     ms.into_iter()
-                        .map(|m| motor_rows(m, noise_lsb, offset_cal))
+                        .map(|m| motor_rows(m, noise_lsb, offset_cal, model))
                         .collect::<Vec<_>>()
                 })
             })
@@ -232,18 +246,35 @@ fn main() -> ExitCode {
         );
     }
     std::fs::write(out.join("results.csv"), csv).expect("write results.csv");
-    let md = report(&rows, noise_lsb, start.elapsed().as_secs_f64(), offset_cal);
+    let md = report(
+        &rows,
+        noise_lsb,
+        start.elapsed().as_secs_f64(),
+        offset_cal,
+        model,
+    );
     std::fs::write(out.join("holdmap.md"), &md).expect("write holdmap.md");
     print!("{md}");
     ExitCode::SUCCESS
 }
 
-fn report(rows: &[Row], noise_lsb: f64, wall: f64, offset_cal: bool) -> String {
+fn report(
+    rows: &[Row],
+    noise_lsb: f64,
+    wall: f64,
+    offset_cal: bool,
+    model: InverterModel,
+) -> String {
     let mut s = String::new();
     let held = rows.iter().filter(|r| r.held).count();
     let _ = writeln!(
         s,
-        "# Hold map behind the switched inverter{}",
+        "# Hold map behind the {} inverter{}",
+        if model == InverterModel::Switched {
+            "switched"
+        } else {
+            "textbook-average"
+        },
         if offset_cal {
             ""
         } else {

@@ -49,6 +49,11 @@ pub static INVERTER_MODEL: EnumType = EnumType {
             2,
             "the duty cycles duty_a..c on a centre-aligned carrier at inverter.f_pwm switch the legs between the DC rails; blanking time and device drop; exact integration between switching instants",
         ),
+        (
+            "textbook",
+            3,
+            "the textbook average with blanking: each leg applies duty*u_dc - sgn(i)*u_dc*inverter.dead_time*inverter.f_pwm over the step, the sign that of the phase current at the step's start (no ripple, no device drop)",
+        ),
     ],
 };
 

@@ -66,6 +66,17 @@ pub struct Setup {
 }
 
 pub fn setup(m: &Motor, noise_lsb: f64, offset_cal: bool) -> Result<Setup, String> {
+    setup_with(m, noise_lsb, offset_cal, InverterModel::Switched)
+}
+
+/// As [`setup`] on the inverter model `model` (switched, or the textbook average of the
+/// blanking error).
+pub fn setup_with(
+    m: &Motor,
+    noise_lsb: f64,
+    offset_cal: bool,
+    model: InverterModel,
+) -> Result<Setup, String> {
     let f = carrier(m);
     let t_s = 1.0 / f;
     let dead = 0.01 * t_s;
@@ -88,7 +99,7 @@ pub fn setup(m: &Motor, noise_lsb: f64, offset_cal: bool) -> Result<Setup, Strin
             ..m.plant
         },
         inv: InverterParams {
-            model: InverterModel::Switched,
+            model,
             u_dc: m.u_dc,
             f_pwm: f,
             dead_time: dead,

@@ -324,6 +324,11 @@ pub struct CurrentCtrlParams {
     /// Add the estimated back-EMF and the ω̂·L_s cross-coupling as feed-forward
     /// (docs/paper.md §11).
     pub emf_feedforward: bool,
+    /// Smallest current vector magnitude (A) in closed loop: below it the d axis supplies the
+    /// rest, negative (field-weakening direction: no torque on a surface-mounted rotor, and it
+    /// lowers the voltage needed). Keeps the phase currents' signs, which the blanking
+    /// compensation needs, clear of the band where they are unknown; 0 = off.
+    pub i_min: f64,
 }
 
 impl Default for CurrentCtrlParams {
@@ -332,6 +337,7 @@ impl Default for CurrentCtrlParams {
             kp: 0.3,
             ki: 400.0,
             emf_feedforward: true,
+            i_min: 0.0,
         }
     }
 }
@@ -340,6 +346,7 @@ impl CurrentCtrlParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         non_negative("current_ctrl.kp", self.kp)?;
         non_negative("current_ctrl.ki", self.ki)?;
+        non_negative("current_ctrl.i_min", self.i_min)?;
         Ok(())
     }
 }

@@ -195,6 +195,8 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
     q.control.n_delay = 1.0;
     // the blanking error's current sign is softened over 5 % of the rated current
     q.control.dead_time_band = 0.05 * m.i_rated;
+    // current_ctrl.i_min is left as set: 4·dead_time_band helps on an inverter whose blanking
+    // error follows the mean current's sign, and harms two zoo motors (docs/tuning.md)
 
     // speed PI: J s² + K_t k_p s + K_t k_i = J (s + α_s)² for J = j_design. With J unknown the
     // design inertia is the lightest plausible rotor; a heavier one J gives the poles

@@ -67,14 +67,20 @@ pub enum InverterModel {
     Averaged = 1,
     /// Duty cycles on a centre-aligned carrier, switch states integrated exactly.
     Switched = 2,
+    /// The textbook average of a leg with blanking: the duty's mean voltage d·u_dc less
+    /// sgn(i)·u_dc·t_d·f_pwm over the whole step, the sign that of the phase current at the
+    /// step's start (for a step of one carrier period the period's mean current, to first
+    /// order). No ripple, no edge: a second, independent model of the blanking error.
+    Textbook = 3,
 }
 
 impl InverterModel {
-    /// From the enumeration value of the FMU interface (1 = averaged, 2 = switched); anything
-    /// else is the default.
+    /// From the enumeration value of the FMU interface (1 = averaged, 2 = switched,
+    /// 3 = textbook); anything else is the default.
     pub fn from_value(v: f64) -> Self {
         match v as i32 {
             2 => Self::Switched,
+            3 => Self::Textbook,
             _ => Self::Averaged,
         }
     }

@@ -57,6 +57,23 @@ impl InverterPlant {
                     self.i_meas = self.sensor.measure(i);
                 }
             }
+            InverterModel::Textbook => {
+                let p = self.inverter.params();
+                let i = self.plant.i_abc();
+                let e = p.u_dc * p.dead_time * p.f_pwm;
+                let sgn = |x: f64| {
+                    if x > 0.0 {
+                        1.0
+                    } else if x < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    }
+                };
+                let u = [0, 1, 2].map(|x| duty[x].clamp(0.0, 1.0) * p.u_dc - e * sgn(i[x]));
+                self.plant.step(u, t_load, h);
+                self.i_meas = self.sensor.measure(self.plant.i_abc());
+            }
         }
     }
 

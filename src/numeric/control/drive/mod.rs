@@ -313,6 +313,7 @@ impl Coeffs {
             variant: {
                 let plain = !libm
                     && p.control.dead_time <= 0.0
+                    && p.current.i_min <= 0.0
                     && mode != PllMode::Atan2
                     && observer.is_ifsmo_layer()
                     && pll.is_paper()
@@ -760,6 +761,19 @@ impl Drive {
             -i_max,
             i_max,
         );
+        // the smallest current vector (`current_ctrl.i_min`): the d axis supplies the rest,
+        // negative; the handover blends i_d from the open loop's to it (no step at its end)
+        let i_min = prm.current.i_min;
+        let i_d_ref = if !PLAIN && i_min > 0.0 {
+            let need = i_min * i_min - i_q_ref * i_q_ref;
+            let i_d_min = if need > 0.0 { -need.sqrt() } else { 0.0 };
+            match cmd {
+                Command::Handover { blend, .. } => i_d_ref + (1.0 - blend) * i_d_min,
+                _ => i_d_ref.min(i_d_min),
+            }
+        } else {
+            i_d_ref
+        };
         let i_ref = Dq::new(i_d_ref, i_q_ref);
         let u = current_pi(
             &prm.current,
