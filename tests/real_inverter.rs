@@ -32,6 +32,7 @@ fn point(name: &str, offset_cal: bool, speed: f64, load: f64, t_load: f64) -> (W
 
 /// As [`point`] on the inverter `model`; `i_min`: with the smallest current vector of four
 /// bands; `offsets` false: sensors without per-phase offsets.
+#[allow(clippy::too_many_arguments)]
 fn point_with(
     name: &str,
     model: InverterModel,
