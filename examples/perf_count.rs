@@ -15,7 +15,8 @@
 //! profile's plant), `plant_100us_10us` (the same with ten exponential 10 µs sub-steps), `abi` (fmi2SetReal of 5
 //! inputs, fmi2DoStep with h = T_s, fmi2GetReal of 5 outputs through the C ABI of
 //! target/release/libIfsmoController.so, paper profile), `dostep_1000` (one fmi2DoStep over
-//! 1000 samples after restoring the locked state). The first line printed is `n = N`, the
+//! 1000 samples after restoring the locked state), and `abi_defaults`, `dostep_1000_defaults`
+//! (the same two at the FMU's defaults, the plant's J given). The first line printed is `n = N`, the
 //! number of region runs, and for the plant rows `substeps = S` (sub-steps per run).
 
 #[path = "../benches/common/mod.rs"]
@@ -48,9 +49,11 @@ fn vrs(names: &[&str]) -> Vec<u32> {
         .collect()
 }
 
-/// The controller FMU binary at the paper profile (tuning.mode = manual), stepped through the
-/// C ABI for the trace's `warm` samples, so that it is in the locked state of the ring's start.
-fn locked_controller(tr: &Trace) -> RawFmu {
+/// The controller FMU binary at the paper profile (tuning.mode = manual) or, with `defaults`, at
+/// the FMU's defaults with the plant's J given (as the `core_auto_1us` trace), stepped through
+/// the C ABI for the trace's `warm` samples, so that it is in the locked state of the ring's
+/// start.
+fn locked_controller(tr: &Trace, defaults: bool) -> RawFmu {
     // PERF_COUNT_LIB_DIR: another build of the binary (e.g. one with debug info, for
     // callgrind_annotate of the source lines)
     let dir = std::env::var("PERF_COUNT_LIB_DIR")
@@ -67,9 +70,14 @@ fn locked_controller(tr: &Trace) -> RawFmu {
         panic!("tuning.mode is an enumeration")
     };
     let manual = e.value_of("manual").unwrap();
+    let j = var_by_name::<Controller>("motor.J").unwrap();
     // SAFETY: an instance of the controller in Initialization Mode; one value each.
     unsafe {
-        assert_eq!((fmu.set_integer)(fmu.comp, &mode.vr, 1, &manual), 0);
+        if defaults {
+            assert_eq!((fmu.set_real)(fmu.comp, &j.vr, 1, &tr.params.motor.j), 0);
+        } else {
+            assert_eq!((fmu.set_integer)(fmu.comp, &mode.vr, 1, &manual), 0);
+        }
     }
     fmu.exit_init();
     let inputs = vrs(&INPUTS);
@@ -89,6 +97,13 @@ fn main() {
     let mode = std::env::args().nth(1).expect("usage: perf_count MODE");
     let paper = || Trace::record(DriveParams::default(), PlantParams::default(), 30_000);
     let digital = || Trace::record(DriveParams::digital_10k(), digital_10k_plant(), 30_000);
+    // the FMU's defaults: the paper's motor with auto tuning (J known, so that the recorded loop
+    // settles like the manual one)
+    let defaults = || {
+        let mut p = Controller::default().params;
+        p.motor.j = PlantParams::default().j;
+        Trace::record(p, PlantParams::default(), 30_000)
+    };
     let plant_row = |tr: Trace, plant: PlantParams| {
         let mut pl = Plant::new(plant).unwrap();
         pl.set_state(tr.plant_start);
@@ -126,13 +141,7 @@ fn main() {
             });
         }
         "core_1us" => core_row(paper()),
-        "core_auto_1us" => {
-            // the FMU's defaults: the paper's motor with auto tuning (J known, so that the
-            // recorded loop settles like the manual one)
-            let mut p = Controller::default().params;
-            p.motor.j = PlantParams::default().j;
-            core_row(Trace::record(p, PlantParams::default(), 30_000))
-        }
+        "core_auto_1us" => core_row(defaults()),
         "core_100us" => core_row(digital()),
         "plant_1us" => {
             let tr = paper();
@@ -174,57 +183,64 @@ fn main() {
                 black_box(m.do_step(k as f64 * t_s, t_s)).unwrap();
             });
         }
-        "abi" => {
-            let tr = paper();
-            assert!(tr.locked, "the recorded loop must be locked");
-            let fmu = locked_controller(&tr);
-            let (inputs, outputs) = (vrs(&INPUTS), vrs(&OUTPUTS));
-            let t_s = tr.params.control.t_s;
-            let mut out = [0.0; 5];
-            let mut failed = false;
-            println!("n = {RING}");
-            perf_region(RING, &mut |i| {
-                let k = tr.warm + i;
-                let v = tr.fmu_values(k);
-                // SAFETY: 5 references and 5 values each way.
-                unsafe {
-                    (fmu.set_real)(fmu.comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
-                    failed |= (fmu.do_step)(fmu.comp, k as f64 * t_s, t_s, 1) != 0;
-                    (fmu.get_real)(fmu.comp, outputs.as_ptr(), 5, out.as_mut_ptr());
-                }
-                black_box(out[0]);
-            });
-            assert!(!failed, "an fmi2DoStep failed");
-        }
-        "dostep_1000" => {
-            let tr = paper();
-            let fmu = locked_controller(&tr);
-            let (inputs, outputs) = (vrs(&INPUTS), vrs(&OUTPUTS));
-            let t_s = tr.params.control.t_s;
-            let mut snap = std::ptr::null_mut();
-            // SAFETY: the instance and a state pointer it fills.
-            unsafe { assert_eq!((fmu.get_state)(fmu.comp, &mut snap), 0) };
-            let held = tr.fmu_values(tr.warm);
-            let t0 = tr.warm as f64 * t_s;
-            let mut out = [0.0; 5];
-            let mut failed = false;
-            let n = 8;
-            println!("n = {n}");
-            println!("samples = 1000");
-            perf_region(n, &mut |_| {
-                // SAFETY: the state belongs to this instance; 5 references and values each way.
-                unsafe {
-                    (fmu.set_state)(fmu.comp, snap);
-                    (fmu.set_real)(fmu.comp, inputs.as_ptr(), 5, black_box(held.as_ptr()));
-                    failed |= (fmu.do_step)(fmu.comp, t0, 1000.0 * t_s, 1) != 0;
-                    (fmu.get_real)(fmu.comp, outputs.as_ptr(), 5, out.as_mut_ptr());
-                }
-                black_box(out[0]);
-            });
-            assert!(!failed, "an fmi2DoStep failed");
-            // SAFETY: freed once.
-            unsafe { (fmu.free_state)(fmu.comp, &mut snap) };
-        }
+        "abi" => abi_row(paper(), false),
+        "abi_defaults" => abi_row(defaults(), true),
+        "dostep_1000" => dostep_1000_row(paper(), false),
+        "dostep_1000_defaults" => dostep_1000_row(defaults(), true),
         m => panic!("unknown mode {m}"),
     }
+}
+
+/// fmi2SetReal of 5 inputs, fmi2DoStep with h = T_s, fmi2GetReal of 5 outputs, per sample of
+/// the trace's ring, through the C ABI.
+fn abi_row(tr: Trace, defaults: bool) {
+    assert!(tr.locked, "the recorded loop must be locked");
+    let fmu = locked_controller(&tr, defaults);
+    let (inputs, outputs) = (vrs(&INPUTS), vrs(&OUTPUTS));
+    let t_s = tr.params.control.t_s;
+    let mut out = [0.0; 5];
+    let mut failed = false;
+    println!("n = {RING}");
+    perf_region(RING, &mut |i| {
+        let k = tr.warm + i;
+        let v = tr.fmu_values(k);
+        // SAFETY: 5 references and 5 values each way.
+        unsafe {
+            (fmu.set_real)(fmu.comp, inputs.as_ptr(), 5, black_box(v.as_ptr()));
+            failed |= (fmu.do_step)(fmu.comp, k as f64 * t_s, t_s, 1) != 0;
+            (fmu.get_real)(fmu.comp, outputs.as_ptr(), 5, out.as_mut_ptr());
+        }
+        black_box(out[0]);
+    });
+    assert!(!failed, "an fmi2DoStep failed");
+}
+
+/// One fmi2DoStep over 1000 samples after restoring the locked state, inputs held.
+fn dostep_1000_row(tr: Trace, defaults: bool) {
+    let fmu = locked_controller(&tr, defaults);
+    let (inputs, outputs) = (vrs(&INPUTS), vrs(&OUTPUTS));
+    let t_s = tr.params.control.t_s;
+    let mut snap = std::ptr::null_mut();
+    // SAFETY: the instance and a state pointer it fills.
+    unsafe { assert_eq!((fmu.get_state)(fmu.comp, &mut snap), 0) };
+    let held = tr.fmu_values(tr.warm);
+    let t0 = tr.warm as f64 * t_s;
+    let mut out = [0.0; 5];
+    let mut failed = false;
+    let n = 8;
+    println!("n = {n}");
+    println!("samples = 1000");
+    perf_region(n, &mut |_| {
+        // SAFETY: the state belongs to this instance; 5 references and values each way.
+        unsafe {
+            (fmu.set_state)(fmu.comp, snap);
+            (fmu.set_real)(fmu.comp, inputs.as_ptr(), 5, black_box(held.as_ptr()));
+            failed |= (fmu.do_step)(fmu.comp, t0, 1000.0 * t_s, 1) != 0;
+            (fmu.get_real)(fmu.comp, outputs.as_ptr(), 5, out.as_mut_ptr());
+        }
+        black_box(out[0]);
+    });
+    assert!(!failed, "an fmi2DoStep failed");
+    // SAFETY: freed once.
+    unsafe { (fmu.free_state)(fmu.comp, &mut snap) };
 }
