@@ -1,7 +1,7 @@
 //! modelDescription.xml (FMI 2.0 Co-Simulation), written from the variable table with quick-xml.
 
 use super::var::{Causality, VarType, UNITS};
-use super::{Model, Var};
+use super::{Model, ModelInfo, Var};
 use quick_xml::events::{BytesDecl, BytesEnd, BytesStart, Event};
 use quick_xml::Writer;
 
@@ -89,7 +89,19 @@ pub fn model_description<M: Model>() -> String {
         ],
     );
 
-    // UnitDefinitions: the units the variables use, in the order of UNITS.
+    unit_definitions(&mut w, vars);
+    type_definitions(&mut w, vars);
+    log_categories_and_experiment(&mut w, info);
+    model_variables(&mut w, vars);
+    model_structure::<M>(&mut w, vars);
+    w.end("fmiModelDescription");
+    let mut out = String::from_utf8(w.0.into_inner()).expect("UTF-8");
+    out.push('\n');
+    out
+}
+
+/// UnitDefinitions: the units the variables use, in the order of UNITS.
+fn unit_definitions<M>(w: &mut W, vars: &[Var<M>]) {
     let used = |u: &str| vars.iter().any(|v| v.unit == Some(u));
     w.start("UnitDefinitions", &[]);
     for u in UNITS.iter().filter(|u| used(u.name)) {
@@ -105,8 +117,10 @@ pub fn model_description<M: Model>() -> String {
         w.end("Unit");
     }
     w.end("UnitDefinitions");
+}
 
-    // TypeDefinitions: enumerations, each once, in order of first use.
+/// TypeDefinitions: enumerations, each once, in order of first use.
+fn type_definitions<M>(w: &mut W, vars: &[Var<M>]) {
     let mut enums: Vec<&'static super::var::EnumType> = Vec::new();
     for v in vars {
         if let VarType::Enumeration(e) = v.ty {
@@ -138,7 +152,10 @@ pub fn model_description<M: Model>() -> String {
         }
         w.end("TypeDefinitions");
     }
+}
 
+/// LogCategories and DefaultExperiment.
+fn log_categories_and_experiment(w: &mut W, info: &ModelInfo) {
     w.start("LogCategories", &[]);
     for (name, desc) in info.log_categories {
         w.empty("Category", &[("name", s(name)), ("description", s(desc))]);
@@ -153,7 +170,10 @@ pub fn model_description<M: Model>() -> String {
             ("stepSize", real(info.default_step)),
         ],
     );
+}
 
+/// ModelVariables: one ScalarVariable per row of the table, with its index as a comment.
+fn model_variables<M: Model>(w: &mut W, vars: &[Var<M>]) {
     w.start("ModelVariables", &[]);
     for (i, v) in vars.iter().enumerate() {
         w.0.write_event(Event::Comment(quick_xml::events::BytesText::new(&format!(
@@ -214,7 +234,10 @@ pub fn model_description<M: Model>() -> String {
         w.end("ScalarVariable");
     }
     w.end("ModelVariables");
+}
 
+/// ModelStructure: the outputs and the initial unknowns with their dependencies.
+fn model_structure<M: Model>(w: &mut W, vars: &[Var<M>]) {
     w.start("ModelStructure", &[]);
     let outputs: Vec<usize> = vars
         .iter()
@@ -249,10 +272,6 @@ pub fn model_description<M: Model>() -> String {
     }
     w.end("InitialUnknowns");
     w.end("ModelStructure");
-    w.end("fmiModelDescription");
-    let mut out = String::from_utf8(w.0.into_inner()).expect("UTF-8");
-    out.push('\n');
-    out
 }
 
 #[cfg(test)]
