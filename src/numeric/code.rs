@@ -1,5 +1,5 @@
 //! Codes of the interface enumerations. Each variant's integer code is written once, in the
-//! enum's definition (`Variant = code`, through [`coded_enum!`]); [`Code`] reads it both ways.
+//! enum's definition (`Variant = code`, through `coded_enum!`); [`Code`] reads it both ways.
 //! The FMUs' Enumeration items, the variable tables' decoders and the serialised states use it.
 
 /// An enumeration whose variants have fixed integer codes.

@@ -1,13 +1,50 @@
 //! Space-vector modulation and its voltage limit: the command u_αβ to phase voltages and duty
-//! cycles.
+//! cycles; the voltage-mode law of the forced-frame starts, limited to that circle.
 
 use crate::numeric::math::fastmath::{clamp, max, min};
-use crate::numeric::math::frames::{inv_clarke, AlphaBeta, FRAC_1_SQRT_3};
+use crate::numeric::math::frames::{inv_clarke, AlphaBeta, Dq, FRAC_1_SQRT_3};
 
 /// Largest |u_αβ| of linear SVPWM for a DC link of `u_dc` (V): u_dc/√3.
 #[inline]
 pub fn svpwm_limit(u_dc: f64) -> f64 {
     max(u_dc, 0.0) * FRAC_1_SQRT_3
+}
+
+/// `u` scaled onto the circle |u| = `u_max` when it lies outside (its direction kept), else `u`.
+#[inline]
+pub fn limit_to_circle(u: Dq, u_max: f64) -> Dq {
+    let m = u.norm();
+    if m > u_max {
+        Dq::new(u.d * u_max / m, u.q * u_max / m)
+    } else {
+        u
+    }
+}
+
+/// Voltage-mode current control in a frame forced at speed `omega` (rad/s electrical), no
+/// integrator: u = R·i* + r_v·(i* − i) + ω·L·J·i + the EMF ψ·ω on the q axis, limited to
+/// |u| ≤ `u_max`. The virtual resistance r_v acts as a resistance, so a rotor that swings against
+/// the forced vector induces a current that damps it (a current PI would reject that current and
+/// leave the swing undamped). Used by the identification's align and spin; the drive's align and
+/// I/f start compute the same law.
+#[inline]
+#[allow(clippy::too_many_arguments)]
+pub fn voltage_mode(
+    r: f64,
+    r_v: f64,
+    l: f64,
+    psi: f64,
+    omega: f64,
+    i_ref: Dq,
+    i: Dq,
+    u_max: f64,
+) -> Dq {
+    let w_l = omega * l;
+    let u = Dq::new(
+        r * i_ref.d + r_v * (i_ref.d - i.d) - w_l * i.q,
+        r * i_ref.q + r_v * (i_ref.q - i.q) + w_l * i.d + psi * omega,
+    );
+    limit_to_circle(u, u_max)
 }
 
 /// Phase voltages (star-point referenced) and centred SVPWM duty cycles for the command u_αβ.

@@ -655,27 +655,14 @@ impl IdentCoeffs {
         r.min(0.2 * l / self.t_s)
     }
 
-    /// Voltage-mode current control in the forced frame with the identified R_s, L_s: u =
-    /// R_s·i* + r_v·(i* − i) + ω·L_s·J·i + the EMF fed forward, r_v = R_s and no integrator. A
-    /// rotor swinging against the vector induces a current through 2·R_s that damps it (a
-    /// current PI would reject that current and leave the swing undamped). The EMF term ω·ψ̂
-    /// on the forced q axis uses the flux estimate `psi_ff` the spin adapts from the measured
-    /// |e|.
+    /// The voltage mode ([`voltage_mode`](super::modulation::voltage_mode)) in the forced frame
+    /// with the identified R_s, L_s, r_v = R_s (at most 0.2·L/T_s); the EMF term uses the flux
+    /// estimate `psi_ff` the spin adapts from the measured |e|.
     fn forced_vmode(&self, st: &IdentState, i_ref: Dq, i: Dq, u_max: f64) -> Dq {
         let r = &st.result;
         let l = r.l_s();
-        let w = st.omega_f;
         let r_v = self.virtual_r(r.r_s, l);
-        let u = Dq::new(
-            r.r_s * i_ref.d + r_v * (i_ref.d - i.d) - w * l * i.q,
-            r.r_s * i_ref.q + r_v * (i_ref.q - i.q) + w * l * i.d + w * st.psi_ff,
-        );
-        let m = u.norm();
-        if m <= u_max {
-            u
-        } else {
-            Dq::new(u.d * u_max / m, u.q * u_max / m)
-        }
+        super::modulation::voltage_mode(r.r_s, r_v, l, st.psi_ff, st.omega_f, i_ref, i, u_max)
     }
 
     /// EMF over the last interval from the voltage equation (trapezoidal R_s term):
