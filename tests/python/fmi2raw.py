@@ -3,7 +3,7 @@
 Why not FMPy's logger proxy: `fmpy.logging.addLoggerProxy` keeps ONE global Python logger
 (the last one registered receives every instance's messages), and without it a ctypes callback
 only sees the printf format, not the text. Our FMUs always call the logger as
-`logger(env, instanceName, status, category, "%s", text)` (src/fmi2/glue.rs, Instance::log), so
+`logger(env, instanceName, status, category, "%s", text)` (src/fmi2/glue/instance.rs, Instance::log), so
 a callback that declares the vararg as a sixth pointer argument receives `text` directly: on
 x86-64 System V the first six integer/pointer arguments travel in registers whether the callee
 is variadic or not. Any other format is recorded verbatim (prefixed "FORMAT:") so a test can

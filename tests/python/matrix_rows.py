@@ -358,7 +358,7 @@ def reseal(body):
 
 
 def layout(buf):
-    """Offsets of the serialized format (src/fmi2/glue.rs, serialize_sim)."""
+    """Offsets of the serialized format (src/fmi2/glue/fmu_state.rs, serialize_sim)."""
     glen = struct.unpack_from("<I", buf, 12)[0]
     o_state = 16 + glen
     return {"version": 8, "guid": 16, "glen": glen, "state": o_state, "time": o_state + 2,

@@ -1,7 +1,7 @@
 """Error paths of the C boundary, through raw ctypes (fmi2raw.py).
 
 Every refused call must return fmi2Error, log a message naming what was wrong, and leave the
-instance as it was (docs/design.md §5, docs/conventions.md, src/fmi2/glue.rs).
+instance as it was (docs/design.md §5, docs/conventions.md, src/fmi2/glue/).
 """
 import math
 import re
