@@ -52,7 +52,8 @@ def test_identifies_a_zoo_motor_through_both_fmus(name, tmp_path):
         assert f"| {v} |" in report, v
     assert "identification done" in report
     # the supply is judged by the identified flux and the u_dc of the run, once it is known
-    assert f"identification done: the identified motor at u_dc = {m['controller']['u_dc']}" in report
+    # (the controller writes u_dc as Rust prints a float: 24, not 24.0)
+    assert f"identification done: the identified motor at u_dc = {m['controller']['u_dc']:g}" in report
 
 
 def test_rotor_without_flux_fails_with_its_message(tmp_path):

@@ -5,7 +5,7 @@ import math
 import pytest
 
 from conftest import IDS
-from fmi2raw import OK, Instance, RawFMU
+from fmi2raw import OK, WARNING, Instance, RawFMU
 
 T_S = 1e-6
 
@@ -40,7 +40,8 @@ def test_step_size_not_a_multiple_of_ts(new, vr):
     out = [C[x] for x in ("u_a", "u_b", "theta_est", "speed_est", "e_alpha_est")]
     for x in (a, b):
         assert x.set_real(vin, [3.0, -1.0, -2.0, 50.0]) == OK
-    assert a.step(0.0, 2.5 * T_S) == OK
+    # (a first step other than control.Ts is warned about, once per instance: test_errors.py)
+    assert a.step(0.0, 2.5 * T_S) == WARNING
     assert a.step(2.5 * T_S, 2.5 * T_S) == OK
     for k in range(5):
         assert b.step(k * T_S, T_S) == OK
