@@ -15,7 +15,7 @@
 
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::lock::LockCheck;
-use super::modulation::{svpwm, svpwm_limit};
+use super::modulation::{limit_to_circle, svpwm, svpwm_limit, voltage_mode};
 use super::observer::{ObserverCoeffs, ObserverState};
 use super::params::{DriveParams, Kernels, ObserverKind, PllSelect, StartupMode};
 use super::pi::{current_pi, speed_error, speed_pi, CurrentPiState, SpeedPiState};
@@ -1309,28 +1309,18 @@ fn open_loop_voltage(
     integral: Dq,
     u_max: f64,
 ) -> Dq {
-    let kp = if prm.startup.virtual_resistance > 0.0 {
+    let r_v = if prm.startup.virtual_resistance > 0.0 {
         prm.startup.virtual_resistance
     } else {
         prm.current.kp
     };
-    let w_l = omega * prm.motor.l_s;
-    let u = Dq::new(
-        prm.motor.r_s * i_ref.d + kp * (i_ref.d - i.d) - w_l * i.q,
-        prm.motor.r_s * i_ref.q + kp * (i_ref.q - i.q) + w_l * i.d + prm.motor.psi_f * omega,
-    );
-    // the I/f integral (zero in the align and without startup.if_integral: no change of bits)
-    let u = if integral == Dq::default() {
-        u
-    } else {
-        Dq::new(u.d + integral.d, u.q + integral.q)
-    };
-    let m = u.norm();
-    if m > u_max {
-        Dq::new(u.d * u_max / m, u.q * u_max / m)
-    } else {
-        u
+    let m = &prm.motor;
+    if integral == Dq::default() {
+        return voltage_mode(m.r_s, r_v, m.l_s, m.psi_f, omega, i_ref, i, u_max);
     }
+    // the I/f integral on top, before the limit
+    let u = voltage_mode(m.r_s, r_v, m.l_s, m.psi_f, omega, i_ref, i, f64::INFINITY);
+    limit_to_circle(Dq::new(u.d + integral.d, u.q + integral.q), u_max)
 }
 
 #[cfg(test)]
