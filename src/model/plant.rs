@@ -1126,12 +1126,13 @@ mod tests {
                 &["inverter.dead_time", "not a finite number"],
             ),
             (
-                &[("inverter.model", 3.0)],
+                &[("inverter.model", 4.0)],
                 &[
                     "inverter.model",
                     "not an item of",
                     "averaged=1",
                     "switched=2",
+                    "textbook=3",
                 ],
             ),
         ];
