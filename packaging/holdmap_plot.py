@@ -1,7 +1,8 @@
 """The hold map as a picture: one row per motor, one cell per operating point (speed × load,
 then the loaded starts), coloured by the verdict of src/bin/holdmap.rs — held (locked, mean
 speed within 1 %, fluctuation within 1 % of rated speed, angle within 2°, 5° at 10 % speed),
-locked but outside a bound (the worst bound written in the cell), or not locked.
+the speed held in the low-speed I/f (the lock flag false there), locked but outside a bound
+(the worst bound written in the cell), or not locked.
 
 Usage: python packaging/holdmap_plot.py target/holdmap/results.csv target/holdmap/holdmap.png
 """
@@ -14,12 +15,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
 
-COLOURS = {"held": "#2e8b57", "locked": "#e0b030", "lost": "#c0392b"}
+COLOURS = {"held": "#2e8b57", "low": "#7fb3d5", "locked": "#e0b030", "lost": "#c0392b"}
 
 
 def verdict(r):
     if r["held"] == "true":
         return "held", ""
+    if r.get("held_open_loop") == "true":
+        return "low", "I/f"
     if r["locked"] == "true":
         f = float(r["fluct_pct_rated"])
         a = float(r["angle_max_deg"])
@@ -71,9 +74,10 @@ def main(src, dst):
     held = sum(r["held"] == "true" for r in rows)
     ax.set_title(f"{held} of {len(rows)} operating points held", fontsize=9)
     ax.legend(handles=[Patch(color=COLOURS["held"], label="held"),
+                       Patch(color=COLOURS["low"], label="speed held in the low-speed I/f"),
                        Patch(color=COLOURS["locked"], label="locked, a bound missed"),
                        Patch(color=COLOURS["lost"], label="not locked")],
-              loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3, fontsize=7, frameon=False)
+              loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4, fontsize=7, frameon=False)
     fig.tight_layout()
     fig.savefig(dst, dpi=130)
 

@@ -160,3 +160,21 @@ fn holds_on_the_textbook_inverter_model_too() {
         }
     }
 }
+
+/// At 10 % of rated speed without load and with half the rated torque, below the speed where
+/// the blanking voltage is 20 % of the back-EMF, the drive holds the speed in its low-speed I/f
+/// (the flag false, as it must be there): mean within 1 %, fluctuation ≤ 1 % of rated speed,
+/// never backwards by more than 5 % of rated speed. Before, these runs lost lock, restarted and
+/// stopped or ran backwards.
+#[test]
+fn holds_ten_percent_speed_in_the_low_speed_mode() {
+    for name in ["servo-400w-estun", "hoverboard-hub", "paper"] {
+        for load in [0.0, 0.5] {
+            let (w, low) = point(name, true, 0.1, load, 2.5);
+            assert!(
+                !w.locked && w.mean_err_pct.abs() <= 1.0 && w.fluct_pct <= 1.0 && low >= -5.0,
+                "{name} at 10 % with {load} of rated torque: {w:?}, lowest {low:.1} % of rated"
+            );
+        }
+    }
+}

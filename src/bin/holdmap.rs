@@ -16,7 +16,7 @@
 //! (see [`carrier`]); the blanking time stays 1 % of the period, T_s is the carrier period.
 
 use ifsmo_fmu::numeric::InverterModel;
-use ifsmo_fmu::sim::holdmap::{held, run, setup_with, Run, Window};
+use ifsmo_fmu::sim::holdmap::{held, held_open_loop, run, setup_with, Run, Window};
 use ifsmo_fmu::sim::zoo::Motor;
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -33,6 +33,8 @@ struct Row {
     events: usize,
     stopped: bool,
     held: bool,
+    /// The speed held in the low-speed I/f (the flag false there).
+    held_open_loop: bool,
 }
 
 const SPEEDS: [f64; 3] = [0.1, 0.5, 1.0];
@@ -58,6 +60,7 @@ fn motor_rows(
             events: r.events,
             stopped: r.stopped,
             held: ok,
+            held_open_loop: held_open_loop(&w) && r.min_speed_pct >= -5.0,
         });
     };
     // running: no load, then the load step at 2.5 s (windows 2.3–2.5 s and 2.8–3.0 s)
@@ -225,11 +228,11 @@ fn main() -> ExitCode {
     }
     rows.sort_by(|a, b| a.motor.cmp(&b.motor));
     std::fs::create_dir_all(&out).expect("output directory");
-    let mut csv = String::from("motor,f_pwm_hz,case,speed_frac,load_frac,mean_err_pct,fluct_pct_rated,angle_max_deg,locked,min_speed_pct_rated,events,stopped,held\n");
+    let mut csv = String::from("motor,f_pwm_hz,case,speed_frac,load_frac,mean_err_pct,fluct_pct_rated,angle_max_deg,locked,min_speed_pct_rated,events,stopped,held,held_open_loop\n");
     for r in &rows {
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{:.4},{:.4},{:.3},{},{:.3},{},{},{}",
+            "{},{},{},{},{},{:.4},{:.4},{:.3},{},{:.3},{},{},{},{}",
             r.motor,
             r.f_pwm,
             r.case,
@@ -242,7 +245,8 @@ fn main() -> ExitCode {
             r.run_min_speed_pct,
             r.events,
             r.stopped,
-            r.held
+            r.held,
+            r.held_open_loop
         );
     }
     std::fs::write(out.join("results.csv"), csv).expect("write results.csv");
@@ -267,6 +271,7 @@ fn report(
 ) -> String {
     let mut s = String::new();
     let held = rows.iter().filter(|r| r.held).count();
+    let held_ol = rows.iter().filter(|r| r.held_open_loop).count();
     let _ = writeln!(
         s,
         "# Hold map behind the {} inverter{}",
@@ -283,7 +288,7 @@ fn report(
     );
     let _ = writeln!(
         s,
-        "\n\n\nBlanking 1 % of the carrier period (compensated), 12-bit ADC over ±2·i_max, {noise_lsb} LSB rms noise, per-phase sensor offsets +1 % / −0.6 % / 0 of the ADC range, T_s = carrier period, nameplate and auto tuning, I/f start from θ0 = 2.5 rad. {held} of {} points held ({wall:.0} s wall, `cargo run --release --bin holdmap`).\n",
+        "\n\n\nBlanking 1 % of the carrier period (compensated), 12-bit ADC over ±2·i_max, {noise_lsb} LSB rms noise, per-phase sensor offsets +1 % / −0.6 % / 0 of the ADC range, T_s = carrier period, nameplate and auto tuning, I/f start from θ0 = 2.5 rad. {held} of {} points held in closed loop, {held_ol} more with the speed held in the low-speed I/f (flag false) ({wall:.0} s wall, `cargo run --release --bin holdmap`).\n",
         rows.len()
     );
     let _ = writeln!(s, "| motor | carrier | case | speed | load | held | mean err | fluct. (% rated) | angle max | locked | lowest speed (% rated) | events |");
@@ -297,7 +302,13 @@ fn report(
             r.case,
             100.0 * r.speed_frac,
             100.0 * r.load_frac,
-            if r.held { "yes" } else { "**no**" },
+            if r.held {
+                "yes"
+            } else if r.held_open_loop {
+                "in I/f"
+            } else {
+                "**no**"
+            },
             r.w.mean_err_pct,
             r.w.fluct_pct,
             r.w.angle_deg,

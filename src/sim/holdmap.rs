@@ -44,6 +44,9 @@ pub struct Window {
     pub angle_deg: f64,
     /// The flag was true over the whole window.
     pub locked: bool,
+    /// The drive was in I/f (`startup_phase` = open_loop) over the whole window: the low-speed
+    /// mode below the speed where the estimate is trusted.
+    pub open_loop: bool,
 }
 
 /// One run: the windows it was judged on, and what happened.
@@ -140,6 +143,7 @@ pub fn run(
     let (mut duty, mut u_abc) = ([0.5; 3], [0.0; 3]);
     let mut acc: Vec<(f64, f64, f64, f64, bool)> =
         vec![(0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0, true); windows.len()];
+    let mut open = vec![true; windows.len()];
     let mut counts = vec![0usize; windows.len()];
     let mut r = Run {
         min_speed_pct: f64::INFINITY,
@@ -192,6 +196,7 @@ pub fn run(
                     w.3.max(err),
                     w.4 && out.observer_locked,
                 );
+                open[i] &= out.startup_phase == crate::numeric::StartupPhase::OpenLoop;
                 counts[i] += 1;
             }
         }
@@ -199,11 +204,13 @@ pub fn run(
     r.windows = acc
         .iter()
         .zip(&counts)
-        .map(|(w, &c)| Window {
+        .enumerate()
+        .map(|(i, (w, &c))| Window {
             mean_err_pct: 100.0 * (w.0 / c.max(1) as f64 - n_ref) / n_ref,
             fluct_pct: 100.0 * (w.2 - w.1) / n_rated,
             angle_deg: w.3.to_degrees(),
             locked: w.4 && !r.stopped,
+            open_loop: open[i] && !r.stopped,
         })
         .collect();
     Ok(r)
@@ -211,6 +218,12 @@ pub fn run(
 
 /// The verdict of a steady window: locked throughout, mean within 1 %, fluctuation ≤ 1 % of
 /// rated speed, angle error ≤ 2° (≤ 5° at 10 % of rated speed).
+/// The speed held in the low-speed I/f: in I/f over the whole window (the flag false), mean
+/// within 1 %, fluctuation ≤ 1 % of rated speed.
+pub fn held_open_loop(w: &Window) -> bool {
+    w.open_loop && w.mean_err_pct.abs() <= 1.0 && w.fluct_pct <= 1.0
+}
+
 pub fn held(w: &Window, speed_frac: f64) -> bool {
     let angle = if speed_frac < 0.2 { 5.0 } else { 2.0 };
     w.locked && w.mean_err_pct.abs() <= 1.0 && w.fluct_pct <= 1.0 && w.angle_deg <= angle

@@ -36,6 +36,14 @@
 //!   PI holds the forced speed: the angle difference between the forced and the estimated frame
 //!   is removed gradually.
 //! * **ClosedLoop**: the sensorless drive; the speed PI follows `speed_ref`.
+//! * **Low-speed I/f** (phase OpenLoop, with a known and compensated blanking time t_d): below
+//!   ω_low = 5·u_dc·t_d/(T_s·ψ_f), where the blanking voltage is 20 % of the back-EMF, the
+//!   estimate is not trusted. Closed loop enters it when the reference falls below 0.8·ω_low: the
+//!   forced vector takes over the q current at a load angle of at most 60° ahead of θ̂, the
+//!   forced speed starts at ω̂ and follows the reference at the ramp's peak acceleration, through
+//!   zero as well; the current follows the load angle the estimate shows (up at once, down over
+//!   check_time/2, within i_max); `observer_locked` is false. The convergence check hands back
+//!   above ω_low; a start to a reference below ω_low stays there.
 //! * **Fault**: zero voltage, latched until `enable` goes false.
 //!
 //! Supervision in closed loop (and handover), unless `on_loss_of_lock = ignore`:
@@ -217,6 +225,12 @@ pub struct StartupState {
     /// The I/f continues the identification's spin (no integral there: that spin is unloaded
     /// by design and its measurements were made with the plain voltage mode).
     pub resumed: bool,
+    /// In the low-speed I/f, entered from closed loop below the speed where the back-EMF is
+    /// trusted (the current `i_ol` held, the forced speed following the reference, also
+    /// through zero).
+    pub low: bool,
+    /// That speed, this sample (rad/s electrical; 0 = no low-speed mode), from the DC link.
+    pub omega_low: f64,
     /// Consecutive samples unlocked / saturated-and-not-recovering in closed loop.
     pub bad_lock: u32,
     pub bad_stall: u32,
@@ -285,7 +299,21 @@ pub struct StartupCoeffs {
     n_fault: u32,
     /// Weight of a new sample in the convergence check's means: 1 − exp(−T_s/τ), τ = check_time/2.
     a_check: f64,
+    /// The low-speed mode's speed per volt of u_dc (rad/s electrical per V): LOW_RATIO·t_d/(T_s·ψ_f)
+    /// with a compensated blanking time t_d, else 0.
+    low_per_volt: f64,
+    /// The current limit (A) of the low-speed I/f.
+    i_max: f64,
 }
+
+/// Below the electrical speed at which the blanking voltage u_dc·t_d/T_s is 20 % of the back-EMF
+/// ψ_f·ω (ω_low = 5·u_dc·t_d/(T_s·ψ_f)) the estimate is not trusted: closed loop hands over to
+/// the low-speed I/f (at 0.8·ω_low) and back (at ω_low). The ratio sits between what was
+/// measured: behind 1 % of compensated blanking, closed loop lost lock on every zoo motor where
+/// that voltage was 40 % of the EMF or more, and held where it was 8 % (docs/holdmap.md).
+const LOW_RATIO: f64 = 5.0;
+/// Largest load angle of the low-speed I/f's current vector against the torque it takes over.
+const LOW_ANGLE: f64 = PI / 3.0;
 
 fn samples(t: f64, t_s: f64) -> u64 {
     (t / t_s).round() as u64
@@ -311,7 +339,25 @@ impl StartupCoeffs {
             } else {
                 1.0
             },
+            low_per_volt: 0.0,
+            i_max: f64::INFINITY,
         }
+    }
+
+    /// With the low-speed mode: a compensated blanking time `dead_time` (s) at the sample (and
+    /// carrier) period `t_s`, the current limit `i_max` (A).
+    pub fn with_low_speed(mut self, dead_time: f64, t_s: f64, i_max: f64) -> Self {
+        if dead_time > 0.0 && self.psi_f > 0.0 {
+            self.low_per_volt = LOW_RATIO * dead_time / (t_s * self.psi_f);
+            self.i_max = i_max;
+        }
+        self
+    }
+
+    /// The low-speed mode's speed (rad/s electrical) at the DC-link voltage `u_dc` (V).
+    #[inline]
+    pub fn omega_low(&self, u_dc: f64) -> f64 {
+        self.low_per_volt * u_dc.max(0.0)
     }
 
     fn enter(st: &mut StartupState, phase: StartupPhase) {
@@ -323,13 +369,54 @@ impl StartupCoeffs {
     }
 
     /// Target forced speed (rad/s electrical, signed) for the speed reference (rad/s mech).
-    fn target(&self, dir: f64, speed_ref: f64) -> f64 {
-        dir * self.params.handover_speed.min(speed_ref.abs()) * self.p
+    /// (Above the low-speed mode's speed `omega_low`, rad/s electrical, by 10 %, so that the
+    /// convergence check can hand over.)
+    fn target(&self, dir: f64, speed_ref: f64, omega_low: f64) -> f64 {
+        let hand = self.params.handover_speed.max(1.1 * omega_low / self.p);
+        dir * hand.min(speed_ref.abs()) * self.p
     }
 
     /// Whether the estimate can be checked at the forced speed `omega_f` (rad/s electrical).
     fn observable(&self, omega: f64) -> bool {
         omega.abs() >= 2.0 * self.params.lock_omega_min
+    }
+
+    /// Whether the convergence check may hand over at the forced speed `omega` (rad/s
+    /// electrical): observable, and not below the low-speed mode's speed.
+    fn trusted(&self, st: &StartupState, omega: f64) -> bool {
+        self.observable(omega) && omega.abs() >= st.omega_low
+    }
+
+    /// Closed loop to the low-speed I/f, bumpless: the forced vector takes over the q current
+    /// (the torque) at a load angle of at most 60° ahead of the estimated rotor axis θ̂, with
+    /// at least the I/f current (within the current limit); the forced speed starts at ω̂.
+    pub fn enter_low_speed(&self, st: &mut StartupState, theta_hat: f64, omega_hat: f64, i_q: f64) {
+        let i = (i_q.abs() / LOW_ANGLE.sin())
+            .max(self.params.ramp_current)
+            .min(self.i_max.max(self.params.ramp_current));
+        let delta = (i_q / i).clamp(-1.0, 1.0).asin();
+        Self::enter(st, StartupPhase::OpenLoop);
+        st.low = true;
+        st.resumed = false;
+        st.theta_f = wrap_2pi(theta_hat + delta);
+        st.omega_f = omega_hat;
+        st.omega_ramp = self.params.handover_speed * self.p;
+        st.i_ol = i;
+        st.n = self.n_ramp + 1;
+        st.dw_mean = 0.0;
+        st.de_mean = 0.0;
+        st.if_int_d = 0.0;
+        st.if_int_q = 0.0;
+        if omega_hat != 0.0 {
+            st.dir = omega_hat.signum();
+        }
+    }
+
+    /// In closed loop, whether the reference asks for the low-speed I/f (below 0.8·ω_low).
+    pub fn wants_low_speed(&self, st: &StartupState, speed_ref: f64) -> bool {
+        st.phase == StartupPhase::ClosedLoop
+            && st.omega_low > 0.0
+            && (speed_ref * self.p).abs() < 0.8 * st.omega_low
     }
 
     /// Decide the command of this sample (and make the time-driven transitions).
@@ -359,7 +446,7 @@ impl StartupCoeffs {
                         st.if_int_d = 0.0;
                         st.if_int_q = 0.0;
                         st.resumed = false;
-                        st.omega_ramp = self.target(st.dir, speed_ref);
+                        st.omega_ramp = self.target(st.dir, speed_ref, st.omega_low);
                         continue;
                     }
                     let off = -st.dir * FRAC_PI_2;
@@ -375,6 +462,40 @@ impl StartupCoeffs {
                     return Command::Align {
                         theta: wrap_2pi(theta),
                         i,
+                    };
+                }
+                StartupPhase::OpenLoop if st.low => {
+                    // the low-speed I/f: the held current, the forced speed following the
+                    // reference at the ramp's peak acceleration, through zero; back to closed
+                    // loop through the convergence check once the reference is trusted again
+                    if st.pass >= self.n_check {
+                        st.low = false;
+                        Self::enter(st, StartupPhase::Handover);
+                        st.speed_hold = st.omega_f / self.p;
+                        return Command::Handover {
+                            blend: 1.0,
+                            speed_ref: st.speed_hold,
+                            first: true,
+                        };
+                    }
+                    let target = self.target(speed_ref.signum(), speed_ref, st.omega_low);
+                    let a = if s.ramp_time > 0.0 {
+                        FRAC_PI_2 * st.omega_ramp.abs() / s.ramp_time
+                    } else {
+                        f64::INFINITY
+                    };
+                    let dw = (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s);
+                    let omega = st.omega_f + dw;
+                    if omega != 0.0 {
+                        st.dir = omega.signum();
+                    }
+                    st.omega_f = omega;
+                    let theta = st.theta_f;
+                    st.theta_f = wrap_2pi(theta + omega * self.t_s);
+                    return Command::OpenLoop {
+                        theta,
+                        omega,
+                        i: st.i_ol,
                     };
                 }
                 StartupPhase::OpenLoop => {
@@ -402,8 +523,13 @@ impl StartupCoeffs {
                         let x = 0.5 * (1.0 - (PI * n as f64 / self.n_ramp as f64).cos());
                         (st.omega_ramp * x, x)
                     } else {
+                        if !st.resumed && st.omega_low > 0.0 && !self.trusted(st, st.omega_f) {
+                            // the reference is below the speed where the estimate is trusted:
+                            // the low-speed I/f holds it (its current follows the load)
+                            st.low = true;
+                        }
                         // follow a changed target at the ramp's peak acceleration
-                        let target = self.target(st.dir, speed_ref);
+                        let target = self.target(st.dir, speed_ref, st.omega_low);
                         let a = if s.ramp_time > 0.0 {
                             FRAC_PI_2 * st.omega_ramp.abs() / s.ramp_time
                         } else {
@@ -484,8 +610,23 @@ impl StartupCoeffs {
     pub fn post(&self, st: &mut StartupState, o: &Observation) -> Option<FaultEvent> {
         let s = &self.params;
         st.n = st.n.saturating_add(1);
+        if st.phase == StartupPhase::OpenLoop && st.low {
+            // the low-speed I/f's current follows the load: the rotor lags the forced vector by
+            // the load angle δ (from the estimate, which is good enough for this at low speed),
+            // and i·sin δ is the torque-producing part; the current that carries it at δ = 45°,
+            // within [ramp_current, i_max]: at once when the load rises (a rotor pulls out
+            // within a swing period), over check_time/2 when it falls
+            let tq = st.i_ol * o.angle_vs_forced.sin().abs();
+            let want = (tq / core::f64::consts::FRAC_1_SQRT_2)
+                .clamp(s.ramp_current, self.i_max.max(s.ramp_current));
+            st.i_ol = if want > st.i_ol {
+                want
+            } else {
+                st.i_ol + self.a_check * (want - st.i_ol)
+            };
+        }
         let fault = match st.phase {
-            StartupPhase::OpenLoop if self.observable(st.omega_f) => {
+            StartupPhase::OpenLoop if self.trusted(st, st.omega_f) => {
                 // The speed and EMF errors are judged on their means over about check_time/2:
                 // the PLL's speed and the EMF estimate carry the current sensors' noise, which a
                 // per-sample band would have to be wide enough for (a single noisy sample would

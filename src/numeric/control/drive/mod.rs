@@ -326,7 +326,16 @@ impl Coeffs {
                     _ => SampleVariant::General,
                 }
             },
-            startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s),
+            startup: StartupCoeffs::new(&p.startup, p.motor.pole_pairs as f64, p.motor.psi_f, t_s)
+                .with_low_speed(
+                    if p.control.dead_time_comp {
+                        p.control.dead_time
+                    } else {
+                        0.0
+                    },
+                    t_s,
+                    p.speed.i_max,
+                ),
             ident: IdentCoeffs::new(
                 t_s,
                 p.motor.pole_pairs as f64,
@@ -603,6 +612,9 @@ impl Drive {
         } else {
             prm.startup.mode == StartupMode::IfRamp || identify
         };
+        if !PLAIN && if_ramp {
+            st.startup.omega_low = c.startup.omega_low(inp.u_dc);
+        }
         let cmd = if if_ramp {
             c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
@@ -1051,6 +1063,22 @@ impl Drive {
                 let out = st.out;
                 st.reset_estimator();
                 st.out = out;
+                locked = false;
+            }
+            if !PLAIN
+                && !identify
+                && event.is_none()
+                && c.startup.wants_low_speed(&st.startup, speed_ref_in)
+            {
+                // below the speed where the back-EMF is trusted: the low-speed I/f takes over
+                // the torque from the next sample (the lock flag false meanwhile)
+                c.startup
+                    .enter_low_speed(&mut st.startup, st.pll.theta, st.pll.omega, ctl.i_dq.q);
+                st.lock_count = 0;
+            }
+            // in the low-speed I/f the estimate is below the speed where it is trusted: the
+            // flag says so, whatever the lock check finds
+            if st.startup.low && st.startup.phase == StartupPhase::OpenLoop {
                 locked = false;
             }
             if identify && event.is_none() {

@@ -139,6 +139,7 @@ fn put_drive_state(w: &mut dyn StateWriter, s: &DriveState) {
         s.sensor_cal.valid as u32,
         s.sensor_cal.measured as u32,
         su.resumed as u32,
+        su.low as u32,
     ] {
         w.u32(x);
     }
@@ -186,6 +187,7 @@ fn get_drive_state(r: &mut dyn StateReader) -> Result<DriveState, String> {
     s.sensor_cal.valid = flag(r.u32()?)?;
     s.sensor_cal.measured = flag(r.u32()?)?;
     s.startup.resumed = flag(r.u32()?)?;
+    s.startup.low = flag(r.u32()?)?;
     let mut err = None;
     let mut stage = 0;
     s.ident.visit_int(&mut |x| match r.u64() {
