@@ -215,10 +215,12 @@ pub struct DriveState {
 }
 
 impl DriveState {
-    /// Everything back to the initial state except the sample counter.
+    /// Everything back to the initial state except the sample counter and the current sensors' offsets.
     fn hold_in_reset(&mut self) {
         *self = Self {
             k: self.k,
+            // the current sensors' offsets are the sensors', not the drive's
+            sensor_cal: self.sensor_cal,
             ..Self::default()
         };
     }
@@ -230,6 +232,8 @@ impl DriveState {
             k: self.k,
             startup: self.startup,
             ident: self.ident,
+            // the current sensors' offsets are the sensors', not the estimator's
+            sensor_cal: self.sensor_cal,
             ..Self::default()
         };
     }
@@ -519,6 +523,16 @@ impl Drive {
     /// corrected currents, disabled while a window is being measured before the first pulse; an
     /// implausible offset stops it (zero voltage until `enable` goes false, as any fault).
     fn step_calibrated(&mut self, cal: SensorCalCoeffs, inp: &DriveInputs) -> &DriveOutputs {
+        // running (enabled, calibrated): the offsets subtracted, nothing measured
+        let c = &mut self.state.sensor_cal;
+        if inp.enable && c.valid {
+            c.n = 0;
+            let corrected = DriveInputs {
+                i_abc: cal.correct(c, inp.i_abc),
+                ..*inp
+            };
+            return self.step_variant(&corrected);
+        }
         // a latched fault waits for enable = false with the offsets it has
         let latched = self.state.startup.phase == StartupPhase::Fault && inp.enable;
         let step = if latched {
@@ -536,10 +550,7 @@ impl Drive {
             enable,
             ..*inp
         };
-        // the disabled drive resets its state; the calibration's is kept
-        let kept = self.state.sensor_cal;
         self.step_variant(&corrected);
-        self.state.sensor_cal = kept;
         if let Some(offset) = bad {
             let st = &mut self.state;
             st.startup.phase = StartupPhase::Fault;
