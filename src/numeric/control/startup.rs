@@ -55,61 +55,55 @@
 //! restart (back to Align, estimator reset; after `max_restarts` restarts: stop) or stop.
 
 use super::params::{LossOfLockAction, StartupParams};
+use crate::numeric::code::{coded_enum, Code};
 use crate::numeric::math::frames::wrap_2pi;
 use core::f64::consts::{FRAC_PI_2, PI};
 
-/// Phase of the start-up sequence (the `startup_phase` output).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum StartupPhase {
-    /// Zero voltage: disabled, or waiting for a speed reference (if_ramp).
-    #[default]
-    Stopped = 0,
-    Align = 1,
-    OpenLoop = 2,
-    Handover = 3,
-    ClosedLoop = 4,
-    /// Stopped after a fault (zero voltage) until `enable` goes false.
-    Fault = 5,
-    /// Self-commissioning at standstill and in its own I/f spin (`startup.mode = identify`).
-    Identify = 6,
-}
-
-impl StartupPhase {
-    pub fn from_code(x: u32) -> Option<Self> {
-        Some(match x {
-            0 => Self::Stopped,
-            1 => Self::Align,
-            2 => Self::OpenLoop,
-            3 => Self::Handover,
-            4 => Self::ClosedLoop,
-            5 => Self::Fault,
-            6 => Self::Identify,
-            _ => return None,
-        })
+coded_enum! {
+    /// Phase of the start-up sequence (the `startup_phase` output).
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum StartupPhase {
+        /// Zero voltage: disabled, measuring the current sensors' offsets, or waiting for a
+        /// speed reference (if_ramp).
+        #[default]
+        Stopped = 0,
+        Align = 1,
+        /// I/f: the start's ramp, or the low-speed mode.
+        OpenLoop = 2,
+        Handover = 3,
+        ClosedLoop = 4,
+        /// Stopped after a fault (zero voltage) until `enable` goes false.
+        Fault = 5,
+        /// Self-commissioning at standstill and in its own I/f spin (`startup.mode = identify`).
+        Identify = 6,
     }
 }
 
-/// What went wrong.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FaultKind {
-    /// `observer_locked` false for `fault_time` in closed loop.
-    LossOfLock = 1,
-    /// Speed PI saturated with a speed error that does not decrease (load above the limit).
-    Stall = 2,
-    /// The convergence check did not pass within `check_timeout`.
-    FailedStart = 3,
-    /// Self-commissioning could not measure the motor (the log says why).
-    Identification = 4,
-    /// A current sensor reads more at rest than a sensor's offset can be
-    /// ([`FaultEvent::offset`] says which phase and how much).
-    SensorOffset = 5,
+coded_enum! {
+    /// What went wrong.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum FaultKind {
+        /// `observer_locked` false for `fault_time` in closed loop.
+        LossOfLock = 1,
+        /// Speed PI saturated with a speed error that does not decrease (load above the limit).
+        Stall = 2,
+        /// The convergence check did not pass within `check_timeout`.
+        FailedStart = 3,
+        /// Self-commissioning could not measure the motor (the log says why).
+        Identification = 4,
+        /// A current sensor reads more at rest than a sensor's offset can be
+        /// ([`FaultEvent::offset`] says which phase and how much).
+        SensorOffset = 5,
+    }
 }
 
-/// What the drive did about it.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum FaultAction {
-    Restart = 1,
-    Stop = 2,
+coded_enum! {
+    /// What the drive did about it.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum FaultAction {
+        Restart = 1,
+        Stop = 2,
+    }
 }
 
 /// A supervision event of one sample (reported through the FMU log).
@@ -129,26 +123,16 @@ pub struct FaultEvent {
 impl FaultEvent {
     /// Compact code for the state serialisation: 0 = none.
     pub fn code(e: &Option<Self>) -> u32 {
-        e.map_or(0, |e| e.kind as u32 * 16 + e.action as u32)
+        e.map_or(0, |e| (e.kind.code() * 16 + e.action.code()) as u32)
     }
 
     pub fn from_code(x: u32) -> Result<Option<Self>, String> {
         if x == 0 {
             return Ok(None);
         }
-        let kind = match x / 16 {
-            1 => FaultKind::LossOfLock,
-            2 => FaultKind::Stall,
-            3 => FaultKind::FailedStart,
-            4 => FaultKind::Identification,
-            5 => FaultKind::SensorOffset,
-            _ => return Err(format!("serialized state: fault event {x} is unknown")),
-        };
-        let action = match x % 16 {
-            1 => FaultAction::Restart,
-            2 => FaultAction::Stop,
-            _ => return Err(format!("serialized state: fault event {x} is unknown")),
-        };
+        let unknown = || format!("serialized state: fault event {x} is unknown");
+        let kind = FaultKind::from_code(x / 16).ok_or_else(unknown)?;
+        let action = FaultAction::from_code(x % 16).ok_or_else(unknown)?;
         Ok(Some(Self {
             kind,
             action,

@@ -3,6 +3,7 @@
 //! implements them, [`crate::model::state_io`]).
 
 use super::DriveState;
+use crate::numeric::code::Code;
 use crate::numeric::control::ident::IdStage;
 use crate::numeric::control::startup::{FaultEvent, StartupPhase};
 
