@@ -108,7 +108,7 @@ def python(code, cwd, timeout=600):
 def test_five_fmpy_lines_print_what_the_readme_says(copy):
     out = python(block(RUN["five FMPy lines"]), copy).split()
     true, est = float(out[0]), float(out[1])
-    # the README: "It prints `999.884… 999.904…`"
+    # the README: "It prints `999.900… 999.923…`"
     claimed = re.search(r"It prints `([0-9.]+)… ([0-9.]+)…`", open(README).read())
     assert claimed, "the README no longer states what the five lines print"
     assert f"{true:.6f}".startswith(claimed.group(1)), (true, claimed.group(1))
