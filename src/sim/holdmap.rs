@@ -4,6 +4,7 @@
 //! the carrier period, a 12-bit ADC over ±2·i_max with its noise and per-phase offsets, T_s =
 //! the carrier period; judged on the plant's true speed and angle.
 
+use crate::numeric::control::tuning::{MIN_SAMPLES_PER_PERIOD as MIN_SAMPLES, OVERSPEED};
 use crate::numeric::math::frames::wrap_pi;
 use crate::numeric::{
     Drive, DriveInputs, DriveParams, FaultAction, InverterModel, InverterParams, InverterPlant,
@@ -14,8 +15,6 @@ use std::f64::consts::TAU;
 use std::fmt::Write as _;
 
 pub const RPM: f64 = 60.0 / TAU;
-/// Fewest samples per electrical period at 1.25·n_rated that auto tuning is designed for.
-pub const MIN_SAMPLES: f64 = TAU / 0.25;
 /// Largest PWM current ripple accepted, as a fraction of the rated current.
 pub const MAX_RIPPLE: f64 = 0.2;
 /// Carriers tried, lowest first (Hz).
@@ -25,7 +24,7 @@ pub const CARRIERS: [f64; 5] = [10e3, 20e3, 40e3, 50e3, 100e3];
 /// least [`MIN_SAMPLES`] samples per electrical period at 1.25·n_rated and a peak-to-peak phase
 /// current ripple u_dc/(8·L_s·f) (centred PWM, worst duty) of at most [`MAX_RIPPLE`]·i_rated.
 pub fn carrier(m: &Motor) -> f64 {
-    let w_max = 1.25 * TAU * m.f_e_rated();
+    let w_max = OVERSPEED * TAU * m.f_e_rated();
     let ok = |f: f64| {
         TAU * f / w_max >= MIN_SAMPLES
             && m.u_dc / (8.0 * m.plant.l_s * f) <= MAX_RIPPLE * m.i_rated()

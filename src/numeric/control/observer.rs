@@ -40,17 +40,7 @@ use super::switching::BoundaryLayer;
 use crate::numeric::math::fastmath::{self, PowGamma};
 use crate::numeric::math::frames::{AlphaBeta, CosSin};
 
-/// Sign with sgn(0) = 0.
-#[inline]
-pub(crate) fn sgn(x: f64) -> f64 {
-    if x > 0.0 {
-        1.0
-    } else if x < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
-}
+pub(crate) use crate::numeric::math::fastmath::sgn;
 
 /// IFSMO sliding variable s = ĩ + χ·|ĩ|^γ·sgn(ĩ), eq. (7); `pow` is |x|^γ for the fixed γ
 /// (table-driven, within 1e-15 relative of `powf`, see [`crate::numeric::math::fastmath`]).

@@ -352,6 +352,27 @@ impl StartupCoeffs {
         st.bad_stall = 0;
     }
 
+    /// Into I/f (the start's, the low-speed mode's or the identification's continuation): the
+    /// convergence check's means and the I/f integral start from zero.
+    fn enter_open_loop(st: &mut StartupState) {
+        Self::enter(st, StartupPhase::OpenLoop);
+        st.dw_mean = 0.0;
+        st.de_mean = 0.0;
+        st.if_int_d = 0.0;
+        st.if_int_q = 0.0;
+    }
+
+    /// The forced speed one sample on toward `target` (rad/s electrical), at most at the
+    /// raised-cosine ramp's peak acceleration (π/2)·|ω_ramp|/ramp_time.
+    fn toward(&self, st: &StartupState, target: f64) -> f64 {
+        let a = if self.params.ramp_time > 0.0 {
+            FRAC_PI_2 * st.omega_ramp.abs() / self.params.ramp_time
+        } else {
+            f64::INFINITY
+        };
+        st.omega_f + (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s)
+    }
+
     /// Target forced speed (rad/s electrical, signed) for the speed reference (rad/s mech).
     /// (Above the low-speed mode's speed `omega_low`, rad/s electrical, by 10 %, so that the
     /// convergence check can hand over.)
@@ -379,7 +400,7 @@ impl StartupCoeffs {
             .max(self.params.ramp_current)
             .min(self.i_max.max(self.params.ramp_current));
         let delta = (i_q / i).clamp(-1.0, 1.0).asin();
-        Self::enter(st, StartupPhase::OpenLoop);
+        Self::enter_open_loop(st);
         st.low = true;
         st.resumed = false;
         st.theta_f = wrap_2pi(theta_hat + delta);
@@ -387,10 +408,6 @@ impl StartupCoeffs {
         st.omega_ramp = self.params.handover_speed * self.p;
         st.i_ol = i;
         st.n = self.n_ramp + 1;
-        st.dw_mean = 0.0;
-        st.de_mean = 0.0;
-        st.if_int_d = 0.0;
-        st.if_int_q = 0.0;
         if omega_hat != 0.0 {
             st.dir = omega_hat.signum();
         }
@@ -422,13 +439,9 @@ impl StartupCoeffs {
                 StartupPhase::Align => {
                     let n = st.n;
                     if n >= self.n_align {
-                        Self::enter(st, StartupPhase::OpenLoop);
+                        Self::enter_open_loop(st);
                         st.theta_f = 0.0;
                         st.omega_f = 0.0;
-                        st.dw_mean = 0.0;
-                        st.de_mean = 0.0;
-                        st.if_int_d = 0.0;
-                        st.if_int_q = 0.0;
                         st.resumed = false;
                         st.omega_ramp = self.target(st.dir, speed_ref, st.omega_low);
                         continue;
@@ -463,13 +476,7 @@ impl StartupCoeffs {
                         };
                     }
                     let target = self.target(speed_ref.signum(), speed_ref, st.omega_low);
-                    let a = if s.ramp_time > 0.0 {
-                        FRAC_PI_2 * st.omega_ramp.abs() / s.ramp_time
-                    } else {
-                        f64::INFINITY
-                    };
-                    let dw = (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s);
-                    let omega = st.omega_f + dw;
+                    let omega = self.toward(st, target);
                     if omega != 0.0 {
                         st.dir = omega.signum();
                     }
@@ -514,13 +521,7 @@ impl StartupCoeffs {
                         }
                         // follow a changed target at the ramp's peak acceleration
                         let target = self.target(st.dir, speed_ref, st.omega_low);
-                        let a = if s.ramp_time > 0.0 {
-                            FRAC_PI_2 * st.omega_ramp.abs() / s.ramp_time
-                        } else {
-                            f64::INFINITY
-                        };
-                        let dw = (target - st.omega_f).clamp(-a * self.t_s, a * self.t_s);
-                        (st.omega_f + dw, 1.0)
+                        (self.toward(st, target), 1.0)
                     };
                     // the identification's spin continues with its own current
                     let i = if st.resumed {
@@ -564,17 +565,13 @@ impl StartupCoeffs {
         omega: f64,
         i: f64,
     ) {
-        Self::enter(st, StartupPhase::OpenLoop);
+        Self::enter_open_loop(st);
         st.dir = dir;
         st.theta_f = theta;
         st.omega_f = omega;
         st.omega_ramp = omega;
         st.i_ol = i;
         st.n = self.n_ramp + 1;
-        st.dw_mean = 0.0;
-        st.de_mean = 0.0;
-        st.if_int_d = 0.0;
-        st.if_int_q = 0.0;
         st.resumed = true;
     }
 

@@ -490,6 +490,18 @@ pub fn clamp(x: f64, lo: f64, hi: f64) -> f64 {
     min(max(x, lo), hi)
 }
 
+/// Sign with sgn(0) = 0 (and sgn(NaN) = 0): −1, 0 or +1.
+#[inline]
+pub fn sgn(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
+
 /// ±1 with the sign of x (x = ±0 gives ±1, like `f64::signum`; a NaN gives ±1, not NaN).
 #[inline(always)]
 pub fn sign(x: f64) -> f64 {

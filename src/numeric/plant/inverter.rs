@@ -57,6 +57,7 @@
 
 use super::motor::Plant;
 use crate::numeric::check::{check, ParamError};
+use crate::numeric::math::fastmath;
 use crate::numeric::math::frames::clarke;
 
 /// Which inverter model drives the plant.
@@ -397,13 +398,7 @@ impl Inverter {
             let i = plant.i_abc();
             let mut u = [0.0; 3];
             for x in 0..3 {
-                let sg = if i[x] > 0.0 {
-                    1.0
-                } else if i[x] < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                };
+                let sg = fastmath::sgn(i[x]);
                 let level = match legs[x] {
                     Leg::High => true,
                     Leg::Low => false,

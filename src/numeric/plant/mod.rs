@@ -14,6 +14,7 @@ pub use motor::{IntegrationMethod, Plant, PlantMemo, PlantParams, PlantState};
 pub use sensor::{Rng, Sensor, SensorParams};
 
 use crate::numeric::check::ParamError;
+use crate::numeric::math::fastmath;
 
 /// Plant, inverter and sensors together: what the SpmsmPlant FMU integrates, usable on its own
 /// (the in-process closed loop).
@@ -61,16 +62,8 @@ impl InverterPlant {
                 let p = self.inverter.params();
                 let i = self.plant.i_abc();
                 let e = p.u_dc * p.dead_time * p.f_pwm;
-                let sgn = |x: f64| {
-                    if x > 0.0 {
-                        1.0
-                    } else if x < 0.0 {
-                        -1.0
-                    } else {
-                        0.0
-                    }
-                };
-                let u = [0, 1, 2].map(|x| duty[x].clamp(0.0, 1.0) * p.u_dc - e * sgn(i[x]));
+                let u =
+                    [0, 1, 2].map(|x| duty[x].clamp(0.0, 1.0) * p.u_dc - e * fastmath::sgn(i[x]));
                 self.plant.step(u, t_load, h);
                 self.i_meas = self.sensor.measure(self.plant.i_abc());
             }
