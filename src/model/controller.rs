@@ -10,9 +10,9 @@ use crate::numeric::control::tuning;
 use crate::numeric::Code;
 use crate::numeric::OffsetCal;
 use crate::numeric::{
-    Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FsmoSwitch,
-    IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
-    SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
+    Drive, DriveInputs, DriveOutputs, DriveParams, DriveState, FaultAction, FlyingStart,
+    FsmoSwitch, IfsmoSurface, IfsmoSwitch, LossOfLockAction, ObserverKind, PllSelect, PllShaping,
+    SafeState, SpeedErrorUnit, StartupMode, StartupPhase, TuningMode,
 };
 
 pub static TUNING_MODE: EnumType = EnumType {
@@ -128,7 +128,7 @@ pub static STARTUP_PHASE: EnumType = EnumType {
     name: "StartupPhase",
     description: "phase of the start-up sequence",
     items: &[
-        ("stopped", StartupPhase::Stopped as i32, "disabled: zero voltage"),
+        ("stopped", StartupPhase::Stopped as i32, "disabled, waiting for a speed reference or measuring the current sensors' offsets: gates off"),
         ("align", StartupPhase::Align as i32, "d-axis alignment"),
         ("open_loop", StartupPhase::OpenLoop as i32, "open-loop I/f ramp"),
         ("handover", StartupPhase::Handover as i32, "blend to closed loop"),
@@ -136,12 +136,22 @@ pub static STARTUP_PHASE: EnumType = EnumType {
         (
             "fault",
             StartupPhase::Fault as i32,
-            "stopped after loss of lock, stall, failed start or failed identification: zero voltage until enable = false",
+            "stopped after loss of lock, stall, failed start or failed identification: the safe state (startup.safe_state) until enable = false",
         ),
         (
             "identify",
             StartupPhase::Identify as i32,
             "self-commissioning at standstill and in its own I/f spin (startup.mode = identify)",
+        ),
+        (
+            "catch",
+            StartupPhase::Catch as i32,
+            "flying start: gates off and short zero-vector pulses find the speed, direction and angle of a rotor that may still turn; then closed loop at that speed, the low-speed I/f, or the start from rest",
+        ),
+        (
+            "coast",
+            StartupPhase::Coast as i32,
+            "the rotor turns faster than the DC link can hold (current flows through the diodes with the gates off): the safe state until it has slowed down, then the catch again",
         ),
     ],
 };
@@ -241,6 +251,45 @@ pub static LOSS_OF_LOCK: EnumType = EnumType {
             "stop",
             LossOfLockAction::Stop as i32,
             "log a warning, zero voltage, and end the simulation (fmi2Discard, Terminated = true)",
+        ),
+    ],
+};
+
+pub static FLYING_START: EnumType = EnumType {
+    name: "FlyingStart",
+    description: "when a start first catches a rotor that may still turn",
+    items: &[
+        (
+            "off",
+            FlyingStart::Off as i32,
+            "never: every start aligns (a turning rotor is braked first)",
+        ),
+        (
+            "auto",
+            FlyingStart::Auto as i32,
+            "once the drive has run: on every later enable and every restart",
+        ),
+        (
+            "always",
+            FlyingStart::Always as i32,
+            "on every start, the first one too (a simulation that begins with the rotor turning)",
+        ),
+    ],
+};
+
+pub static SAFE_STATE: EnumType = EnumType {
+    name: "SafeState",
+    description: "the inverter's state in fault and above the bus speed",
+    items: &[
+        (
+            "gates_off",
+            SafeState::GatesOff as i32,
+            "all six switches off (pwm_enable false): the motor coasts; above the bus speed its back-EMF rectifies into the DC link",
+        ),
+        (
+            "short_circuit",
+            SafeState::ShortCircuit as i32,
+            "the three lower switches on (pwm_enable true, duty 0): an active short circuit, about psi_f/L_s of current at speed, no charge into the DC link",
         ),
     ],
 };
@@ -577,6 +626,9 @@ pub static VARS: &[Var<Controller>] = &[
         |o| b(o.observer_locked)),
     output!(38, "startup_phase", VarType::Enumeration(&STARTUP_PHASE), Discrete, None, None,
         "phase of the start-up sequence", |o| o.startup_phase as i32 as f64),
+    output!(39, "pwm_enable", BOOL, Discrete, None, None,
+        "true while the inverter must switch over the interval the voltage outputs are for; false: all six switches off (the plant's input of the same name opens them; the voltage outputs are then 0 and the duties 0.5, which a plant without that input takes as a short circuit)",
+        |o| b(o.pwm_enable)),
     // ---- the gains in use (auto tuning's result; freeze them into a profile with tuning.mode = manual) ----
     tuned!(40, "tuned.observer.k", Some("V"), "observer.k in use", |p| p.observer.k),
     tuned!(41, "tuned.observer.m", Some("V"), "observer.m in use", |p| p.observer.m),
@@ -812,6 +864,12 @@ pub static VARS: &[Var<Controller>] = &[
     param!(175, "startup.max_restarts", INT, Tunable, None, None, Some(0.0), Some(1000.0),
         "on_loss_of_lock = restart: stop after this many restarts (counted from enable)",
         |p| p.startup.max_restarts as f64, |p, v| p.startup.max_restarts = v as u32),
+    param!(178, "startup.flying_start", VarType::Enumeration(&FLYING_START), Tunable, None, None, None, None,
+        "when a start (if_ramp) first catches a rotor that may still turn: off, auto (after the drive has run: later enables and restarts) or always",
+        |p| p.startup.flying_start.code() as f64, |p, v| p.startup.flying_start = decode(v, FlyingStart::Auto)),
+    param!(179, "startup.safe_state", VarType::Enumeration(&SAFE_STATE), Tunable, None, None, None, None,
+        "the inverter's state in fault and while the rotor turns faster than the DC link can hold: gates_off or short_circuit",
+        |p| p.startup.safe_state.code() as f64, |p, v| p.startup.safe_state = decode(v, SafeState::GatesOff)),
     // ablation of the IFSMO's mechanisms and the PLL apart from the observer (docs/observers.md)
     param!(190, "observer.ifsmo_switch", VarType::Enumeration(&IFSMO_SWITCH), Tunable, None, None, None, None,
         "IFSMO switching function: boundary_layer (eq. 6) or sign (the surface alone, which is then the FSMO's sign function)",
@@ -1178,6 +1236,9 @@ mod tests {
         same::<SpeedErrorUnit>(&SPEED_ERROR_UNIT);
         same::<IdStage>(&ID_STAGE);
         same::<LossOfLockAction>(&LOSS_OF_LOCK);
+        same::<StartupPhase>(&STARTUP_PHASE);
+        same::<FlyingStart>(&FLYING_START);
+        same::<SafeState>(&SAFE_STATE);
         same::<IfsmoSwitch>(&IFSMO_SWITCH);
         same::<IfsmoSurface>(&IFSMO_SURFACE);
         same::<PllSelect>(&PLL_SELECT);

@@ -14,6 +14,7 @@
 //! [`crate::numeric::math`] alone.
 
 pub mod drive;
+pub mod flying;
 pub mod ident;
 pub mod lock;
 pub mod modulation;

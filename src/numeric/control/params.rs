@@ -525,6 +525,34 @@ coded_enum! {
     }
 }
 
+coded_enum! {
+    /// When the start-up sequence first catches a rotor that may still turn (docs/flying-start.md).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum FlyingStart {
+        /// Never: every start aligns (a turning rotor is braked by the align first).
+        Off = 1,
+        /// Once the drive has run: on every later enable and on every restart (the first start
+        /// after instantiation or reset takes the rotor to be at rest).
+        Auto = 2,
+        /// On every start, the first one too (a simulation that begins with the rotor turning).
+        Always = 3,
+    }
+}
+
+coded_enum! {
+    /// The inverter's state while the drive is stopped by a fault, or while the rotor turns
+    /// faster than the DC link can hold (docs/flying-start.md).
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub enum SafeState {
+        /// All six switches off (`pwm_enable` false): the motor coasts; above the bus speed its
+        /// back-EMF rectifies into the DC link through the diodes.
+        GatesOff = 1,
+        /// The three lower switches on (`pwm_enable` true, duty 0): an active short circuit,
+        /// whose current ≈ ψ_f/L_s at speed brakes gently and never charges the DC link.
+        ShortCircuit = 2,
+    }
+}
+
 /// Start-up sequence (mode `if_ramp`) and lock supervision.
 ///
 /// Speeds are mechanical (rad/s) like `speed_ref`; the lock thresholds are electrical.
@@ -572,6 +600,10 @@ pub struct StartupParams {
     pub fault_time: f64,
     /// `restart` gives up and stops after this many restarts (reset by `enable` = false).
     pub max_restarts: u32,
+    /// When a start first catches a rotor that may still turn.
+    pub flying_start: FlyingStart,
+    /// The inverter's state in `fault`, and above the bus speed.
+    pub safe_state: SafeState,
 }
 
 impl Default for StartupParams {
@@ -597,6 +629,8 @@ impl Default for StartupParams {
             on_loss_of_lock: LossOfLockAction::Ignore,
             fault_time: 0.01,
             max_restarts: 3,
+            flying_start: FlyingStart::Auto,
+            safe_state: SafeState::GatesOff,
         }
     }
 }

@@ -54,7 +54,7 @@
 //! Either fault, and a failed start, raises a [`FaultEvent`] and is handled as configured:
 //! restart (back to Align, estimator reset; after `max_restarts` restarts: stop) or stop.
 
-use super::params::{LossOfLockAction, StartupParams};
+use super::params::{FlyingStart, LossOfLockAction, SafeState, StartupParams};
 use crate::numeric::code::{coded_enum, Code};
 use crate::numeric::math::frames::wrap_2pi;
 use core::f64::consts::{FRAC_PI_2, PI};
@@ -76,6 +76,13 @@ coded_enum! {
         Fault = 5,
         /// Self-commissioning at standstill and in its own I/f spin (`startup.mode = identify`).
         Identify = 6,
+        /// Flying start: gates off and short zero-vector pulses find the speed, direction and
+        /// angle of a rotor that may still turn ([`super::flying`]).
+        Catch = 7,
+        /// The rotor turns faster than the DC link can hold (a current flows through the
+        /// diodes with the gates off): gates off, or shorted (`startup.safe_state`), until it
+        /// has slowed down; then the catch again.
+        Coast = 8,
     }
 }
 
@@ -222,13 +229,23 @@ pub struct StartupState {
     pub stall_err0: f64,
     /// Restarts since enable.
     pub restarts: u32,
+    /// The drive has driven the rotor since instantiation or reset (kept while disabled): a
+    /// later start may find it turning.
+    pub spun: bool,
 }
 
 /// What the current control does in this sample.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Command {
-    /// Zero voltage, estimator held in reset.
+    /// All gates off, estimator held in reset.
     Off,
+    /// The three lower switches on (zero voltage, an active short circuit), estimator held in
+    /// reset.
+    Short,
+    /// A sample of the flying start (`begin` on its first).
+    Catch { begin: bool },
+    /// Above the bus speed: the safe state, waiting for the rotor to slow down.
+    Coast,
     /// Voltage-mode align: current `i` (A) along the angle `theta` (rad).
     Align { theta: f64, i: f64 },
     /// I/f: PI current control of (i, 0) in the frame at `theta`, rotating at `omega` (rad/s).
@@ -288,6 +305,9 @@ pub struct StartupCoeffs {
     low_per_volt: f64,
     /// The current limit (A) of the low-speed I/f.
     i_max: f64,
+    /// Samples of the safe state between two looks at a rotor above the bus speed with the
+    /// gates shorted (`fault_time`).
+    n_coast: u64,
 }
 
 /// Below the electrical speed at which the blanking voltage u_dc·t_d/T_s is 20 % of the back-EMF
@@ -325,6 +345,7 @@ impl StartupCoeffs {
             },
             low_per_volt: 0.0,
             i_max: f64::INFINITY,
+            n_coast: samples(params.fault_time, t_s).max(1),
         }
     }
 
@@ -413,6 +434,72 @@ impl StartupCoeffs {
         }
     }
 
+    /// The command of the safe state (`startup.safe_state`).
+    fn safe(&self) -> Command {
+        match self.params.safe_state {
+            SafeState::GatesOff => Command::Off,
+            SafeState::ShortCircuit => Command::Short,
+        }
+    }
+
+    /// Whether a start from `Stopped` (or a restart) catches first.
+    fn catches(&self, st: &StartupState) -> bool {
+        match self.params.flying_start {
+            FlyingStart::Off => false,
+            FlyingStart::Auto => st.spun,
+            FlyingStart::Always => true,
+        }
+    }
+
+    /// The catch found the rotor at rest (or not worth catching): the start from rest.
+    pub fn caught_at_rest(&self, st: &mut StartupState) {
+        Self::enter(st, StartupPhase::Align);
+    }
+
+    /// The catch saw a current with the gates off: the rotor is above the bus speed.
+    pub fn caught_overspeed(&self, st: &mut StartupState) {
+        Self::enter(st, StartupPhase::Coast);
+    }
+
+    /// In `Coast`, whether to look again with the gates off (with the safe state shorted,
+    /// every `fault_time`; with the gates off the catch's wait looks every sample).
+    pub fn coast_over(&self, st: &mut StartupState) -> bool {
+        st.n = st.n.saturating_add(1);
+        st.n >= self.n_coast
+    }
+
+    /// Back into the catch (from `Coast`).
+    pub fn recatch(&self, st: &mut StartupState) {
+        Self::enter(st, StartupPhase::Catch);
+    }
+
+    /// The catch found the rotor turning at the electrical angle `theta` and speed `omega`
+    /// (rad, rad/s): where the estimate is trusted, the hand-over to closed loop at that
+    /// speed, with a zero open-loop current at the caught angle (the drive presets the observer
+    /// and the PLL); slower, the low-speed I/f from there. Returns the command of this sample
+    /// (None: the drive asks [`Self::pre`] for it).
+    pub fn caught(&self, st: &mut StartupState, theta: f64, omega: f64) -> Option<Command> {
+        st.dir = omega.signum();
+        if self.trusted(st, omega) {
+            Self::enter_open_loop(st);
+            st.low = false;
+            st.resumed = false;
+            st.theta_f = wrap_2pi(theta);
+            st.omega_f = omega;
+            st.omega_ramp = omega;
+            st.i_ol = 0.0;
+            Self::enter(st, StartupPhase::Handover);
+            st.speed_hold = omega / self.p;
+            return Some(Command::Handover {
+                blend: 1.0,
+                speed_ref: st.speed_hold,
+                first: true,
+            });
+        }
+        self.enter_low_speed(st, theta, omega, 0.0);
+        None
+    }
+
     /// In closed loop, whether the reference asks for the low-speed I/f (below 0.8·ω_low).
     pub fn wants_low_speed(&self, st: &StartupState, speed_ref: f64) -> bool {
         st.phase == StartupPhase::ClosedLoop
@@ -427,15 +514,28 @@ impl StartupCoeffs {
         let s = &self.params;
         loop {
             match st.phase {
+                StartupPhase::Fault => return self.safe(),
                 // the identification's phases are not the sequencer's (treated as stopped)
-                StartupPhase::Fault | StartupPhase::Identify => return Command::Off,
+                StartupPhase::Identify => return Command::Off,
                 StartupPhase::Stopped => {
                     if speed_ref == 0.0 {
                         return Command::Off;
                     }
                     st.dir = speed_ref.signum();
+                    let catch = self.catches(st);
+                    st.spun = true;
+                    if catch {
+                        Self::enter(st, StartupPhase::Catch);
+                        continue;
+                    }
                     Self::enter(st, StartupPhase::Align);
                 }
+                StartupPhase::Catch => {
+                    let begin = st.n == 0;
+                    st.n = st.n.saturating_add(1);
+                    return Command::Catch { begin };
+                }
+                StartupPhase::Coast => return Command::Coast,
                 StartupPhase::Align => {
                     let n = st.n;
                     if n >= self.n_align {
@@ -673,7 +773,13 @@ impl StartupCoeffs {
             } else {
                 st.dir
             };
-            Self::enter(st, StartupPhase::Align);
+            // the rotor may still turn: catch it first (which aligns it if it is at rest)
+            let next = if self.catches(st) {
+                StartupPhase::Catch
+            } else {
+                StartupPhase::Align
+            };
+            Self::enter(st, next);
             FaultAction::Restart
         } else {
             Self::enter(st, StartupPhase::Fault);
@@ -751,8 +857,8 @@ mod tests {
         assert!(max_dw <= a * c.t_s * 1.001, "{max_dw}");
     }
 
-    /// A converged estimate hands over after N passes; a stall in closed loop restarts up to
-    /// max_restarts times and then stops.
+    /// A converged estimate hands over after N passes; a stall in closed loop restarts (through
+    /// the flying start) up to max_restarts times and then stops.
     #[test]
     fn handover_then_stall_restarts_then_stops() {
         let c = coeffs();
@@ -793,7 +899,8 @@ mod tests {
             assert_eq!(e.kind, FaultKind::Stall);
             if r <= 3 {
                 assert_eq!(e.action, FaultAction::Restart);
-                assert_eq!(st.phase, StartupPhase::Align);
+                // the rotor may still turn: the restart catches it first
+                assert_eq!(st.phase, StartupPhase::Catch);
             } else {
                 assert_eq!(e.action, FaultAction::Stop);
                 assert_eq!(st.phase, StartupPhase::Fault);

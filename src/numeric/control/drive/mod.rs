@@ -13,6 +13,7 @@
 //! Parameters ([`DriveParams`]) and state ([`DriveState`]) are separate: [`Drive::set_params`]
 //! validates a new configuration and replaces the coefficients, never the state.
 
+use super::flying::{FlyStep, FlyingCoeffs, FlyingState};
 use super::ident::{IdEvent, IdResult, IdStage, IdentCoeffs, IdentState};
 use super::lock::LockCheck;
 use super::modulation::{limit_to_circle, svpwm, svpwm_limit, voltage_mode};
@@ -157,6 +158,10 @@ pub struct DriveOutputs {
     /// The estimate passed the lock check.
     pub observer_locked: bool,
     pub startup_phase: StartupPhase,
+    /// The inverter must switch over the interval the voltage outputs are for; false: all six
+    /// switches off (the voltage outputs are then 0 and the duties 0.5, which a plant that
+    /// cannot open its switches takes as a short circuit).
+    pub pwm_enable: bool,
     /// A supervision fault detected in this sample (loss of lock, stall, failed start,
     /// identification).
     pub event: Option<FaultEvent>,
@@ -176,6 +181,7 @@ impl Default for DriveOutputs {
             i_dq_ref: Dq::default(),
             observer_locked: false,
             startup_phase: StartupPhase::Stopped,
+            pwm_enable: false,
             event: None,
         }
     }
@@ -212,6 +218,8 @@ pub struct DriveState {
     pub start_ref: StartRefState,
     /// The current sensors' offset calibration (`control.offset_cal`).
     pub sensor_cal: SensorCalState,
+    /// The flying start (phase `Catch`).
+    pub flying: FlyingState,
 }
 
 impl DriveState {
@@ -221,6 +229,11 @@ impl DriveState {
             k: self.k,
             // the current sensors' offsets are the sensors', not the drive's
             sensor_cal: self.sensor_cal,
+            // and the rotor may still turn when the drive is enabled again
+            startup: StartupState {
+                spun: self.startup.spun,
+                ..StartupState::default()
+            },
             ..Self::default()
         };
     }
@@ -234,6 +247,7 @@ impl DriveState {
             ident: self.ident,
             // the current sensors' offsets are the sensors', not the estimator's
             sensor_cal: self.sensor_cal,
+            flying: self.flying,
             ..Self::default()
         };
     }
@@ -257,6 +271,7 @@ struct Coeffs {
     /// Which compiled variant of the sample serves this configuration (see [`SampleVariant`]).
     variant: SampleVariant,
     startup: StartupCoeffs,
+    flying: FlyingCoeffs,
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
     libm: bool,
@@ -340,6 +355,7 @@ impl Coeffs {
                     t_s,
                     p.speed.i_max,
                 ),
+            flying: FlyingCoeffs::new(p),
             ident: IdentCoeffs::new(
                 t_s,
                 p.motor.pole_pairs as f64,
@@ -626,19 +642,21 @@ impl Drive {
         if !PLAIN && if_ramp {
             st.startup.omega_low = c.startup.omega_low(inp.u_dc);
         }
-        let cmd = if if_ramp {
+        let mut cmd = if if_ramp {
             c.startup.pre(&mut st.startup, speed_ref_in)
         } else {
             Command::Closed
         };
-        if cmd == Command::Off {
-            st.reset_estimator();
-            st.k += 1;
-            st.out = DriveOutputs {
-                startup_phase: st.startup.phase,
-                ..DriveOutputs::default()
+        if let Command::Catch { .. } | Command::Coast = cmd {
+            cmd = match Self::catch_sample(c, st, inp, cmd, speed_ref_in) {
+                ControlFlow::Break(gates) => return Self::gates_only(st, gates),
+                ControlFlow::Continue(cmd) => cmd,
             };
-            return &st.out;
+        }
+        match cmd {
+            Command::Off => return Self::gates_only(st, false),
+            Command::Short => return Self::gates_only(st, true),
+            _ => {}
         }
 
         // 1. measurement at t_k
@@ -667,7 +685,9 @@ impl Drive {
             Command::Handover { .. } | Command::Closed => {
                 Self::closed_control::<PLAIN>(prm, c, st, cmd, &m, speed_ref_in)
             }
-            Command::Off => unreachable!("handled above"),
+            Command::Off | Command::Short | Command::Catch { .. } | Command::Coast => {
+                unreachable!("handled above")
+            }
         };
         let rot = Self::rotations::<PLAIN, HALF>(prm, c, st, m.omega_k, libm);
         let u_obs = Self::command_voltage::<PLAIN, HALF>(prm, st, inp, &ctl, m.omega_k, rot, libm);
@@ -686,6 +706,7 @@ impl Drive {
         out.e_ab_est = st.observer.e_hat;
         out.observer_locked = sup.locked;
         out.startup_phase = sup.phase;
+        out.pwm_enable = true;
         out.event = sup.event;
         if identify {
             st.id_event = sup.id_event.or(applied_event);
@@ -695,6 +716,88 @@ impl Drive {
         }
         st.u_applied = u_obs;
         &st.out
+    }
+
+    /// A sample without current control, the estimator held in reset: all gates off, or (`short`)
+    /// the three lower switches on (zero voltage, duty 0).
+    fn gates_only(st: &mut DriveState, short: bool) -> &DriveOutputs {
+        st.reset_estimator();
+        st.k += 1;
+        st.out = DriveOutputs {
+            startup_phase: st.startup.phase,
+            pwm_enable: short,
+            duty: if short { [0.0; 3] } else { [0.5; 3] },
+            ..DriveOutputs::default()
+        };
+        &st.out
+    }
+
+    /// Phase 0, the flying start (phases `Catch` and `Coast`, [`super::flying`]): `Break(short)`
+    /// when the sample is the catch's (gates off, or the lower switches on for a pulse or the
+    /// shorted safe state); else the command of the phase the catch's result has entered, the
+    /// observer and the PLL preset to a caught rotor.
+    #[inline(never)]
+    fn catch_sample(
+        c: &Coeffs,
+        st: &mut DriveState,
+        inp: &DriveInputs,
+        cmd: Command,
+        speed_ref_in: f64,
+    ) -> ControlFlow<bool, Command> {
+        let i_ab = clarke(inp.i_abc);
+        let su = &c.startup;
+        let step = match cmd {
+            Command::Coast => {
+                // with the gates off the catch's wait looks every sample; shorted, every
+                // fault_time the gates open for a look
+                let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
+                if !short || su.coast_over(&mut st.startup) {
+                    su.recatch(&mut st.startup);
+                    c.flying.begin(&mut st.flying, inp.u_dc);
+                    c.flying.step(&mut st.flying, i_ab)
+                } else {
+                    return ControlFlow::Break(true);
+                }
+            }
+            Command::Catch { begin } => {
+                if begin {
+                    c.flying.begin(&mut st.flying, inp.u_dc);
+                }
+                c.flying.step(&mut st.flying, i_ab)
+            }
+            _ => return ControlFlow::Continue(cmd),
+        };
+        match step {
+            FlyStep::Off => ControlFlow::Break(false),
+            FlyStep::Short => ControlFlow::Break(true),
+            FlyStep::Overspeed => {
+                su.caught_overspeed(&mut st.startup);
+                let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
+                ControlFlow::Break(short)
+            }
+            FlyStep::AtRest => {
+                su.caught_at_rest(&mut st.startup);
+                ControlFlow::Continue(su.pre(&mut st.startup, speed_ref_in))
+            }
+            FlyStep::Caught { theta, omega } => {
+                // the estimator at the caught rotor: θ̂, ω̂, the EMF they give, the measured
+                // current; over the interval now beginning the gates are off and no current
+                // flows, so the terminal voltage the observer sees is that EMF
+                let psi = su.psi_f;
+                let (s, co) = theta.sin_cos();
+                let e = AlphaBeta::new(-omega * psi * s, omega * psi * co);
+                st.pll.theta = theta;
+                st.pll.omega = omega;
+                st.pll.sigma = sign(omega);
+                st.observer.i_hat = i_ab;
+                st.observer.e_hat = e;
+                st.u_applied = e;
+                st.speed_cmd = omega * c.inv_p;
+                st.lock_count = 0;
+                let next = su.caught(&mut st.startup, theta, omega);
+                ControlFlow::Continue(next.unwrap_or_else(|| su.pre(&mut st.startup, speed_ref_in)))
+            }
+        }
     }
 
     /// Phase 0, identification (general variant, `startup.mode = identify`): `Break` when the
@@ -1135,6 +1238,7 @@ impl Drive {
                 StartupPhase::Identify
             },
             event: failed.then(|| identification_fault(st)),
+            pwm_enable: !failed,
             ..DriveOutputs::default()
         };
         st.id_event = ev;

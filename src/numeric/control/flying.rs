@@ -1,0 +1,469 @@
+//! Flying start: the speed, direction and angle of a rotor that still turns when the drive is
+//! enabled again or restarts, found without a current beyond the limit (docs/flying-start.md).
+//!
+//! With the gates off a turning rotor drives no current while its line-to-line back-EMF stays
+//! below the DC link, so there is nothing to observe. The catch therefore applies short
+//! **zero-vector pulses** (all three lower switches on: the motor's terminals shorted) and reads
+//! the current each one leaves. From zero current, a short circuit of length T at a constant
+//! electrical speed ω gives, in the rotor frame (d along the magnet, motor convention),
+//!
+//! ```text
+//! L_d·di_d/dt = −R·i_d + ω·L_q·i_q
+//! L_q·di_q/dt = −R·i_q − ω·L_d·i_d − ω·ψ_f          i_dq(0) = 0
+//! ```
+//!
+//! a current i_dq(T; ω) that depends on the speed alone (its magnitude grows with |ω|, and
+//! i_q(−ω) = −i_q(ω), i_d(−ω) = i_d(ω)). The measured α-β current's angle φ is the rotor angle
+//! plus that of i_dq(T; ω): θ = φ − ∠i_dq(T; ω). Two pulses of the same length Δt apart turn by
+//! ω·Δt, which gives the speed *with its sign*; the magnitude of the current gives |ω| and picks
+//! the right turn of the angle difference. Nothing here assumes one inductance: the response is
+//! integrated with L_d and L_q (equal for a surface-mounted rotor).
+//!
+//! The sequence, one output per sample (a command applies over the interval after the next
+//! sample instant, so a pulse's end current is read two samples after its last command):
+//!
+//! 1. **wait**, gates off, until the phase currents have been below the detection threshold
+//!    `i_detect` for `n_quiet` samples (longer than the gaps between the diode-bridge current
+//!    pulses of a rotor above the bus speed). A current that never stops within `n_wait`
+//!    samples is that rectified current: [`FlyStep::Overspeed`].
+//! 2. **pulse A**, one sample: its current i_A sizes the next pulses, N = ⌊i_target/|i_A|⌋
+//!    within [1, n_max] (the current of a short circuit from zero is a concave function of
+//!    its length up to half an electrical period, so N·|i_A| bounds N samples' current).
+//! 3. **pulse B** and, once its current has died away through the diodes, **pulse C**, both N
+//!    samples: the speed from the turn of the current between them, the angle from C's.
+//! 4. The result: [`FlyStep::Caught`] (θ̂ at the present sample, ω̂), or [`FlyStep::AtRest`]
+//!    when even the longest pulse drives no current above `i_detect` or the speed is below
+//!    `omega_rest`.
+
+use super::params::DriveParams;
+use crate::numeric::code::coded_enum;
+use crate::numeric::math::frames::{wrap_2pi, wrap_pi, AlphaBeta};
+use core::f64::consts::{PI, TAU};
+
+/// The detection threshold as a fraction of the current limit: 2 % of i_max is ten standard
+/// deviations of a 12-bit sensor's noise of 2 LSB over ±1.35·2·i_max, yet the current a pulse
+/// of `n_max` samples drives at `omega_rest` is twice it.
+const DETECT: f64 = 0.02;
+/// The pulse current aimed at, as a fraction of i_max (a misjudged |i_A| at the threshold
+/// leaves at most 4/3 of it, well within the limit).
+const TARGET: f64 = 0.3;
+/// The longest pulse turns the rotor by at most this much at the slowest speed caught (rad).
+const MAX_TURN: f64 = PI / 4.0;
+/// Retries of an inconsistent catch before the rotor is taken to be at rest.
+const TRIES: u32 = 3;
+
+coded_enum! {
+    /// Where the catch is.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum FlyStage {
+        /// Gates off until no current flows.
+        #[default]
+        Wait = 1,
+        /// Zero-vector pulse `which` (0 = A, 1 = B, 2 = C) being commanded.
+        Pulse = 2,
+        /// The sample that reads the pulse's end current.
+        Read = 3,
+        /// Gates off until the pulse's current has died away.
+        Decay = 4,
+    }
+}
+
+/// What the drive does in this sample of a catch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum FlyStep {
+    /// All gates off.
+    Off,
+    /// A zero-vector pulse: gates on, the three lower switches conducting (duty 0).
+    Short,
+    /// The rotor's electrical angle θ̂ now (rad) and electrical speed ω̂ (rad/s).
+    Caught { theta: f64, omega: f64 },
+    /// No speed worth catching: start as from rest.
+    AtRest,
+    /// A current flows with the gates off: the line back-EMF exceeds the DC link.
+    Overspeed,
+}
+
+/// Per-configuration constants of the catch.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlyingCoeffs {
+    r: f64,
+    l_d: f64,
+    l_q: f64,
+    psi_f: f64,
+    t_s: f64,
+    i_max: f64,
+    /// A current above this flows (A).
+    pub i_detect: f64,
+    i_target: f64,
+    /// Slower than this (rad/s electrical) the rotor is treated as at rest.
+    pub omega_rest: f64,
+    /// The longest pulse (samples).
+    pub n_max: u32,
+}
+
+/// State of a catch (plain data).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlyingState {
+    pub stage: FlyStage,
+    /// 0 = pulse A, 1 = B, 2 = C.
+    pub which: u8,
+    /// Samples since the catch began, and since the stage began.
+    pub t: u32,
+    pub n: u32,
+    /// Consecutive samples without current.
+    pub quiet: u32,
+    /// Samples of quiet needed, and the longest wait for them (from the DC link at the start).
+    pub n_quiet: u32,
+    pub n_wait: u32,
+    /// Length of pulses B and C (samples).
+    pub n_pulse: u32,
+    /// Pulse B's end current (A) and the catch sample it was read at.
+    pub i_b: AlphaBeta,
+    pub t_b: u32,
+    /// Pulse C's result: θ at its reading (rad) and ω (rad/s), and that sample.
+    pub theta_c: f64,
+    pub omega_c: f64,
+    pub t_c: u32,
+    /// Catches that came out inconsistent.
+    pub tries: u32,
+}
+
+impl FlyingCoeffs {
+    pub fn new(p: &DriveParams) -> Self {
+        let m = &p.motor;
+        let i_max = p.speed.i_max;
+        let mut c = Self {
+            r: m.r_s,
+            l_d: m.l_s,
+            l_q: m.l_s,
+            psi_f: m.psi_f,
+            t_s: p.control.t_s,
+            i_max,
+            i_detect: DETECT * i_max,
+            i_target: TARGET * i_max,
+            omega_rest: p.startup.lock_omega_min,
+            n_max: 1,
+        };
+        c.n_max = c.longest_pulse();
+        c
+    }
+
+    /// The pulse length (samples) at which the slowest speed caught, `omega_rest`, drives twice
+    /// the detection threshold, within a turn of [`MAX_TURN`] at that speed.
+    fn longest_pulse(&self) -> u32 {
+        let w = self.omega_rest.max(1e-9);
+        let cap = ((MAX_TURN / (w * self.t_s)).floor() as u32).clamp(1, 1 << 16);
+        let want = 2.0 * self.i_detect;
+        // the current rises monotonically with the length below half a period: bisect
+        if self.response(w, cap as f64 * self.t_s).norm() < want {
+            return cap;
+        }
+        let (mut lo, mut hi) = (0u32, cap);
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if self.response(w, mid as f64 * self.t_s).norm() >= want {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        hi
+    }
+
+    /// The rotor-frame current (A) a short circuit of `t` seconds at the electrical speed
+    /// `omega` drives from zero current (classical RK4 on the d-q equations above, steps short
+    /// beside L/R and the electrical period). Returned as (d, q) in an [`AlphaBeta`] pair.
+    pub fn response(&self, omega: f64, t: f64) -> AlphaBeta {
+        let (r, ld, lq, psi) = (self.r, self.l_d, self.l_q, self.psi_f);
+        let rate = (r / ld.min(lq)).max(omega.abs());
+        let m = ((t * rate / 0.1).ceil() as u32).clamp(8, 4096);
+        let h = t / m as f64;
+        let f = |d: f64, q: f64| {
+            (
+                (-r * d + omega * lq * q) / ld,
+                (-r * q - omega * ld * d - omega * psi) / lq,
+            )
+        };
+        let (mut d, mut q) = (0.0, 0.0);
+        for _ in 0..m {
+            let k1 = f(d, q);
+            let k2 = f(d + 0.5 * h * k1.0, q + 0.5 * h * k1.1);
+            let k3 = f(d + 0.5 * h * k2.0, q + 0.5 * h * k2.1);
+            let k4 = f(d + h * k3.0, q + h * k3.1);
+            d += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            q += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        }
+        AlphaBeta::new(d, q)
+    }
+
+    /// |ω| (rad/s electrical) whose pulse of `t` seconds drives the current magnitude `i` (A),
+    /// on the rising branch ω·t ≤ π.
+    fn speed_of(&self, i: f64, t: f64) -> f64 {
+        let (mut lo, mut hi) = (0.0, PI / t);
+        if self.response(hi, t).norm() <= i {
+            return hi;
+        }
+        for _ in 0..48 {
+            let mid = 0.5 * (lo + hi);
+            if self.response(mid, t).norm() < i {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// Begin a catch at the DC-link voltage `u_dc` (V): the quiet time outlasts the gaps
+    /// between the diode bridge's current pulses at the bus speed ω_bus = u_dc/(√3·ψ_f) (a
+    /// sixth of its electrical period), and the wait the decay of a current of i_max through
+    /// the diodes against at least a quarter of the bus, L·i_max/(u_dc/4).
+    pub fn begin(&self, st: &mut FlyingState, u_dc: f64) {
+        let u = u_dc.max(1e-9);
+        let omega_bus = u / (3f64.sqrt() * self.psi_f.max(1e-12));
+        let n_quiet = (TAU / (6.0 * omega_bus * self.t_s)).ceil() as u32 + 1;
+        let decay = 4.0 * self.l_d.max(self.l_q) * self.i_max / u;
+        let n_decay = (decay / self.t_s).ceil() as u32 + 2;
+        *st = FlyingState {
+            n_quiet: n_quiet.clamp(2, 1 << 20),
+            n_wait: n_quiet.saturating_add(n_decay).clamp(4, 1 << 21),
+            tries: st.tries,
+            ..FlyingState::default()
+        };
+    }
+
+    /// One sample of the catch with the measured current `i` (A, α-β, at this sample).
+    pub fn step(&self, st: &mut FlyingState, i: AlphaBeta) -> FlyStep {
+        st.t = st.t.saturating_add(1);
+        st.n = st.n.saturating_add(1);
+        let flowing = i.norm() >= self.i_detect;
+        st.quiet = if flowing {
+            0
+        } else {
+            st.quiet.saturating_add(1)
+        };
+        match st.stage {
+            FlyStage::Wait => {
+                if st.quiet >= st.n_quiet {
+                    return Self::pulse(st, 0);
+                }
+                if st.n >= st.n_wait {
+                    return FlyStep::Overspeed;
+                }
+                FlyStep::Off
+            }
+            FlyStage::Pulse => {
+                let len = if st.which == 0 { 1 } else { st.n_pulse };
+                if st.n >= len {
+                    st.stage = FlyStage::Read;
+                    st.n = 0;
+                    return FlyStep::Off;
+                }
+                FlyStep::Short
+            }
+            FlyStage::Read => {
+                let t = st.t;
+                match st.which {
+                    0 => {
+                        // N·|i_A| bounds the current of N samples; and the pulse turns the
+                        // rotor by at most MAX_TURN at the speed i_A shows
+                        let a = i.norm().max(self.i_detect);
+                        let w = self.speed_of(a, self.t_s).max(self.omega_rest);
+                        let n = (self.i_target / a).min(MAX_TURN / (w * self.t_s)).floor();
+                        st.n_pulse = (n as u32).clamp(1, self.n_max);
+                    }
+                    1 => {
+                        st.i_b = i;
+                        st.t_b = t;
+                    }
+                    _ => {
+                        if let Some((theta, omega)) = self.estimate(st, i, t) {
+                            st.theta_c = theta;
+                            st.omega_c = omega;
+                            st.t_c = t;
+                        } else {
+                            st.omega_c = f64::NAN;
+                        }
+                    }
+                }
+                st.stage = FlyStage::Decay;
+                st.n = 0;
+                self.decay(st)
+            }
+            FlyStage::Decay => self.decay(st),
+        }
+    }
+
+    /// Gates off until the pulse's current is gone; then the next pulse, or the result.
+    fn decay(&self, st: &mut FlyingState) -> FlyStep {
+        if st.quiet == 0 {
+            return if st.n >= st.n_wait {
+                FlyStep::Overspeed
+            } else {
+                FlyStep::Off
+            };
+        }
+        match st.which {
+            0 | 1 => Self::pulse(st, st.which + 1),
+            _ => {
+                if st.omega_c.is_nan() {
+                    // the two pulses disagree with the motor model: try again, then give up
+                    st.tries += 1;
+                    if st.tries >= TRIES {
+                        return FlyStep::AtRest;
+                    }
+                    let (q, w) = (st.n_quiet, st.n_wait);
+                    *st = FlyingState {
+                        n_quiet: q,
+                        n_wait: w,
+                        tries: st.tries,
+                        ..FlyingState::default()
+                    };
+                    return FlyStep::Off;
+                }
+                if st.omega_c.abs() < self.omega_rest {
+                    return FlyStep::AtRest;
+                }
+                let dt = (st.t - st.t_c) as f64 * self.t_s;
+                FlyStep::Caught {
+                    theta: wrap_2pi(st.theta_c + st.omega_c * dt),
+                    omega: st.omega_c,
+                }
+            }
+        }
+    }
+
+    fn pulse(st: &mut FlyingState, which: u8) -> FlyStep {
+        st.stage = FlyStage::Pulse;
+        st.which = which;
+        st.n = 0;
+        FlyStep::Short
+    }
+
+    /// Speed and angle from pulses B and C (C's end current `i_c` read at catch sample `t`):
+    /// `None` when no current flowed (at rest, returned as ω = 0) … or when the turn between
+    /// the pulses and the current's magnitude disagree by more than a third.
+    fn estimate(&self, st: &FlyingState, i_c: AlphaBeta, t: u32) -> Option<(f64, f64)> {
+        let t_p = st.n_pulse as f64 * self.t_s;
+        let mag = 0.5 * (st.i_b.norm() + i_c.norm());
+        if st.i_b.norm() < self.i_detect || i_c.norm() < self.i_detect {
+            return Some((0.0, 0.0));
+        }
+        let w_mag = self.speed_of(mag, t_p);
+        let dt = (t - st.t_b) as f64 * self.t_s;
+        let phi_b = st.i_b.beta.atan2(st.i_b.alpha);
+        let phi_c = i_c.beta.atan2(i_c.alpha);
+        let turn = wrap_pi(phi_c - phi_b);
+        // of the turns that end at this angle difference, the one the magnitude fits best
+        let k = ((w_mag * dt / TAU).ceil() as i32 + 1).min(1 << 20);
+        let omega = (-k..=k)
+            .map(|j| (turn + j as f64 * TAU) / dt)
+            .min_by(|a, b| (a.abs() - w_mag).abs().total_cmp(&(b.abs() - w_mag).abs()))
+            .unwrap_or(0.0);
+        if (omega.abs() - w_mag).abs() > w_mag / 3.0 {
+            return None;
+        }
+        let x = self.response(omega, t_p);
+        let theta = wrap_2pi(phi_c - x.beta.atan2(x.alpha));
+        Some((theta, omega))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (R_s, L_s, ψ_f, i_max, rated electrical speed, T_s): the paper's motor at 10 µs, a 400 W
+    /// servo, a 2.2 kW industrial motor and a hub motor at 100 µs.
+    const MOTORS: [(f64, f64, f64, f64, f64, f64); 4] = [
+        (0.205, 1e-4, 0.25, 45.0, 418.9, 10e-6),
+        (0.85, 8.37e-3, 0.062, 5.1, 1256.6, 100e-6),
+        (3.6, 36e-3, 0.545, 9.1, 471.2, 100e-6),
+        (0.14, 3.69e-4, 0.0216, 22.5, 706.9, 100e-6),
+    ];
+
+    fn coeffs(m: (f64, f64, f64, f64, f64, f64)) -> FlyingCoeffs {
+        let mut p = DriveParams::default();
+        (p.motor.r_s, p.motor.l_s, p.motor.psi_f) = (m.0, m.1, m.2);
+        p.speed.i_max = m.3;
+        p.control.t_s = m.5;
+        p.startup.lock_omega_min = 0.05 * m.4;
+        FlyingCoeffs::new(&p)
+    }
+
+    /// The catch against an SPMSM turning at a constant speed, solved in closed form (not with
+    /// the catch's own integrator): shorted, i_dq → i_∞ + (i − i_∞)·e^{−(R/L + jω)h} with
+    /// i_∞ = −jωψ_f/(R + jωL); gates off below the bus speed, no current (the diodes' decay
+    /// taken as instantaneous). Each command applies one sample later, as in the drive.
+    /// Returns the result, the sample it came at and the peak current.
+    fn catch(c: &FlyingCoeffs, m: (f64, f64, f64, f64, f64, f64), w: f64, th0: f64) -> (FlyStep, u32, f64) {
+        let (r, l, psi, _, _, h) = m;
+        let mut st = FlyingState::default();
+        c.begin(&mut st, 300.0);
+        let (mut d, mut q) = (0.0f64, 0.0f64);
+        let mut pending = FlyStep::Off;
+        let mut peak = 0.0f64;
+        for k in 0..100_000u32 {
+            let th = th0 + w * h * k as f64;
+            let (s, co) = th.sin_cos();
+            let i = AlphaBeta::new(d * co - q * s, d * s + q * co);
+            peak = peak.max(i.norm());
+            let out = c.step(&mut st, i);
+            match out {
+                FlyStep::Off | FlyStep::Short => {}
+                _ => {
+                    return (out, k, peak);
+                }
+            }
+            // the previous command over [t_k, t_k+1]
+            if pending == FlyStep::Short {
+                // complex: x = d + jq, a = R/L + jω, x_inf = −jωψ/(R + jωL)
+                let (ar, ai) = (r / l, w);
+                let den = r * r + w * w * l * l;
+                let (xr, xi) = (-w * psi * w * l / den, -w * psi * r / den);
+                let (er, ei) = ((-ar * h).exp() * (ai * h).cos(), -(-ar * h).exp() * (ai * h).sin());
+                let (yr, yi) = (d - xr, q - xi);
+                d = xr + yr * er - yi * ei;
+                q = xi + yr * ei + yi * er;
+            } else {
+                (d, q) = (0.0, 0.0);
+            }
+            pending = out;
+        }
+        panic!("no result");
+    }
+
+    /// On four motors at ±10, ±50 and ±100 % of the rated speed and four angles: the speed
+    /// within 3 % with its sign, the angle within 5°, the current within the limit.
+    #[test]
+    fn catches_speed_direction_and_angle() {
+        for m in MOTORS {
+            let c = coeffs(m);
+            for frac in [-1.0, -0.5, -0.1, 0.1, 0.5, 1.0] {
+                for th0 in [0.3, 1.9, 3.5, 5.2] {
+                    let w = frac * m.4;
+                    let (out, k, peak) = catch(&c, m, w, th0);
+                    let FlyStep::Caught { theta, omega } = out else {
+                        panic!("{m:?} at {frac}: {out:?}");
+                    };
+                    let th = wrap_2pi(th0 + w * m.5 * k as f64);
+                    let de = wrap_pi(theta - th);
+                    assert!((omega / w - 1.0).abs() < 0.03, "{m:?} {frac}: ω̂ {omega} vs {w}");
+                    assert!(de.abs() < 5f64.to_radians(), "{m:?} {frac}: θ̂ off by {de}");
+                    assert!(peak <= m.3, "{m:?} {frac}: peak {peak} > {}", m.3);
+                }
+            }
+        }
+    }
+
+    /// A rotor at rest, and one at a fifth of the slowest speed caught, starts from rest.
+    #[test]
+    fn at_rest_is_at_rest() {
+        for m in MOTORS {
+            let c = coeffs(m);
+            assert_eq!(catch(&c, m, 0.0, 1.0).0, FlyStep::AtRest, "{m:?}");
+            let slow = catch(&c, m, 0.2 * c.omega_rest, 1.0).0;
+            assert_eq!(slow, FlyStep::AtRest, "{m:?}");
+        }
+    }
+}
