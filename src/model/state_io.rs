@@ -1,10 +1,10 @@
 //! Explicit little-endian byte format for the dynamic state of the models (FMU state
 //! serialisation). Never a memory copy of Rust structs: every field is written by name, each
-//! state type beside its definition (the drive's in
-//! [`crate::numeric::control::drive::state_io`]) through the [`StateWriter`] and
+//! state type beside its definition ([`crate::numeric::persist::Persist`], sequenced for the
+//! drive in [`crate::numeric::control::drive::state_io`]) through the [`StateWriter`] and
 //! [`StateReader`] that this byte writer and [`Reader`] implement.
 
-use crate::numeric::control::drive::state_io::{StateReader, StateWriter};
+use crate::numeric::persist::{StateReader, StateWriter};
 
 /// Cursor over a byte buffer; every read checks the length.
 pub struct Reader<'a> {

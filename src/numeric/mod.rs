@@ -3,6 +3,7 @@
 //! * [`check`]: the one parameter error and its checks.
 //! * [`code`]: the integer codes of the interface enumerations.
 //! * [`math`]: reference frames and the fast kernels (ln, exp, |x|^γ, tanh).
+//! * [`persist`]: how a state type writes itself into a saved state and reads itself back.
 //! * [`control`]: the controller, everything the IfsmoController FMU computes.
 //! * [`plant`]: the reference plant, everything the SpmsmPlant FMU integrates.
 //!
@@ -12,6 +13,7 @@ pub mod check;
 pub mod code;
 pub mod control;
 pub mod math;
+pub mod persist;
 pub mod plant;
 
 pub use check::ParamError;

@@ -232,6 +232,21 @@ impl ObserverCoeffs {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the estimates, in this order. ----
+
+impl crate::numeric::persist::Persist for ObserverState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.i_hat.alpha,
+            &mut self.i_hat.beta,
+            &mut self.e_hat.alpha,
+            &mut self.e_hat.beta,
+        ] {
+            f(x);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

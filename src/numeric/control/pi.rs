@@ -102,6 +102,21 @@ pub fn current_pi(
     }
 }
 
+// ---- Saved state (FMU state serialisation): the integral parts. ----
+
+impl crate::numeric::persist::Persist for SpeedPiState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        f(&mut self.integral);
+    }
+}
+
+impl crate::numeric::persist::Persist for CurrentPiState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        f(&mut self.integral.d);
+        f(&mut self.integral.q);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -339,6 +339,25 @@ impl Rotations {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the estimates and the carried cos/sin, in this
+// order. ----
+
+impl crate::numeric::persist::Persist for PllState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.theta,
+            &mut self.omega,
+            &mut self.sigma,
+            &mut self.eps,
+            &mut self.cs.cos,
+            &mut self.cs.sin,
+            &mut self.cs_of,
+        ] {
+            f(x);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -121,6 +121,39 @@ impl SensorCalCoeffs {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the window's count and the two flags, then the
+// window's sums, first samples and the offsets. ----
+
+impl crate::numeric::persist::Persist for SensorCalState {
+    fn put_ints(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
+        w.u32(self.n);
+        w.put_bool(self.valid);
+        w.put_bool(self.measured);
+    }
+
+    fn get_ints(&mut self, r: &mut dyn crate::numeric::persist::StateReader) -> Result<(), String> {
+        self.n = r.u32()?;
+        self.valid = r.get_bool(CAL_FLAG)?;
+        self.measured = r.get_bool(CAL_FLAG)?;
+        Ok(())
+    }
+
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in self
+            .sum
+            .iter_mut()
+            .chain(self.first.iter_mut())
+            .chain(self.offset.iter_mut())
+        {
+            f(x);
+        }
+    }
+}
+
+/// How a bad flag of the saved state is named in the error (the start-up sequencer's two flags,
+/// which follow these in the format, are reported under the same name).
+pub(crate) const CAL_FLAG: &str = "an offset calibration flag";
+
 #[cfg(test)]
 mod tests {
     use super::*;

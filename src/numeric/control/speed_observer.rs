@@ -230,6 +230,15 @@ pub fn angle_error(pll: &PllCoeffs, st: &PllState) -> f64 {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the load torque and the scheduling speed. ----
+
+impl crate::numeric::persist::Persist for SpeedObserverState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        f(&mut self.t_load);
+        f(&mut self.omega_sched);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

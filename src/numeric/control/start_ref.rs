@@ -173,6 +173,16 @@ impl StartRefCoeffs {
     }
 }
 
+// ---- Saved state (FMU state serialisation): ω_r, a_r, ω_m in this order. ----
+
+impl crate::numeric::persist::Persist for StartRefState {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        f(&mut self.w_r);
+        f(&mut self.a_r);
+        f(&mut self.w_m);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

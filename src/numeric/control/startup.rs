@@ -690,6 +690,70 @@ impl StartupCoeffs {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the phase and the counters, then the floats; the
+// two flags `resumed` and `low` have their own place further on in the format (put_flags). ----
+
+impl crate::numeric::persist::Persist for StartupState {
+    fn put_ints(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
+        w.u32(self.phase as u32);
+        w.u64(self.n);
+        for x in [self.pass, self.bad_lock, self.bad_stall, self.restarts] {
+            w.u32(x);
+        }
+    }
+
+    fn get_ints(&mut self, r: &mut dyn crate::numeric::persist::StateReader) -> Result<(), String> {
+        self.phase = r.get_code(PHASE)?;
+        self.n = r.u64()?;
+        self.pass = r.u32()?;
+        self.bad_lock = r.u32()?;
+        self.bad_stall = r.u32()?;
+        self.restarts = r.u32()?;
+        Ok(())
+    }
+
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.dir,
+            &mut self.theta_f,
+            &mut self.omega_f,
+            &mut self.omega_ramp,
+            &mut self.i_ol,
+            &mut self.i_d0,
+            &mut self.speed_hold,
+            &mut self.stall_err0,
+            &mut self.dw_mean,
+            &mut self.de_mean,
+            &mut self.if_int_d,
+            &mut self.if_int_q,
+        ] {
+            f(x);
+        }
+    }
+}
+
+impl StartupState {
+    /// The flags `resumed` and `low` (after the offset calibration's integers in the format).
+    pub fn put_flags(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
+        w.put_bool(self.resumed);
+        w.put_bool(self.low);
+    }
+
+    /// Read what [`StartupState::put_flags`] wrote.
+    pub fn get_flags(
+        &mut self,
+        r: &mut dyn crate::numeric::persist::StateReader,
+    ) -> Result<(), String> {
+        use crate::numeric::control::sensor_cal::CAL_FLAG;
+        self.resumed = r.get_bool(CAL_FLAG)?;
+        self.low = r.get_bool(CAL_FLAG)?;
+        Ok(())
+    }
+}
+
+/// How the phase is named in an error of the saved state (the sequencer's and the output's).
+pub(crate) const PHASE: &str = "startup_phase";
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -382,121 +382,10 @@ pub struct IdentState {
 }
 
 impl IdentState {
-    /// Every f64 field in a fixed order (FMU state serialisation).
-    pub fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
-        for x in [
-            &mut self.dir,
-            &mut self.amp,
-            &mut self.integ.alpha,
-            &mut self.integ.beta,
-            &mut self.i_prev.alpha,
-            &mut self.i_prev.beta,
-            &mut self.u_prev.alpha,
-            &mut self.u_prev.beta,
-            &mut self.u_prev2.alpha,
-            &mut self.u_prev2.beta,
-            &mut self.pulse_sum,
-            &mut self.settle.num,
-            &mut self.settle.den,
-            &mut self.settle.prev,
-            &mut self.u1,
-            &mut self.i1,
-            &mut self.u_bias,
-            &mut self.e_floor,
-            &mut self.e_peak,
-            &mut self.theta_f,
-            &mut self.omega_f,
-            &mut self.psi_ff,
-            &mut self.a_up,
-            &mut self.result.r_s,
-            &mut self.result.l_d,
-            &mut self.result.l_q,
-            &mut self.result.psi_f,
-            &mut self.result.j,
-            &mut self.in_use.r_s,
-            &mut self.in_use.l_d,
-            &mut self.in_use.l_q,
-            &mut self.in_use.psi_f,
-            &mut self.in_use.j,
-        ] {
-            f(x);
-        }
-        // the three sums of the stage family in progress share three places (the other
-        // families' are zero there)
-        let mut sums = self.sums();
-        let st = &mut self.settle;
-        for x in self
-            .l_app
-            .iter_mut()
-            .chain(sums.iter_mut())
-            .chain(st.h_num.iter_mut())
-            .chain(st.h_den.iter_mut())
-            .chain(self.bins.iter_mut())
-            .chain(core::iter::once(&mut self.ripple0))
-            .chain(self.reg.iter_mut())
-        {
-            f(x);
-        }
-        self.set_sums(sums);
-    }
-
-    /// The sums of the stage family in progress, in their serialised order.
-    fn sums(&self) -> [f64; 3] {
-        let (p, w, j) = (&self.pulse, &self.window, &self.inertia);
-        match self.stage {
-            IdStage::Pulse if self.pulse_n < 64 => [p.resid, p.r0_alpha, p.i_start],
-            IdStage::Pulse => [p.r0_alpha, p.resid, p.i_start],
-            IdStage::Level1 | IdStage::Level2 => [w.u, w.i_alpha, w.i_beta],
-            IdStage::InertiaUp | IdStage::InertiaDown => [j.i_q, j.i_q_up, 0.0],
-            _ => [0.0; 3],
-        }
-    }
-
-    /// Inverse of [`IdentState::sums`] (the stage and the pulse index read before).
-    fn set_sums(&mut self, x: [f64; 3]) {
-        self.clear_sums();
-        match self.stage {
-            IdStage::Pulse if self.pulse_n < 64 => {
-                [self.pulse.resid, self.pulse.r0_alpha, self.pulse.i_start] = x
-            }
-            IdStage::Pulse => [self.pulse.r0_alpha, self.pulse.resid, self.pulse.i_start] = x,
-            IdStage::Level1 | IdStage::Level2 => {
-                [self.window.u, self.window.i_alpha, self.window.i_beta] = x
-            }
-            IdStage::InertiaUp | IdStage::InertiaDown => {
-                [self.inertia.i_q, self.inertia.i_q_up, _] = x
-            }
-            _ => {}
-        }
-    }
-
     fn clear_sums(&mut self) {
         self.pulse = PulseSums::default();
         self.window = WindowSums::default();
         self.inertia = InertiaSums::default();
-    }
-
-    /// The counter of the stage family in progress (one serialised place).
-    fn counter(&self) -> u32 {
-        match self.stage {
-            IdStage::Pulse => self.pulse_n,
-            IdStage::Level1 | IdStage::Level2 => self.level_step,
-            IdStage::Align => self.align_step,
-            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked,
-            _ => 0,
-        }
-    }
-
-    /// Inverse of [`IdentState::counter`] (the stage read before).
-    fn set_counter(&mut self, x: u32) {
-        self.clear_counters();
-        match self.stage {
-            IdStage::Pulse => self.pulse_n = x,
-            IdStage::Level1 | IdStage::Level2 => self.level_step = x,
-            IdStage::Align => self.align_step = x,
-            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked = x,
-            _ => {}
-        }
     }
 
     fn clear_counters(&mut self) {
@@ -504,39 +393,6 @@ impl IdentState {
         self.level_step = 0;
         self.align_step = 0;
         self.unlocked = 0;
-    }
-
-    /// Every integer field in a fixed order, as u64 (FMU state serialisation; the stage code
-    /// is checked by the reader).
-    pub fn visit_int(&mut self, f: &mut dyn FnMut(&mut u64)) {
-        let mut stage = self.stage as u64;
-        let mut sub = self.counter() as u64;
-        let mut nh = self.n_half as u64;
-        let mut phase = self.settle.phase as u64;
-        let mut level = self.result.level as u64;
-        let mut applied = self.in_use.level as u64;
-        let mut pulse_w = self.pulse_w as u64;
-        for x in [
-            &mut stage,
-            &mut self.n,
-            &mut self.n_total,
-            &mut sub,
-            &mut self.settle.n,
-            &mut phase,
-            &mut nh,
-            &mut level,
-            &mut applied,
-            &mut pulse_w,
-        ] {
-            f(x);
-        }
-        self.stage = IdStage::from_code(stage as u32).unwrap_or(IdStage::Failed);
-        self.set_counter(sub as u32);
-        self.n_half = (nh as u32).min(N_HALF_MAX as u32);
-        self.settle.phase = (phase as u32).min(5);
-        self.result.level = (level as u32).min(2);
-        self.in_use.level = (applied as u32).min(self.result.level);
-        self.pulse_w = (pulse_w as u32).min(64);
     }
 
     fn enter(&mut self, stage: IdStage) {
@@ -1516,5 +1372,181 @@ impl IdentCoeffs {
             return ev;
         }
         ev
+    }
+}
+
+// ---- Saved state (FMU state serialisation): the integers as u64 (the stage first, checked),
+// then the floats; the per-family counters and sums share one place each (the other families'
+// are zero there). ----
+
+impl crate::numeric::persist::Persist for IdentState {
+    fn put_ints(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
+        let mut s = *self;
+        s.visit_int(&mut |x| w.u64(*x));
+    }
+
+    fn get_ints(&mut self, r: &mut dyn crate::numeric::persist::StateReader) -> Result<(), String> {
+        let mut err = None;
+        let mut stage = 0;
+        self.visit_int(&mut |x| match r.u64() {
+            Ok(v) => {
+                if stage == 0 && IdStage::from_code(v as u32).is_none() {
+                    err.get_or_insert(format!(
+                        "serialized state: identification stage {v} is unknown"
+                    ));
+                }
+                stage += 1;
+                *x = v
+            }
+            Err(e) => {
+                err.get_or_insert(e);
+            }
+        });
+        err.map_or(Ok(()), Err)
+    }
+
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.dir,
+            &mut self.amp,
+            &mut self.integ.alpha,
+            &mut self.integ.beta,
+            &mut self.i_prev.alpha,
+            &mut self.i_prev.beta,
+            &mut self.u_prev.alpha,
+            &mut self.u_prev.beta,
+            &mut self.u_prev2.alpha,
+            &mut self.u_prev2.beta,
+            &mut self.pulse_sum,
+            &mut self.settle.num,
+            &mut self.settle.den,
+            &mut self.settle.prev,
+            &mut self.u1,
+            &mut self.i1,
+            &mut self.u_bias,
+            &mut self.e_floor,
+            &mut self.e_peak,
+            &mut self.theta_f,
+            &mut self.omega_f,
+            &mut self.psi_ff,
+            &mut self.a_up,
+            &mut self.result.r_s,
+            &mut self.result.l_d,
+            &mut self.result.l_q,
+            &mut self.result.psi_f,
+            &mut self.result.j,
+            &mut self.in_use.r_s,
+            &mut self.in_use.l_d,
+            &mut self.in_use.l_q,
+            &mut self.in_use.psi_f,
+            &mut self.in_use.j,
+        ] {
+            f(x);
+        }
+        // the three sums of the stage family in progress share three places (the other
+        // families' are zero there)
+        let mut sums = self.sums();
+        let st = &mut self.settle;
+        for x in self
+            .l_app
+            .iter_mut()
+            .chain(sums.iter_mut())
+            .chain(st.h_num.iter_mut())
+            .chain(st.h_den.iter_mut())
+            .chain(self.bins.iter_mut())
+            .chain(core::iter::once(&mut self.ripple0))
+            .chain(self.reg.iter_mut())
+        {
+            f(x);
+        }
+        self.set_sums(sums);
+    }
+}
+
+impl IdentState {
+    /// The sums of the stage family in progress, in their serialised order.
+    fn sums(&self) -> [f64; 3] {
+        let (p, w, j) = (&self.pulse, &self.window, &self.inertia);
+        match self.stage {
+            IdStage::Pulse if self.pulse_n < 64 => [p.resid, p.r0_alpha, p.i_start],
+            IdStage::Pulse => [p.r0_alpha, p.resid, p.i_start],
+            IdStage::Level1 | IdStage::Level2 => [w.u, w.i_alpha, w.i_beta],
+            IdStage::InertiaUp | IdStage::InertiaDown => [j.i_q, j.i_q_up, 0.0],
+            _ => [0.0; 3],
+        }
+    }
+
+    /// Inverse of [`IdentState::sums`] (the stage and the pulse index read before).
+    fn set_sums(&mut self, x: [f64; 3]) {
+        self.clear_sums();
+        match self.stage {
+            IdStage::Pulse if self.pulse_n < 64 => {
+                [self.pulse.resid, self.pulse.r0_alpha, self.pulse.i_start] = x
+            }
+            IdStage::Pulse => [self.pulse.r0_alpha, self.pulse.resid, self.pulse.i_start] = x,
+            IdStage::Level1 | IdStage::Level2 => {
+                [self.window.u, self.window.i_alpha, self.window.i_beta] = x
+            }
+            IdStage::InertiaUp | IdStage::InertiaDown => {
+                [self.inertia.i_q, self.inertia.i_q_up, _] = x
+            }
+            _ => {}
+        }
+    }
+
+    /// The counter of the stage family in progress (one serialised place).
+    fn counter(&self) -> u32 {
+        match self.stage {
+            IdStage::Pulse => self.pulse_n,
+            IdStage::Level1 | IdStage::Level2 => self.level_step,
+            IdStage::Align => self.align_step,
+            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked,
+            _ => 0,
+        }
+    }
+
+    /// Inverse of [`IdentState::counter`] (the stage read before).
+    fn set_counter(&mut self, x: u32) {
+        self.clear_counters();
+        match self.stage {
+            IdStage::Pulse => self.pulse_n = x,
+            IdStage::Level1 | IdStage::Level2 => self.level_step = x,
+            IdStage::Align => self.align_step = x,
+            IdStage::Psi | IdStage::InertiaUp | IdStage::InertiaDown => self.unlocked = x,
+            _ => {}
+        }
+    }
+
+    /// Every integer field in a fixed order, as u64 (FMU state serialisation; the stage code
+    /// is checked by the reader).
+    fn visit_int(&mut self, f: &mut dyn FnMut(&mut u64)) {
+        let mut stage = self.stage as u64;
+        let mut sub = self.counter() as u64;
+        let mut nh = self.n_half as u64;
+        let mut phase = self.settle.phase as u64;
+        let mut level = self.result.level as u64;
+        let mut applied = self.in_use.level as u64;
+        let mut pulse_w = self.pulse_w as u64;
+        for x in [
+            &mut stage,
+            &mut self.n,
+            &mut self.n_total,
+            &mut sub,
+            &mut self.settle.n,
+            &mut phase,
+            &mut nh,
+            &mut level,
+            &mut applied,
+            &mut pulse_w,
+        ] {
+            f(x);
+        }
+        self.stage = IdStage::from_code(stage as u32).unwrap_or(IdStage::Failed);
+        self.set_counter(sub as u32);
+        self.n_half = (nh as u32).min(N_HALF_MAX as u32);
+        self.settle.phase = (phase as u32).min(5);
+        self.result.level = (level as u32).min(2);
+        self.in_use.level = (applied as u32).min(self.result.level);
+        self.pulse_w = (pulse_w as u32).min(64);
     }
 }
