@@ -80,7 +80,13 @@ fn trace(h: &mut Fnv, tr: &Trace) {
 }
 
 fn outputs(h: &mut Fnv, o: &DriveOutputs) {
-    h.debug(o);
+    // as before `pwm_enable` existed (tests/flying_start.rs and the unit tests check that
+    // output), so that a baseline from older code still compares
+    let text = format!("{o:?}");
+    let text = text
+        .replace(", pwm_enable: true", "")
+        .replace(", pwm_enable: false", "");
+    h.bytes(text.as_bytes());
 }
 
 /// Run `jobs` on two threads; the lines come back in the jobs' order.

@@ -3,6 +3,7 @@
 
 use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelEvent, ModelInfo, StepError};
+use crate::numeric::control::flying::FlyingCoeffs;
 use crate::numeric::control::ident::IdEvent;
 use crate::numeric::control::ident::IdStage;
 use crate::numeric::control::params::MotorParams;
@@ -942,6 +943,29 @@ impl Controller {
         ))
     }
 
+    /// The flying start's bound (docs/flying-start.md, "Limits"): its first zero-vector pulse
+    /// lasts one sample, and where that drives more than i_max below the rated speed a catch
+    /// of a rotor faster than that exceeds the current limit: a warning naming the speed.
+    fn check_flying(&self) -> Option<String> {
+        let a = self.drive.params();
+        if a.startup.mode == StartupMode::Direct || a.startup.flying_start == FlyingStart::Off {
+            return None;
+        }
+        let w = FlyingCoeffs::new(a).first_pulse_limit();
+        let w_rated = a.motor.omega_e_rated();
+        if w >= w_rated {
+            return None;
+        }
+        let rpm = 60.0 / core::f64::consts::TAU / a.motor.p();
+        Some(format!(
+            "flying start: one sample (control.Ts = {:e} s) of short circuit drives more than speed_ctrl.i_max = {:.3} A above {:.0} r/min (motor.n_rated = {:.0} r/min): a rotor caught faster than that draws more than the limit; a shorter control.Ts lowers it in proportion, or set startup.flying_start = off",
+            a.control.t_s,
+            a.speed.i_max,
+            w * rpm,
+            w_rated * rpm,
+        ))
+    }
+
     /// The supply check of the identified motor, with the u_dc present when the identification
     /// ends: a warning when the rated speed is out of reach, otherwise the reachable speed.
     fn identification_done(&self, t_k: f64) -> ModelEvent {
@@ -1098,7 +1122,11 @@ impl Model for Controller {
                 ),
             });
         }
-        for text in [warning, self.check_sampling()].into_iter().flatten() {
+        let flying = self.check_flying();
+        for text in [warning, self.check_sampling(), flying]
+            .into_iter()
+            .flatten()
+        {
             self.events.push(ModelEvent {
                 warning: true,
                 category: "logController",

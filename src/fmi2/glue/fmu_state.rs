@@ -15,7 +15,7 @@ pub(super) const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// Version 4: the plant's state adds the switched inverter's carrier (whole periods, time into
 /// the period, latched duty cycles, carried blanking, gate levels), the sensor-noise generator
 /// and the last current sample. Older versions are refused, not converted.
-pub(super) const SER_VERSION: u32 = 5;
+pub(super) const SER_VERSION: u32 = 6;
 
 /// A saved FMU state (fmi2GetFMUstate).
 #[repr(C)]

@@ -124,8 +124,9 @@ pub struct FlyingState {
     pub theta_c: f64,
     pub omega_c: f64,
     pub t_c: u32,
-    /// Catches that came out inconsistent.
+    /// Catches that came out inconsistent, and whether the last one did.
     pub tries: u32,
+    pub inconsistent: bool,
 }
 
 impl FlyingCoeffs {
@@ -194,6 +195,12 @@ impl FlyingCoeffs {
             q += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
         }
         AlphaBeta::new(d, q)
+    }
+
+    /// The electrical speed (rad/s) above which the first pulse (one sample) drives more than
+    /// i_max: the catch cannot keep its current within the limit for a rotor faster than this.
+    pub fn first_pulse_limit(&self) -> f64 {
+        self.speed_of(self.i_max, self.t_s)
     }
 
     /// |ω| (rad/s electrical) whose pulse of `t` seconds drives the current magnitude `i` (A),
@@ -281,8 +288,9 @@ impl FlyingCoeffs {
                             st.theta_c = theta;
                             st.omega_c = omega;
                             st.t_c = t;
+                            st.inconsistent = false;
                         } else {
-                            st.omega_c = f64::NAN;
+                            st.inconsistent = true;
                         }
                     }
                 }
@@ -306,7 +314,7 @@ impl FlyingCoeffs {
         match st.which {
             0 | 1 => Self::pulse(st, st.which + 1),
             _ => {
-                if st.omega_c.is_nan() {
+                if st.inconsistent {
                     // the two pulses disagree with the motor model: try again, then give up
                     st.tries += 1;
                     if st.tries >= TRIES {
@@ -369,6 +377,67 @@ impl FlyingCoeffs {
     }
 }
 
+// ---- Saved state (FMU state serialisation): the stage and the counters, then the floats. ----
+
+impl crate::numeric::persist::Persist for FlyingState {
+    fn put_ints(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
+        w.u32(self.stage as u32);
+        w.u32(self.which as u32);
+        for x in [
+            self.t,
+            self.n,
+            self.quiet,
+            self.n_quiet,
+            self.n_wait,
+            self.n_pulse,
+            self.t_b,
+            self.t_c,
+            self.tries,
+        ] {
+            w.u32(x);
+        }
+        w.put_bool(self.inconsistent);
+    }
+
+    fn get_ints(&mut self, r: &mut dyn crate::numeric::persist::StateReader) -> Result<(), String> {
+        self.stage = r.get_code("flying start stage")?;
+        self.which = match r.u32()? {
+            x @ 0..=2 => x as u8,
+            x => {
+                return Err(format!(
+                    "serialized state: flying start pulse {x} is unknown"
+                ))
+            }
+        };
+        for x in [
+            &mut self.t,
+            &mut self.n,
+            &mut self.quiet,
+            &mut self.n_quiet,
+            &mut self.n_wait,
+            &mut self.n_pulse,
+            &mut self.t_b,
+            &mut self.t_c,
+            &mut self.tries,
+        ] {
+            *x = r.u32()?;
+        }
+        self.inconsistent = r.get_bool("flying start inconsistent")?;
+        Ok(())
+    }
+
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.i_b.alpha,
+            &mut self.i_b.beta,
+            &mut self.theta_c,
+            &mut self.omega_c,
+        ] {
+            f(x);
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -396,7 +465,12 @@ mod tests {
     /// i_∞ = −jωψ_f/(R + jωL); gates off below the bus speed, no current (the diodes' decay
     /// taken as instantaneous). Each command applies one sample later, as in the drive.
     /// Returns the result, the sample it came at and the peak current.
-    fn catch(c: &FlyingCoeffs, m: (f64, f64, f64, f64, f64, f64), w: f64, th0: f64) -> (FlyStep, u32, f64) {
+    fn catch(
+        c: &FlyingCoeffs,
+        m: (f64, f64, f64, f64, f64, f64),
+        w: f64,
+        th0: f64,
+    ) -> (FlyStep, u32, f64) {
         let (r, l, psi, _, _, h) = m;
         let mut st = FlyingState::default();
         c.begin(&mut st, 300.0);
@@ -421,7 +495,10 @@ mod tests {
                 let (ar, ai) = (r / l, w);
                 let den = r * r + w * w * l * l;
                 let (xr, xi) = (-w * psi * w * l / den, -w * psi * r / den);
-                let (er, ei) = ((-ar * h).exp() * (ai * h).cos(), -(-ar * h).exp() * (ai * h).sin());
+                let (er, ei) = (
+                    (-ar * h).exp() * (ai * h).cos(),
+                    -(-ar * h).exp() * (ai * h).sin(),
+                );
                 let (yr, yi) = (d - xr, q - xi);
                 d = xr + yr * er - yi * ei;
                 q = xi + yr * ei + yi * er;
@@ -448,7 +525,10 @@ mod tests {
                     };
                     let th = wrap_2pi(th0 + w * m.5 * k as f64);
                     let de = wrap_pi(theta - th);
-                    assert!((omega / w - 1.0).abs() < 0.03, "{m:?} {frac}: ω̂ {omega} vs {w}");
+                    assert!(
+                        (omega / w - 1.0).abs() < 0.03,
+                        "{m:?} {frac}: ω̂ {omega} vs {w}"
+                    );
                     assert!(de.abs() < 5f64.to_radians(), "{m:?} {frac}: θ̂ off by {de}");
                     assert!(peak <= m.3, "{m:?} {frac}: peak {peak} > {}", m.3);
                 }

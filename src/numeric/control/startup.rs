@@ -461,16 +461,17 @@ impl StartupCoeffs {
         Self::enter(st, StartupPhase::Coast);
     }
 
-    /// In `Coast`, whether to look again with the gates off (with the safe state shorted,
-    /// every `fault_time`; with the gates off the catch's wait looks every sample).
+    /// In `Coast` with the safe state shorted, whether to look again with the gates off (every
+    /// `fault_time`).
     pub fn coast_over(&self, st: &mut StartupState) -> bool {
         st.n = st.n.saturating_add(1);
         st.n >= self.n_coast
     }
 
-    /// Back into the catch (from `Coast`).
+    /// Back into the catch (from `Coast`), begun in this sample.
     pub fn recatch(&self, st: &mut StartupState) {
         Self::enter(st, StartupPhase::Catch);
+        st.n = 1;
     }
 
     /// The catch found the rotor turning at the electrical angle `theta` and speed `omega`
@@ -673,6 +674,7 @@ impl StartupCoeffs {
         st.i_ol = i;
         st.n = self.n_ramp + 1;
         st.resumed = true;
+        st.spun = true;
     }
 
     /// In I/f, whether the PLL should be re-seeded from the forced angle and speed: its estimate
@@ -839,10 +841,11 @@ impl crate::numeric::persist::Persist for StartupState {
 }
 
 impl StartupState {
-    /// The flags `resumed` and `low` (after the offset calibration's integers in the format).
+    /// The flags `resumed`, `low` and `spun` (after the offset calibration's integers in the format).
     pub fn put_flags(&self, w: &mut dyn crate::numeric::persist::StateWriter) {
         w.put_bool(self.resumed);
         w.put_bool(self.low);
+        w.put_bool(self.spun);
     }
 
     /// Read what [`StartupState::put_flags`] wrote.
@@ -853,6 +856,7 @@ impl StartupState {
         use crate::numeric::control::sensor_cal::CAL_FLAG;
         self.resumed = r.get_bool(CAL_FLAG)?;
         self.low = r.get_bool(CAL_FLAG)?;
+        self.spun = r.get_bool("startup spun")?;
         Ok(())
     }
 }

@@ -748,15 +748,28 @@ impl Drive {
         let su = &c.startup;
         let step = match cmd {
             Command::Coast => {
-                // with the gates off the catch's wait looks every sample; shorted, every
-                // fault_time the gates open for a look
                 let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
-                if !short || su.coast_over(&mut st.startup) {
+                if short {
+                    // shorted: every fault_time the gates open for the catch's wait
+                    if !su.coast_over(&mut st.startup) {
+                        return ControlFlow::Break(true);
+                    }
                     su.recatch(&mut st.startup);
                     c.flying.begin(&mut st.flying, inp.u_dc);
                     c.flying.step(&mut st.flying, i_ab)
                 } else {
-                    return ControlFlow::Break(true);
+                    // gates off: the catch's wait every sample, in coast until the current stops
+                    match c.flying.step(&mut st.flying, i_ab) {
+                        FlyStep::Overspeed => {
+                            c.flying.begin(&mut st.flying, inp.u_dc);
+                            return ControlFlow::Break(false);
+                        }
+                        FlyStep::Short => {
+                            su.recatch(&mut st.startup);
+                            FlyStep::Short
+                        }
+                        other => other,
+                    }
                 }
             }
             Command::Catch { begin } => {

@@ -20,6 +20,7 @@ impl DriveState {
         w.put_ints(&self.sensor_cal);
         self.startup.put_flags(w);
         w.put_ints(&self.ident);
+        w.put_ints(&self.flying);
         // the floats
         w.put_f64s(&self.observer);
         w.put_f64s(&self.pll);
@@ -34,6 +35,7 @@ impl DriveState {
         w.put_f64s(&self.ident);
         w.put_f64s(&self.sensor_cal);
         w.put_f64s(&self.out);
+        w.put_f64s(&self.flying);
     }
 
     /// Read what [`DriveState::save`] wrote; every code and every number is checked.
@@ -49,6 +51,7 @@ impl DriveState {
         r.get_ints(&mut s.sensor_cal)?;
         s.startup.get_flags(r)?;
         r.get_ints(&mut s.ident)?;
+        r.get_ints(&mut s.flying)?;
         r.get_f64s(&mut s.observer)?;
         r.get_f64s(&mut s.pll)?;
         r.get_f64s(&mut s.speed_pi)?;
@@ -62,6 +65,7 @@ impl DriveState {
         r.get_f64s(&mut s.ident)?;
         r.get_f64s(&mut s.sensor_cal)?;
         r.get_f64s(&mut s.out)?;
+        r.get_f64s(&mut s.flying)?;
         Ok(s)
     }
 }
@@ -72,12 +76,14 @@ impl Persist for DriveOutputs {
     fn put_ints(&self, w: &mut dyn StateWriter) {
         w.put_bool(self.observer_locked);
         w.u32(self.startup_phase as u32);
+        w.put_bool(self.pwm_enable);
         w.u32(FaultEvent::code(&self.event));
     }
 
     fn get_ints(&mut self, r: &mut dyn StateReader) -> Result<(), String> {
         self.observer_locked = r.get_bool("observer_locked")?;
         self.startup_phase = r.get_code(PHASE)?;
+        self.pwm_enable = r.get_bool("pwm_enable")?;
         self.event = FaultEvent::from_code(r.u32()?)?;
         Ok(())
     }
