@@ -304,7 +304,9 @@ impl FlyingCoeffs {
 
     /// Gates off until the pulse's current is gone; then the next pulse, or the result.
     fn decay(&self, st: &mut FlyingState) -> FlyStep {
-        if st.quiet == 0 {
+        // two quiet samples: the current below the threshold, then gone (the diodes have
+        // commutated), so that the next pulse starts from zero
+        if st.quiet < 2 {
             return if st.n >= st.n_wait {
                 FlyStep::Overspeed
             } else {
