@@ -4,7 +4,7 @@ use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::numeric::math::frames::AlphaBeta;
 use crate::numeric::{
-    IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo, PlantParams,
+    Code, IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo, PlantParams,
     PlantState, PwmState, Rng, SensorParams,
 };
 
@@ -115,6 +115,13 @@ impl Default for PlantModel {
     }
 }
 
+/// The variant of an Enumeration parameter's value (`fallback` for a value that is no code:
+/// the table's range check refuses those before a value reaches the model, from fmi2Set* and
+/// from a serialised state alike).
+fn decode<E: Code>(v: f64, fallback: E) -> E {
+    E::from_code(v as i32).unwrap_or(fallback)
+}
+
 macro_rules! param {
     ($vr:expr, $name:expr, $ty:expr, $var:ident, $unit:expr, $disp:expr, $min:expr, $max:expr,
      $desc:expr, $group:ident . $($field:ident)+) => {
@@ -122,8 +129,8 @@ macro_rules! param {
             |m| param!(@get m.$group, $($field)+), |m, v| param!(@set m.$group, v, $($field)+))
     };
     (@get $p:expr, pole_pairs) => { $p.pole_pairs as f64 };
-    (@get $p:expr, method) => { $p.method as i32 as f64 };
-    (@get $p:expr, model) => { $p.model as i32 as f64 };
+    (@get $p:expr, method) => { $p.method.code() as f64 };
+    (@get $p:expr, model) => { $p.model.code() as f64 };
     (@get $p:expr, seed) => { $p.seed as f64 };
     (@get $p:expr, offset_a) => { $p.offset_abc[0] };
     (@get $p:expr, offset_b) => { $p.offset_abc[1] };
@@ -133,8 +140,8 @@ macro_rules! param {
     (@get $p:expr, gain_c) => { $p.gain_abc[2] };
     (@get $p:expr, $f:ident) => { $p.$f };
     (@set $p:expr, $v:ident, pole_pairs) => { $p.pole_pairs = $v as u32 };
-    (@set $p:expr, $v:ident, method) => { $p.method = IntegrationMethod::from_value($v) };
-    (@set $p:expr, $v:ident, model) => { $p.model = InverterModel::from_value($v) };
+    (@set $p:expr, $v:ident, method) => { $p.method = decode($v, IntegrationMethod::Exponential) };
+    (@set $p:expr, $v:ident, model) => { $p.model = decode($v, InverterModel::Averaged) };
     (@set $p:expr, $v:ident, seed) => { $p.seed = $v as i32 };
     (@set $p:expr, $v:ident, offset_a) => { $p.offset_abc[0] = $v };
     (@set $p:expr, $v:ident, offset_b) => { $p.offset_abc[1] = $v };
@@ -880,6 +887,29 @@ mod tests {
     use super::*;
     use crate::model::state_io::Reader;
     use crate::model::Causality;
+
+    /// Each Enumeration type of the table lists exactly the codes of its enum, in order, and
+    /// the table's decoder maps every item to its variant (an unknown code to the default: the
+    /// range check refuses it before it gets there).
+    #[test]
+    fn enumeration_items_are_the_codes() {
+        fn same<E: Code + core::fmt::Debug + PartialEq>(t: &EnumType, fallback: E) {
+            let items: Vec<i32> = t.items.iter().map(|i| i.1).collect();
+            let codes: Vec<i32> = E::ALL.iter().map(|e| e.code()).collect();
+            assert_eq!(items, codes, "{}", t.name);
+            for &e in E::ALL {
+                assert_eq!(decode(e.code() as f64, fallback), e);
+            }
+            assert_eq!(decode(0.0, fallback), fallback);
+            assert_eq!(decode(99.0, fallback), fallback);
+        }
+        same(&INTEGRATION_METHOD, IntegrationMethod::Exponential);
+        same(&INVERTER_MODEL, InverterModel::Averaged);
+        for name in ["integration_method", "inverter.model"] {
+            let v = VARS.iter().find(|v| v.name == name).unwrap();
+            assert!(v.check_value(0.0).is_err() && v.check_value(5.0).is_err());
+        }
+    }
 
     /// A step that goes non-finite is refused and the plant is put back as it was, the
     /// integrator's e^{jθ} memo included: the FMU state saved afterwards deserializes (it did

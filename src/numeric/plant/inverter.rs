@@ -57,33 +57,24 @@
 
 use super::motor::Plant;
 use crate::numeric::check::{check, ParamError};
+use crate::numeric::code::coded_enum;
 use crate::numeric::math::fastmath;
 use crate::numeric::math::frames::clarke;
 
-/// Which inverter model drives the plant.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum InverterModel {
-    /// Phase voltages u_a..u_c given, held over a step (the PWM-period average).
-    #[default]
-    Averaged = 1,
-    /// Duty cycles on a centre-aligned carrier, switch states integrated exactly.
-    Switched = 2,
-    /// The textbook average of a leg with blanking: the duty's mean voltage d·u_dc less
-    /// sgn(i)·u_dc·t_d·f_pwm over the whole step, the sign that of the phase current at the
-    /// step's start (for a step of one carrier period the period's mean current, to first
-    /// order). No ripple, no edge: a second, independent model of the blanking error.
-    Textbook = 3,
-}
-
-impl InverterModel {
-    /// From the enumeration value of the FMU interface (1 = averaged, 2 = switched,
-    /// 3 = textbook); anything else is the default.
-    pub fn from_value(v: f64) -> Self {
-        match v as i32 {
-            2 => Self::Switched,
-            3 => Self::Textbook,
-            _ => Self::Averaged,
-        }
+coded_enum! {
+    /// Which inverter model drives the plant.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum InverterModel {
+        /// Phase voltages u_a..u_c given, held over a step (the PWM-period average).
+        #[default]
+        Averaged = 1,
+        /// Duty cycles on a centre-aligned carrier, switch states integrated exactly.
+        Switched = 2,
+        /// The textbook average of a leg with blanking: the duty's mean voltage d·u_dc less
+        /// sgn(i)·u_dc·t_d·f_pwm over the whole step, the sign that of the phase current at the
+        /// step's start (for a step of one carrier period the period's mean current, to first
+        /// order). No ripple, no edge: a second, independent model of the blanking error.
+        Textbook = 3,
     }
 }
 

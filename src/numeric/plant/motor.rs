@@ -117,37 +117,28 @@
 
 use super::integrators::{coupled, exponential, Cx, ExpCoef, UnitMemo};
 use crate::numeric::check::{check, ParamError};
+use crate::numeric::code::coded_enum;
 use crate::numeric::math::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta};
 
-/// How [`Plant`] integrates a sub-step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum IntegrationMethod {
-    /// Classical fourth-order Runge–Kutta on (i_α, i_β, θ_e, ω_m).
-    Rk4 = 1,
-    /// Exact electrical solution at a frozen (predicted mean) speed, third-order coupling
-    /// through the speed (see the module documentation).
-    #[default]
-    Exponential = 2,
-    /// An exponential step of the whole sub-step and two of its halves, combined by Richardson
-    /// extrapolation: fourth order (see the module documentation). Three times the cost of one
-    /// exponential sub-step, and accurate over one controller sample of 100 µs.
-    Extrapolated = 3,
-    /// The exponential sub-step with the speed change within it coupled to second order
-    /// (mechanical and electrical): fourth order at about one exponential sub-step's cost, and
-    /// accurate over one controller sample of 100 µs (see the module documentation).
-    Coupled = 4,
-}
-
-impl IntegrationMethod {
-    /// From the enumeration value of the FMU interface (1 = rk4, 2 = exponential); anything
-    /// else is the default.
-    pub fn from_value(v: f64) -> Self {
-        match v as i32 {
-            1 => Self::Rk4,
-            3 => Self::Extrapolated,
-            4 => Self::Coupled,
-            _ => Self::Exponential,
-        }
+coded_enum! {
+    /// How [`Plant`] integrates a sub-step.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IntegrationMethod {
+        /// Classical fourth-order Runge–Kutta on (i_α, i_β, θ_e, ω_m).
+        Rk4 = 1,
+        /// Exact electrical solution at a frozen (predicted mean) speed, third-order coupling
+        /// through the speed (see the module documentation).
+        #[default]
+        Exponential = 2,
+        /// An exponential step of the whole sub-step and two of its halves, combined by
+        /// Richardson extrapolation: fourth order (see the module documentation). Three times
+        /// the cost of one exponential sub-step, and accurate over one controller sample of
+        /// 100 µs.
+        Extrapolated = 3,
+        /// The exponential sub-step with the speed change within it coupled to second order
+        /// (mechanical and electrical): fourth order at about one exponential sub-step's cost,
+        /// and accurate over one controller sample of 100 µs (see the module documentation).
+        Coupled = 4,
     }
 }
 
