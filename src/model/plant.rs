@@ -4,8 +4,8 @@ use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::numeric::math::frames::AlphaBeta;
 use crate::numeric::{
-    Code, IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo, PlantParams,
-    PlantState, PwmState, Rng, SensorParams,
+    Code, DiodeBridge, IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo,
+    PlantParams, PlantState, PwmState, Rng, SensorParams,
 };
 
 pub static INTEGRATION_METHOD: EnumType = EnumType {
@@ -69,6 +69,8 @@ pub struct PlantModel {
     pub duty: [f64; 3],
     /// Load torque (N·m), held over a step.
     pub load_torque: f64,
+    /// Gates enabled (false: all six switches open, the currents only through the diodes).
+    pub pwm_enable: bool,
     /// Plant, inverter and sensors, built from the parameters by [`Model::start`]. Change it
     /// only through the model's methods: they refresh `out`.
     pub sys: InverterPlant,
@@ -109,6 +111,7 @@ impl Default for PlantModel {
             u_abc: [0.0; 3],
             duty: [0.5; 3],
             load_torque: 0.0,
+            pwm_enable: true,
             out: PlantOutputs::of(&sys),
             sys,
         }
@@ -277,6 +280,21 @@ pub static VARS: &[Var<PlantModel>] = &[
         "gate duty cycle of leg c (switched inverter; latched at each carrier period start)",
         |m| m.duty[2],
         |m, v| m.duty[2] = v
+    ),
+    crate::var!(
+        PlantModel,
+        Input,
+        8,
+        "pwm_enable",
+        VarType::Boolean,
+        Discrete,
+        None,
+        None,
+        None,
+        None,
+        "gates enabled (every inverter model); false opens all six switches: the commands are ignored and the phase currents flow only through the free-wheeling diodes into the DC link (none while the line-to-line back-EMF stays below inverter.u_dc + 2*inverter.v_drop, six-pulse rectification with its braking torque above it); the rotor coasts otherwise",
+        |m| m.pwm_enable as u8 as f64,
+        |m, v| m.pwm_enable = v != 0.0
     ),
     output!(
         20,
@@ -747,6 +765,7 @@ impl Model for PlantModel {
 
     fn start(&mut self, _t_start: f64) -> Result<(), String> {
         self.sys = self.build()?;
+        self.sys.set_pwm_enable(self.pwm_enable);
         self.out = PlantOutputs::of(&self.sys);
         Ok(())
     }
@@ -766,12 +785,14 @@ impl Model for PlantModel {
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), StepError> {
         self.check_inputs().map_err(StepError::Error)?;
         let sys = &mut self.sys;
+        sys.set_pwm_enable(self.pwm_enable);
         let before = (
             *sys.plant.state(),
             sys.plant.memo(),
             *sys.inverter.state(),
             *sys.sensor.rng(),
             sys.i_meas(),
+            sys.bridge,
         );
         sys.step(self.u_abc, self.duty, self.load_torque, h);
         let s = sys.plant.state();
@@ -787,6 +808,7 @@ impl Model for PlantModel {
             sys.inverter.set_state(before.2);
             sys.sensor.set_rng(before.3);
             sys.set_i_meas(before.4);
+            sys.bridge = before.5;
             self.out = PlantOutputs::of(sys);
             return Err(StepError::Terminate(
                 "the plant state became non-finite (integration step too long for the inputs?)"
@@ -797,11 +819,12 @@ impl Model for PlantModel {
         Ok(())
     }
 
-    /// Layout (format version 4): i_α, i_β, θ_e, ω_m (f64); the integrator memo: rotations
+    /// Layout (format version 6): i_α, i_β, θ_e, ω_m (f64); the integrator memo: rotations
     /// (u32), θ, cos, sin (f64); the carrier: whole periods (u64); the noise generator (4 × u64);
     /// the gate levels at the end of the previous period (u32, bit x = leg x); the time into
     /// the period, the latched duty cycles (3), the carried blanking (3) and the last current
-    /// sample (3) (f64).
+    /// sample (3) (f64); the diode states of the gates-off bridge (u32, `DiodeBridge::code`:
+    /// 0 unresolved, else 1 + Σ_x c_x 3^x with c = 0 blocked, 1 lower, 2 upper diode).
     fn save_state(&self, w: &mut Vec<u8>) {
         let sys = &self.sys;
         let s = sys.plant.state();
@@ -824,6 +847,7 @@ impl Model for PlantModel {
         for x in pwm.duty.iter().chain(&pwm.spill).chain(&sys.i_meas()) {
             w.extend_from_slice(&x.to_le_bytes());
         }
+        w.extend_from_slice(&sys.bridge.code().to_le_bytes());
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
@@ -855,6 +879,10 @@ impl Model for PlantModel {
         let tau = r.f64()?;
         let mut f3 = || -> Result<[f64; 3], String> { Ok([r.f64()?, r.f64()?, r.f64()?]) };
         let (duty, spill, i_meas) = (f3()?, f3()?, f3()?);
+        let code = r.u32()?;
+        let bridge = DiodeBridge::from_code(code).ok_or_else(|| {
+            format!("serialized state: diode states {code} are not three legs' (0..=27)")
+        })?;
         let period = self.inverter.period();
         if !(0.0..period).contains(&tau)
             || duty.iter().any(|d| !(0.0..=1.0).contains(d))
@@ -865,6 +893,8 @@ impl Model for PlantModel {
             ));
         }
         let mut sys = self.build()?;
+        sys.set_pwm_enable(self.pwm_enable);
+        sys.bridge = bridge;
         sys.plant.set_state(s);
         sys.plant.set_memo(memo);
         sys.inverter.set_state(PwmState {

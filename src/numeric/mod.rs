@@ -20,6 +20,6 @@ pub use control::drive::{CheckedInputs, Drive, DriveInputs, DriveOutputs, DriveS
 pub use control::params::*;
 pub use control::startup::{FaultAction, FaultEvent, FaultKind, StartupPhase};
 pub use plant::{
-    IntegrationMethod, Inverter, InverterModel, InverterParams, InverterPlant, Plant, PlantMemo,
-    PlantParams, PlantState, PwmState, Rng, Sensor, SensorParams,
+    Diode, DiodeBridge, IntegrationMethod, Inverter, InverterModel, InverterParams, InverterPlant,
+    Plant, PlantMemo, PlantParams, PlantState, PwmState, Rng, Sensor, SensorParams,
 };

@@ -14,8 +14,10 @@ pub(super) const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// Version 3: the controller's state adds the count of θ+π equilibrium corrections.
 /// Version 4: the plant's state adds the switched inverter's carrier (whole periods, time into
 /// the period, latched duty cycles, carried blanking, gate levels), the sensor-noise generator
-/// and the last current sample. Older versions are refused, not converted.
-pub(super) const SER_VERSION: u32 = 5;
+/// and the last current sample. Version 6: the plant's settable variables add the input
+/// `pwm_enable` and its state the diode states of the gates-off bridge. Older versions are
+/// refused, not converted.
+pub(super) const SER_VERSION: u32 = 6;
 
 /// A saved FMU state (fmi2GetFMUstate).
 #[repr(C)]

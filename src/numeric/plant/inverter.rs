@@ -55,6 +55,7 @@
 //! Box–Muller transform with the project's own logarithm), so a run is bit-reproducible from the
 //! seed on any IEEE-754 machine; the generator state is part of the plant state.
 
+use super::bridge::DiodeBridge;
 use super::motor::Plant;
 use crate::numeric::check::{check, ParamError};
 use crate::numeric::code::coded_enum;
@@ -242,6 +243,39 @@ impl Inverter {
         t_load: f64,
         h: f64,
     ) -> Option<[f64; 3]> {
+        self.run_carrier(plant, duty, h, |inv, plant, from, to| {
+            inv.integrate(plant, t_load, from, to)
+        })
+    }
+
+    /// As [`Inverter::step`] with the gates off: the carrier runs on (duty cycles latched,
+    /// blanking and gate levels carried as with the gates on, samples at the period boundaries)
+    /// while the diode bridge `bridge` carries the currents; the duty cycles switch nothing and
+    /// the volt-seconds stay zero (the terminals of blocked legs float).
+    pub fn step_gates_off(
+        &mut self,
+        plant: &mut Plant,
+        bridge: &mut DiodeBridge,
+        duty: [f64; 3],
+        t_load: f64,
+        h: f64,
+    ) -> Option<[f64; 3]> {
+        let (u_dc, v_drop) = (self.params.u_dc, self.params.v_drop);
+        self.run_carrier(plant, duty, h, |_, plant, from, to| {
+            bridge.step(plant, u_dc, v_drop, t_load, to - from)
+        })
+    }
+
+    /// The carrier's bookkeeping over `h` seconds: `integrate(self, plant, from, to)` over each
+    /// part [from, to] of a period the step covers.
+    #[inline(always)]
+    fn run_carrier(
+        &mut self,
+        plant: &mut Plant,
+        duty: [f64; 3],
+        h: f64,
+        mut integrate: impl FnMut(&mut Self, &mut Plant, f64, f64),
+    ) -> Option<[f64; 3]> {
         self.volt_seconds = [0.0; 3];
         if h.is_nan() || h <= 0.0 {
             return None;
@@ -256,7 +290,7 @@ impl Inverter {
             }
             let to_end = period - self.state.tau;
             if left >= to_end - tol {
-                self.integrate(plant, t_load, self.state.tau, period);
+                integrate(self, plant, self.state.tau, period);
                 left -= to_end;
                 self.end_period();
                 sample = Some(plant.i_abc());
@@ -265,7 +299,7 @@ impl Inverter {
                 }
             } else {
                 let tau = self.state.tau;
-                self.integrate(plant, t_load, tau, tau + left);
+                integrate(self, plant, tau, tau + left);
                 self.state.tau = tau + left;
                 break;
             }

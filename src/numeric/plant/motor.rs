@@ -342,6 +342,56 @@ impl Plant {
         };
     }
 
+    /// The stator current's derivative di_αβ/dt (A/s) at the present state with the α-β
+    /// voltage `u` (V) applied: the motor's own stator equation, affine in `u` at a given state
+    /// (the inverter's diode bridge derives the voltage of a blocked phase from it, without
+    /// assuming one scalar inductance).
+    pub fn current_derivative(&self, u: AlphaBeta) -> AlphaBeta {
+        self.deriv(&self.state, u, 0.0).di
+    }
+
+    /// Integrate over `h` seconds with the stator open (all three phases blocked, the currents
+    /// zero and held there): no electromagnetic torque, so the rotor coasts,
+    /// J dω_m/dt = −B ω_m − T_L, solved exactly: with k = B/J and ω_∞ = −T_L/B,
+    /// ω_m(h) = ω_∞ + (ω_m0 − ω_∞) e^{−k h} and θ_e(h) = θ_e0 + p [ω_∞ h + (ω_m0 − ω_∞)(1 − e^{−k h})/k]
+    /// (for B = 0: ω_m0 − (T_L/J) h and θ_e0 + p (ω_m0 h − T_L h²/(2J))). The e^{jθ} memo is
+    /// recomputed at the end angle.
+    pub fn step_open_circuit(&mut self, t_load: f64, h: f64) {
+        if h <= 0.0 {
+            return;
+        }
+        let p = &self.params;
+        let pp = p.pole_pairs as f64;
+        let w0 = self.state.omega_m;
+        let x = -p.b / p.j * h;
+        let (omega, angle) = if x.abs() < 1e-300 || p.b == 0.0 {
+            let a = t_load / p.j;
+            (w0 - a * h, w0 * h - 0.5 * a * h * h)
+        } else {
+            let w_inf = -t_load / p.b;
+            let em1 = x.exp_m1(); // e^{−k h} − 1
+            (
+                w_inf + (w0 - w_inf) * (1.0 + em1),
+                w_inf * h - (w0 - w_inf) * em1 * (p.j / p.b),
+            )
+        };
+        let mut theta = self.state.theta_e + pp * angle;
+        if theta.abs() > 1e6 {
+            theta = wrap_2pi(theta);
+        }
+        self.state = PlantState {
+            i_ab: AlphaBeta::ZERO,
+            theta_e: theta,
+            omega_m: omega,
+        };
+        let (sin, cos) = theta.sin_cos();
+        self.unit = UnitMemo {
+            theta,
+            cs: Cx::new(cos, sin),
+            rotations: 0,
+        };
+    }
+
     fn deriv(&self, s: &PlantState, u: AlphaBeta, t_load: f64) -> Deriv {
         let p = &self.params;
         let pp = p.pole_pairs as f64;
