@@ -4,8 +4,8 @@ use super::var::{EnumType, Var, VarType};
 use super::{Model, ModelInfo, StepError};
 use crate::numeric::math::frames::AlphaBeta;
 use crate::numeric::{
-    IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo, PlantParams,
-    PlantState, PwmState, Rng, SensorParams,
+    Code, DiodeBridge, IntegrationMethod, InverterModel, InverterParams, InverterPlant, PlantMemo,
+    PlantParams, PlantState, PwmState, Rng, SensorParams,
 };
 
 pub static INTEGRATION_METHOD: EnumType = EnumType {
@@ -69,6 +69,8 @@ pub struct PlantModel {
     pub duty: [f64; 3],
     /// Load torque (N·m), held over a step.
     pub load_torque: f64,
+    /// Gates enabled (false: all six switches open, the currents only through the diodes).
+    pub pwm_enable: bool,
     /// Plant, inverter and sensors, built from the parameters by [`Model::start`]. Change it
     /// only through the model's methods: they refresh `out`.
     pub sys: InverterPlant,
@@ -109,10 +111,18 @@ impl Default for PlantModel {
             u_abc: [0.0; 3],
             duty: [0.5; 3],
             load_torque: 0.0,
+            pwm_enable: true,
             out: PlantOutputs::of(&sys),
             sys,
         }
     }
+}
+
+/// The variant of an Enumeration parameter's value (`fallback` for a value that is no code:
+/// the table's range check refuses those before a value reaches the model, from fmi2Set* and
+/// from a serialised state alike).
+fn decode<E: Code>(v: f64, fallback: E) -> E {
+    E::from_code(v as i32).unwrap_or(fallback)
 }
 
 macro_rules! param {
@@ -122,8 +132,8 @@ macro_rules! param {
             |m| param!(@get m.$group, $($field)+), |m, v| param!(@set m.$group, v, $($field)+))
     };
     (@get $p:expr, pole_pairs) => { $p.pole_pairs as f64 };
-    (@get $p:expr, method) => { $p.method as i32 as f64 };
-    (@get $p:expr, model) => { $p.model as i32 as f64 };
+    (@get $p:expr, method) => { $p.method.code() as f64 };
+    (@get $p:expr, model) => { $p.model.code() as f64 };
     (@get $p:expr, seed) => { $p.seed as f64 };
     (@get $p:expr, offset_a) => { $p.offset_abc[0] };
     (@get $p:expr, offset_b) => { $p.offset_abc[1] };
@@ -133,8 +143,8 @@ macro_rules! param {
     (@get $p:expr, gain_c) => { $p.gain_abc[2] };
     (@get $p:expr, $f:ident) => { $p.$f };
     (@set $p:expr, $v:ident, pole_pairs) => { $p.pole_pairs = $v as u32 };
-    (@set $p:expr, $v:ident, method) => { $p.method = IntegrationMethod::from_value($v) };
-    (@set $p:expr, $v:ident, model) => { $p.model = InverterModel::from_value($v) };
+    (@set $p:expr, $v:ident, method) => { $p.method = decode($v, IntegrationMethod::Exponential) };
+    (@set $p:expr, $v:ident, model) => { $p.model = decode($v, InverterModel::Averaged) };
     (@set $p:expr, $v:ident, seed) => { $p.seed = $v as i32 };
     (@set $p:expr, $v:ident, offset_a) => { $p.offset_abc[0] = $v };
     (@set $p:expr, $v:ident, offset_b) => { $p.offset_abc[1] = $v };
@@ -270,6 +280,21 @@ pub static VARS: &[Var<PlantModel>] = &[
         "gate duty cycle of leg c (switched inverter; latched at each carrier period start)",
         |m| m.duty[2],
         |m, v| m.duty[2] = v
+    ),
+    crate::var!(
+        PlantModel,
+        Input,
+        8,
+        "pwm_enable",
+        VarType::Boolean,
+        Discrete,
+        None,
+        None,
+        None,
+        None,
+        "gates enabled (every inverter model); false opens all six switches: the commands are ignored and the phase currents flow only through the free-wheeling diodes into the DC link (none while the line-to-line back-EMF stays below inverter.u_dc + 2*inverter.v_drop, six-pulse rectification with its braking torque above it); the rotor coasts otherwise",
+        |m| m.pwm_enable as u8 as f64,
+        |m, v| m.pwm_enable = v != 0.0
     ),
     output!(
         20,
@@ -740,6 +765,7 @@ impl Model for PlantModel {
 
     fn start(&mut self, _t_start: f64) -> Result<(), String> {
         self.sys = self.build()?;
+        self.sys.set_pwm_enable(self.pwm_enable);
         self.out = PlantOutputs::of(&self.sys);
         Ok(())
     }
@@ -759,12 +785,14 @@ impl Model for PlantModel {
     fn do_step(&mut self, _t: f64, h: f64) -> Result<(), StepError> {
         self.check_inputs().map_err(StepError::Error)?;
         let sys = &mut self.sys;
+        sys.set_pwm_enable(self.pwm_enable);
         let before = (
             *sys.plant.state(),
             sys.plant.memo(),
             *sys.inverter.state(),
             *sys.sensor.rng(),
             sys.i_meas(),
+            sys.bridge,
         );
         sys.step(self.u_abc, self.duty, self.load_torque, h);
         let s = sys.plant.state();
@@ -780,6 +808,7 @@ impl Model for PlantModel {
             sys.inverter.set_state(before.2);
             sys.sensor.set_rng(before.3);
             sys.set_i_meas(before.4);
+            sys.bridge = before.5;
             self.out = PlantOutputs::of(sys);
             return Err(StepError::Terminate(
                 "the plant state became non-finite (integration step too long for the inputs?)"
@@ -790,11 +819,12 @@ impl Model for PlantModel {
         Ok(())
     }
 
-    /// Layout (format version 4): i_α, i_β, θ_e, ω_m (f64); the integrator memo: rotations
+    /// Layout (format version 6): i_α, i_β, θ_e, ω_m (f64); the integrator memo: rotations
     /// (u32), θ, cos, sin (f64); the carrier: whole periods (u64); the noise generator (4 × u64);
     /// the gate levels at the end of the previous period (u32, bit x = leg x); the time into
     /// the period, the latched duty cycles (3), the carried blanking (3) and the last current
-    /// sample (3) (f64).
+    /// sample (3) (f64); the diode states of the gates-off bridge (u32, `DiodeBridge::code`:
+    /// 0 unresolved, else 1 + Σ_x c_x 3^x with c = 0 blocked, 1 lower, 2 upper diode).
     fn save_state(&self, w: &mut Vec<u8>) {
         let sys = &self.sys;
         let s = sys.plant.state();
@@ -817,6 +847,7 @@ impl Model for PlantModel {
         for x in pwm.duty.iter().chain(&pwm.spill).chain(&sys.i_meas()) {
             w.extend_from_slice(&x.to_le_bytes());
         }
+        w.extend_from_slice(&sys.bridge.code().to_le_bytes());
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
@@ -848,6 +879,10 @@ impl Model for PlantModel {
         let tau = r.f64()?;
         let mut f3 = || -> Result<[f64; 3], String> { Ok([r.f64()?, r.f64()?, r.f64()?]) };
         let (duty, spill, i_meas) = (f3()?, f3()?, f3()?);
+        let code = r.u32()?;
+        let bridge = DiodeBridge::from_code(code).ok_or_else(|| {
+            format!("serialized state: diode states {code} are not three legs' (0..=27)")
+        })?;
         let period = self.inverter.period();
         if !(0.0..period).contains(&tau)
             || duty.iter().any(|d| !(0.0..=1.0).contains(d))
@@ -858,6 +893,8 @@ impl Model for PlantModel {
             ));
         }
         let mut sys = self.build()?;
+        sys.set_pwm_enable(self.pwm_enable);
+        sys.bridge = bridge;
         sys.plant.set_state(s);
         sys.plant.set_memo(memo);
         sys.inverter.set_state(PwmState {
@@ -880,6 +917,29 @@ mod tests {
     use super::*;
     use crate::model::state_io::Reader;
     use crate::model::Causality;
+
+    /// Each Enumeration type of the table lists exactly the codes of its enum, in order, and
+    /// the table's decoder maps every item to its variant (an unknown code to the default: the
+    /// range check refuses it before it gets there).
+    #[test]
+    fn enumeration_items_are_the_codes() {
+        fn same<E: Code + core::fmt::Debug + PartialEq>(t: &EnumType, fallback: E) {
+            let items: Vec<i32> = t.items.iter().map(|i| i.1).collect();
+            let codes: Vec<i32> = E::ALL.iter().map(|e| e.code()).collect();
+            assert_eq!(items, codes, "{}", t.name);
+            for &e in E::ALL {
+                assert_eq!(decode(e.code() as f64, fallback), e);
+            }
+            assert_eq!(decode(0.0, fallback), fallback);
+            assert_eq!(decode(99.0, fallback), fallback);
+        }
+        same(&INTEGRATION_METHOD, IntegrationMethod::Exponential);
+        same(&INVERTER_MODEL, InverterModel::Averaged);
+        for name in ["integration_method", "inverter.model"] {
+            let v = VARS.iter().find(|v| v.name == name).unwrap();
+            assert!(v.check_value(0.0).is_err() && v.check_value(5.0).is_err());
+        }
+    }
 
     /// A step that goes non-finite is refused and the plant is put back as it was, the
     /// integrator's e^{jθ} memo included: the FMU state saved afterwards deserializes (it did

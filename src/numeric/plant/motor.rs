@@ -117,37 +117,28 @@
 
 use super::integrators::{coupled, exponential, Cx, ExpCoef, UnitMemo};
 use crate::numeric::check::{check, ParamError};
+use crate::numeric::code::coded_enum;
 use crate::numeric::math::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta};
 
-/// How [`Plant`] integrates a sub-step.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub enum IntegrationMethod {
-    /// Classical fourth-order Runge–Kutta on (i_α, i_β, θ_e, ω_m).
-    Rk4 = 1,
-    /// Exact electrical solution at a frozen (predicted mean) speed, third-order coupling
-    /// through the speed (see the module documentation).
-    #[default]
-    Exponential = 2,
-    /// An exponential step of the whole sub-step and two of its halves, combined by Richardson
-    /// extrapolation: fourth order (see the module documentation). Three times the cost of one
-    /// exponential sub-step, and accurate over one controller sample of 100 µs.
-    Extrapolated = 3,
-    /// The exponential sub-step with the speed change within it coupled to second order
-    /// (mechanical and electrical): fourth order at about one exponential sub-step's cost, and
-    /// accurate over one controller sample of 100 µs (see the module documentation).
-    Coupled = 4,
-}
-
-impl IntegrationMethod {
-    /// From the enumeration value of the FMU interface (1 = rk4, 2 = exponential); anything
-    /// else is the default.
-    pub fn from_value(v: f64) -> Self {
-        match v as i32 {
-            1 => Self::Rk4,
-            3 => Self::Extrapolated,
-            4 => Self::Coupled,
-            _ => Self::Exponential,
-        }
+coded_enum! {
+    /// How [`Plant`] integrates a sub-step.
+    #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+    pub enum IntegrationMethod {
+        /// Classical fourth-order Runge–Kutta on (i_α, i_β, θ_e, ω_m).
+        Rk4 = 1,
+        /// Exact electrical solution at a frozen (predicted mean) speed, third-order coupling
+        /// through the speed (see the module documentation).
+        #[default]
+        Exponential = 2,
+        /// An exponential step of the whole sub-step and two of its halves, combined by
+        /// Richardson extrapolation: fourth order (see the module documentation). Three times
+        /// the cost of one exponential sub-step, and accurate over one controller sample of
+        /// 100 µs.
+        Extrapolated = 3,
+        /// The exponential sub-step with the speed change within it coupled to second order
+        /// (mechanical and electrical): fourth order at about one exponential sub-step's cost,
+        /// and accurate over one controller sample of 100 µs (see the module documentation).
+        Coupled = 4,
     }
 }
 
@@ -348,6 +339,56 @@ impl Plant {
             theta: m.theta,
             cs: Cx::new(m.cos, m.sin),
             rotations: m.rotations,
+        };
+    }
+
+    /// The stator current's derivative di_αβ/dt (A/s) at the present state with the α-β
+    /// voltage `u` (V) applied: the motor's own stator equation, affine in `u` at a given state
+    /// (the inverter's diode bridge derives the voltage of a blocked phase from it, without
+    /// assuming one scalar inductance).
+    pub fn current_derivative(&self, u: AlphaBeta) -> AlphaBeta {
+        self.deriv(&self.state, u, 0.0).di
+    }
+
+    /// Integrate over `h` seconds with the stator open (all three phases blocked, the currents
+    /// zero and held there): no electromagnetic torque, so the rotor coasts,
+    /// J dω_m/dt = −B ω_m − T_L, solved exactly: with k = B/J and ω_∞ = −T_L/B,
+    /// ω_m(h) = ω_∞ + (ω_m0 − ω_∞) e^{−k h} and θ_e(h) = θ_e0 + p [ω_∞ h + (ω_m0 − ω_∞)(1 − e^{−k h})/k]
+    /// (for B = 0: ω_m0 − (T_L/J) h and θ_e0 + p (ω_m0 h − T_L h²/(2J))). The e^{jθ} memo is
+    /// recomputed at the end angle.
+    pub fn step_open_circuit(&mut self, t_load: f64, h: f64) {
+        if h <= 0.0 {
+            return;
+        }
+        let p = &self.params;
+        let pp = p.pole_pairs as f64;
+        let w0 = self.state.omega_m;
+        let x = -p.b / p.j * h;
+        let (omega, angle) = if x.abs() < 1e-300 || p.b == 0.0 {
+            let a = t_load / p.j;
+            (w0 - a * h, w0 * h - 0.5 * a * h * h)
+        } else {
+            let w_inf = -t_load / p.b;
+            let em1 = x.exp_m1(); // e^{−k h} − 1
+            (
+                w_inf + (w0 - w_inf) * (1.0 + em1),
+                w_inf * h - (w0 - w_inf) * em1 * (p.j / p.b),
+            )
+        };
+        let mut theta = self.state.theta_e + pp * angle;
+        if theta.abs() > 1e6 {
+            theta = wrap_2pi(theta);
+        }
+        self.state = PlantState {
+            i_ab: AlphaBeta::ZERO,
+            theta_e: theta,
+            omega_m: omega,
+        };
+        let (sin, cos) = theta.sin_cos();
+        self.unit = UnitMemo {
+            theta,
+            cs: Cx::new(cos, sin),
+            rotations: 0,
         };
     }
 
