@@ -1,5 +1,5 @@
 //! `SystemStructure.ssd` of `ClosedLoop.ssp` (SSP 1.0): IfsmoController and SpmsmPlant connected
-//! (currents plant → controller, phase voltages controller → plant), with the speed reference
+//! (currents plant → controller, phase voltages and `pwm_enable` controller → plant), with the speed reference
 //! and the load torque as system inputs and the true and estimated speed and angle as system
 //! outputs. Connectors come from the two variable tables.
 
@@ -29,6 +29,7 @@ const CONNECTED_INPUTS: &[&str] = &[
     "u_b",
     "u_c",
     "load_torque",
+    "pwm_enable",
 ];
 
 fn component<M: Model>(name: &str, params_ssv: &str) -> String {
@@ -103,6 +104,9 @@ pub fn ssd(profile: &str, stop_time: f64) -> String {
         conn("plant", &format!("i_{p}"), "controller", &format!("i_{p}"));
         conn("controller", &format!("u_{p}"), "plant", &format!("u_{p}"));
     }
+    // all six switches off whenever the controller says so (a disabled drive, the flying
+    // start's waits, the safe state)
+    conn("controller", "pwm_enable", "plant", "pwm_enable");
     conn("", "speed_ref", "controller", "speed_ref");
     conn("", "load_torque", "plant", "load_torque");
     conn("plant", "omega_m", "", "omega_m");
@@ -128,12 +132,13 @@ mod tests {
             "load_torque",
             "omega_m",
             "theta_est",
+            "pwm_enable",
         ] {
             assert!(
                 s.contains(&format!("<ssd:Connector name=\"{name}\"")),
                 "{name}"
             );
         }
-        assert_eq!(s.matches("<ssd:Connection ").count(), 12);
+        assert_eq!(s.matches("<ssd:Connection ").count(), 13);
     }
 }

@@ -139,7 +139,7 @@ pub fn run(
         ..Default::default()
     };
     let n_rated = m.n_rated_rpm();
-    let (mut duty, mut u_abc) = ([0.5; 3], [0.0; 3]);
+    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], drive.outputs().pwm_enable);
     let mut acc: Vec<(f64, f64, f64, f64, bool)> =
         vec![(0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0, true); windows.len()];
     let mut open = vec![true; windows.len()];
@@ -153,8 +153,9 @@ pub fn run(
         let t = k as f64 * t_s;
         inp.i_abc = sys.i_meas();
         let out = *drive.step(&inp).map_err(|e| e.to_string())?;
+        sys.set_pwm_enable(pwm);
         sys.step(u_abc, duty, load(t), t_s);
-        (duty, u_abc) = (out.duty, out.u_abc);
+        (duty, u_abc, pwm) = (out.duty, out.u_abc, out.pwm_enable);
         let n = sys.plant.state().omega_m * RPM;
 
         r.min_speed_pct = r.min_speed_pct.min(100.0 * n / n_rated);

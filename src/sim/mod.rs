@@ -19,7 +19,7 @@ use crate::numeric::check::ParamError;
 use crate::numeric::control::drive::{Drive, DriveInputs};
 use crate::numeric::control::startup::{FaultEvent, StartupPhase};
 use crate::numeric::math::frames::wrap_pi;
-use crate::numeric::plant::Plant;
+use crate::numeric::plant::{InverterModel, InverterParams, InverterPlant, SensorParams};
 use core::f64::consts::TAU;
 
 /// rad/s → r/min.
@@ -127,13 +127,20 @@ impl Trace {
 /// Run a scenario in process. Returns the trace (every sample).
 pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
     let mut drive = Drive::new(sc.drive)?;
-    let mut plant = Plant::new(sc.plant)?;
+    // the averaged inverter with exact sensors is the bare motor model, bit for bit, while the
+    // gates are on; with them off (`pwm_enable`) its diodes carry the current
+    let inv = InverterParams {
+        model: InverterModel::Averaged,
+        u_dc: sc.u_dc,
+        ..Default::default()
+    };
+    let mut sys = InverterPlant::new(sc.plant, inv, SensorParams::default())?;
     let t_s = sc.drive.control.t_s;
     let n = (sc.duration / t_s).round() as usize;
     let mut tr = Trace::with_capacity(n);
     // The command travels as phase voltages, as between two FMUs, so that the in-process loop
     // and an FMU co-simulation are bit-identical.
-    let mut u_applied = [0.0; 3];
+    let (mut u_applied, mut pwm) = ([0.0; 3], drive.outputs().pwm_enable);
     let mut inp = DriveInputs {
         u_dc: sc.u_dc,
         ..Default::default()
@@ -141,12 +148,14 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
     for k in 0..n {
         let t = k as f64 * t_s;
         let (n_ref, load) = sc.references_at(t);
-        inp.i_abc = plant.i_abc();
+        inp.i_abc = sys.i_meas();
         inp.speed_ref = n_ref / RAD_S_TO_RPM;
         let out = *drive.step(&inp).expect("plant outputs are finite");
-        plant.step(u_applied, load, t_s);
-        u_applied = out.u_abc;
+        sys.set_pwm_enable(pwm);
+        sys.step(u_applied, [0.5; 3], load, t_s);
+        (u_applied, pwm) = (out.u_abc, out.pwm_enable);
 
+        let plant = &sys.plant;
         let ps = plant.state();
         tr.t.push((k + 1) as f64 * t_s);
         tr.n_ref.push(n_ref);

@@ -30,12 +30,13 @@ pub fn run(
         speed_ref,
         ..Default::default()
     };
-    let (mut duty, mut u_abc) = ([0.5; 3], [0.0; 3]);
+    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], drive.outputs().pwm_enable);
     for k in 0..samples {
         inp.i_abc = sys.i_meas();
         let out = *drive.step(&inp).unwrap();
+        sys.set_pwm_enable(pwm);
         sys.step(u_abc, duty, load(k as f64 * t_s), t_s);
-        (duty, u_abc) = (out.duty, out.u_abc);
+        (duty, u_abc, pwm) = (out.duty, out.u_abc, out.pwm_enable);
         each(k, &out, &sys);
     }
 }

@@ -27,10 +27,13 @@
 //!    pulses of a rotor above the bus speed). A current that never stops within `n_wait`
 //!    samples is that rectified current: [`FlyStep::Overspeed`].
 //! 2. **pulse A**, one sample: its current i_A sizes the next pulses, N = ⌊i_target/|i_A|⌋
-//!    within [1, n_max] (the current of a short circuit from zero is a concave function of
-//!    its length up to half an electrical period, so N·|i_A| bounds N samples' current).
-//! 3. **pulse B** and, once its current has died away through the diodes, **pulse C**, both N
-//!    samples: the speed from the turn of the current between them, the angle from C's.
+//!    (the current of a short circuit from zero is a concave function of its length up to half
+//!    an electrical period, so N·|i_A| bounds N samples' current), at most a turn of 45° at
+//!    the speed i_A shows, at most three time constants L/R and the length whose braking
+//!    torque slows the rotor by 5 % (with a known inertia).
+//! 3. **pulse B** and, once its current has died away through the diodes and the rotor has
+//!    turned by about 90° more at the speed B's current shows, **pulse C**, both N samples: the
+//!    speed from the turn of the current between them, the angle from C's.
 //! 4. The result: [`FlyStep::Caught`] (θ̂ at the present sample, ω̂), or [`FlyStep::AtRest`]
 //!    when even the longest pulse drives no current above `i_detect` or the speed is below
 //!    `omega_rest`.
@@ -40,15 +43,25 @@ use crate::numeric::code::coded_enum;
 use crate::numeric::math::frames::{wrap_2pi, wrap_pi, AlphaBeta};
 use core::f64::consts::{PI, TAU};
 
-/// The detection threshold as a fraction of the current limit: 2 % of i_max is ten standard
-/// deviations of a 12-bit sensor's noise of 2 LSB over ±1.35·2·i_max, yet the current a pulse
-/// of `n_max` samples drives at `omega_rest` is twice it.
+/// The detection threshold where the sensors' noise was not measured, as a fraction of the
+/// current limit: 2 % of i_max is ten standard deviations of a 12-bit sensor's noise of 2 LSB
+/// over ±1.35·2·i_max.
 const DETECT: f64 = 0.02;
+/// With the noise σ measured by the offset calibration: 6σ (the α-β magnitude of the noise
+/// exceeds it with a probability of e⁻²⁷ per sample), at least 0.2 % of i_max (a few LSB of a
+/// 12-bit sensor, for sensors without noise).
+const DETECT_SIGMA: f64 = 6.0;
+const DETECT_MIN: f64 = 0.002;
+/// The largest relative speed loss one pulse may cause (its braking torque on the inertia).
+const BRAKE: f64 = 0.05;
 /// The pulse current aimed at, as a fraction of i_max (a misjudged |i_A| at the threshold
 /// leaves at most 4/3 of it, well within the limit).
 const TARGET: f64 = 0.3;
 /// The longest pulse turns the rotor by at most this much at the slowest speed caught (rad).
 const MAX_TURN: f64 = PI / 4.0;
+/// Pulses B and C are read this turn apart (rad): the speed's error is the angle noise of the two
+/// readings over it, and the magnitude still tells the whole turns apart.
+const GAP_TURN: f64 = PI / 2.0;
 /// Retries of an inconsistent catch before the rotor is taken to be at rest.
 const TRIES: u32 = 3;
 
@@ -92,13 +105,11 @@ pub struct FlyingCoeffs {
     psi_f: f64,
     t_s: f64,
     i_max: f64,
-    /// A current above this flows (A).
-    pub i_detect: f64,
     i_target: f64,
     /// Slower than this (rad/s electrical) the rotor is treated as at rest.
     pub omega_rest: f64,
-    /// The longest pulse (samples).
-    pub n_max: u32,
+    /// The longest pulse the inertia and the time constant allow (samples).
+    pub n_cap: u32,
 }
 
 /// State of a catch (plain data).
@@ -115,8 +126,13 @@ pub struct FlyingState {
     /// Samples of quiet needed, and the longest wait for them (from the DC link at the start).
     pub n_quiet: u32,
     pub n_wait: u32,
-    /// Length of pulses B and C (samples).
+    /// A current above this flows (A), and the longest pulse (samples), from the sensors'
+    /// noise at the start.
+    pub i_detect: f64,
+    pub n_max: u32,
+    /// Length of pulses B and C (samples), and the least wait between them.
     pub n_pulse: u32,
+    pub gap: u32,
     /// Pulse B's end current (A) and the catch sample it was read at.
     pub i_b: AlphaBeta,
     pub t_b: u32,
@@ -133,42 +149,37 @@ impl FlyingCoeffs {
     pub fn new(p: &DriveParams) -> Self {
         let m = &p.motor;
         let i_max = p.speed.i_max;
-        let mut c = Self {
+        let t_s = p.control.t_s;
+        let l = m.l_s;
+        // Beyond three time constants L/R a short circuit's current grows no more. And a pulse
+        // from zero current at ω_e brakes by 1.5·p·ψ_f·|i_q| with |i_q| ≈ ψ_f·ω_e·t/L: over T
+        // the mechanical speed falls by 0.75·p²·ψ_f²·T²/(L·J) of itself, at most BRAKE for
+        // T ≤ √(4·BRAKE·L·J/3)/(p·ψ_f) (J known; otherwise no bound).
+        let n_tau = (3.0 * l / (m.r_s * t_s)).ceil();
+        let p_psi = m.pole_pairs as f64 * m.psi_f;
+        let n_brake = if m.j > 0.0 && p_psi > 0.0 {
+            ((4.0 * BRAKE * l * m.j / 3.0).sqrt() / (p_psi * t_s)).floor()
+        } else {
+            f64::INFINITY
+        };
+        Self {
             r: m.r_s,
-            l_d: m.l_s,
-            l_q: m.l_s,
+            l_d: l,
+            l_q: l,
             psi_f: m.psi_f,
-            t_s: p.control.t_s,
+            t_s,
             i_max,
-            i_detect: DETECT * i_max,
             i_target: TARGET * i_max,
             omega_rest: p.startup.lock_omega_min,
-            n_max: 1,
-        };
-        c.n_max = c.longest_pulse();
-        c
+            n_cap: n_tau.min(n_brake).clamp(1.0, (1u32 << 16) as f64) as u32,
+        }
     }
 
-    /// The pulse length (samples) at which the slowest speed caught, `omega_rest`, drives twice
-    /// the detection threshold, within a turn of [`MAX_TURN`] at that speed.
+    /// The longest pulse (samples): a turn of [`MAX_TURN`] at the slowest speed caught,
+    /// `omega_rest`, within `n_cap`.
     fn longest_pulse(&self) -> u32 {
         let w = self.omega_rest.max(1e-9);
-        let cap = ((MAX_TURN / (w * self.t_s)).floor() as u32).clamp(1, 1 << 16);
-        let want = 2.0 * self.i_detect;
-        // the current rises monotonically with the length below half a period: bisect
-        if self.response(w, cap as f64 * self.t_s).norm() < want {
-            return cap;
-        }
-        let (mut lo, mut hi) = (0u32, cap);
-        while hi - lo > 1 {
-            let mid = (lo + hi) / 2;
-            if self.response(w, mid as f64 * self.t_s).norm() >= want {
-                hi = mid;
-            } else {
-                lo = mid;
-            }
-        }
-        hi
+        ((MAX_TURN / (w * self.t_s)).floor() as u32).clamp(1, self.n_cap)
     }
 
     /// The rotor-frame current (A) a short circuit of `t` seconds at the electrical speed
@@ -221,19 +232,26 @@ impl FlyingCoeffs {
         0.5 * (lo + hi)
     }
 
-    /// Begin a catch at the DC-link voltage `u_dc` (V): the quiet time outlasts the gaps
-    /// between the diode bridge's current pulses at the bus speed ω_bus = u_dc/(√3·ψ_f) (a
-    /// sixth of its electrical period), and the wait the decay of a current of i_max through
-    /// the diodes against at least a quarter of the bus, L·i_max/(u_dc/4).
-    pub fn begin(&self, st: &mut FlyingState, u_dc: f64) {
+    /// Begin a catch at the DC-link voltage `u_dc` (V) with the sensors' noise `noise` (A rms,
+    /// when the offset calibration measured it): the quiet time outlasts the gaps between the
+    /// diode bridge's current pulses at the bus speed ω_bus = u_dc/(√3·ψ_f) (a sixth of its
+    /// electrical period), and the wait the decay of a current of i_max through the diodes
+    /// against at least a quarter of the bus, L·i_max/(u_dc/4).
+    pub fn begin(&self, st: &mut FlyingState, u_dc: f64, noise: Option<f64>) {
         let u = u_dc.max(1e-9);
         let omega_bus = u / (3f64.sqrt() * self.psi_f.max(1e-12));
         let n_quiet = (TAU / (6.0 * omega_bus * self.t_s)).ceil() as u32 + 1;
         let decay = 4.0 * self.l_d.max(self.l_q) * self.i_max / u;
         let n_decay = (decay / self.t_s).ceil() as u32 + 2;
+        let i_detect = match noise {
+            Some(s) => (DETECT_SIGMA * s).max(DETECT_MIN * self.i_max),
+            None => DETECT * self.i_max,
+        };
         *st = FlyingState {
             n_quiet: n_quiet.clamp(2, 1 << 20),
             n_wait: n_quiet.saturating_add(n_decay).clamp(4, 1 << 21),
+            i_detect,
+            n_max: self.longest_pulse(),
             tries: st.tries,
             ..FlyingState::default()
         };
@@ -243,7 +261,7 @@ impl FlyingCoeffs {
     pub fn step(&self, st: &mut FlyingState, i: AlphaBeta) -> FlyStep {
         st.t = st.t.saturating_add(1);
         st.n = st.n.saturating_add(1);
-        let flowing = i.norm() >= self.i_detect;
+        let flowing = i.norm() >= st.i_detect;
         st.quiet = if flowing {
             0
         } else {
@@ -274,14 +292,22 @@ impl FlyingCoeffs {
                     0 => {
                         // N·|i_A| bounds the current of N samples; and the pulse turns the
                         // rotor by at most MAX_TURN at the speed i_A shows
-                        let a = i.norm().max(self.i_detect);
+                        let a = i.norm().max(st.i_detect);
                         let w = self.speed_of(a, self.t_s).max(self.omega_rest);
                         let n = (self.i_target / a).min(MAX_TURN / (w * self.t_s)).floor();
-                        st.n_pulse = (n as u32).clamp(1, self.n_max);
+                        st.n_pulse = (n as u32).clamp(1, st.n_max);
                     }
                     1 => {
+                        // C is read a turn of GAP_TURN after B at the speed B's current shows,
+                        // so that the turn between them stands well above the angle noise
                         st.i_b = i;
                         st.t_b = t;
+                        let t_p = st.n_pulse as f64 * self.t_s;
+                        let w = self.speed_of(i.norm().max(st.i_detect), t_p);
+                        let turn = (GAP_TURN / (w.max(self.omega_rest) * self.t_s))
+                            .ceil()
+                            .min(u32::MAX as f64);
+                        st.gap = (turn as u32).saturating_sub(st.n_pulse + 1);
                     }
                     _ => {
                         if let Some((theta, omega)) = self.estimate(st, i, t) {
@@ -313,6 +339,9 @@ impl FlyingCoeffs {
                 FlyStep::Off
             };
         }
+        if st.which == 1 && st.n < st.gap {
+            return FlyStep::Off;
+        }
         match st.which {
             0 | 1 => Self::pulse(st, st.which + 1),
             _ => {
@@ -322,10 +351,11 @@ impl FlyingCoeffs {
                     if st.tries >= TRIES {
                         return FlyStep::AtRest;
                     }
-                    let (q, w) = (st.n_quiet, st.n_wait);
                     *st = FlyingState {
-                        n_quiet: q,
-                        n_wait: w,
+                        n_quiet: st.n_quiet,
+                        n_wait: st.n_wait,
+                        i_detect: st.i_detect,
+                        n_max: st.n_max,
                         tries: st.tries,
                         ..FlyingState::default()
                     };
@@ -356,7 +386,7 @@ impl FlyingCoeffs {
     fn estimate(&self, st: &FlyingState, i_c: AlphaBeta, t: u32) -> Option<(f64, f64)> {
         let t_p = st.n_pulse as f64 * self.t_s;
         let mag = 0.5 * (st.i_b.norm() + i_c.norm());
-        if st.i_b.norm() < self.i_detect || i_c.norm() < self.i_detect {
+        if st.i_b.norm() < st.i_detect || i_c.norm() < st.i_detect {
             return Some((0.0, 0.0));
         }
         let w_mag = self.speed_of(mag, t_p);
@@ -395,6 +425,8 @@ impl crate::numeric::persist::Persist for FlyingState {
             self.t_b,
             self.t_c,
             self.tries,
+            self.n_max,
+            self.gap,
         ] {
             w.u32(x);
         }
@@ -421,6 +453,8 @@ impl crate::numeric::persist::Persist for FlyingState {
             &mut self.t_b,
             &mut self.t_c,
             &mut self.tries,
+            &mut self.n_max,
+            &mut self.gap,
         ] {
             *x = r.u32()?;
         }
@@ -434,6 +468,7 @@ impl crate::numeric::persist::Persist for FlyingState {
             &mut self.i_b.beta,
             &mut self.theta_c,
             &mut self.omega_c,
+            &mut self.i_detect,
         ] {
             f(x);
         }
@@ -475,7 +510,7 @@ mod tests {
     ) -> (FlyStep, u32, f64) {
         let (r, l, psi, _, _, h) = m;
         let mut st = FlyingState::default();
-        c.begin(&mut st, 300.0);
+        c.begin(&mut st, 300.0, None);
         let (mut d, mut q) = (0.0f64, 0.0f64);
         let mut pending = FlyStep::Off;
         let mut peak = 0.0f64;

@@ -41,8 +41,14 @@ pub struct SensorCalState {
     /// Sum of each phase and its first sample in the current window (A).
     pub sum: [f64; 3],
     pub first: [f64; 3],
+    /// Sum of each phase's squared deviation from its first sample in the current window (A²).
+    pub sumsq: [f64; 3],
     /// Offsets in use (A), subtracted from the measured currents.
     pub offset: [f64; 3],
+    /// The sensors' noise measured with the offsets (A rms, the largest phase's; 0: not
+    /// measured): what a current must exceed to be told from noise (the flying start's
+    /// detection threshold).
+    pub noise: f64,
     /// The drive may run: a window has been decided since the start (measured, or ended by a
     /// flowing current).
     pub valid: bool,
@@ -79,6 +85,7 @@ impl SensorCalCoeffs {
         }
         if st.n == 0 {
             st.sum = [0.0; 3];
+            st.sumsq = [0.0; 3];
             st.first = i_abc;
         }
         let flowing = (0..3).any(|x| (i_abc[x] - st.first[x]).abs() > 2.0 * self.limit);
@@ -87,8 +94,10 @@ impl SensorCalCoeffs {
             st.n = 0;
             st.valid |= enable;
         } else {
-            for (sum, i) in st.sum.iter_mut().zip(i_abc) {
-                *sum += i;
+            for x in 0..3 {
+                st.sum[x] += i_abc[x];
+                let d = i_abc[x] - st.first[x];
+                st.sumsq[x] += d * d;
             }
             st.n += 1;
             if st.n >= self.n {
@@ -97,6 +106,14 @@ impl SensorCalCoeffs {
                 if let Some(x) = (0..3).find(|&x| mean[x].abs() > self.limit) {
                     return CalStep::Implausible(x, mean[x]);
                 }
+                // the variance about the mean, from the sums about the first sample
+                let n = self.n as f64;
+                st.noise = (0..3)
+                    .map(|x| {
+                        let d = mean[x] - st.first[x];
+                        (st.sumsq[x] / n - d * d).max(0.0).sqrt()
+                    })
+                    .fold(0.0, f64::max);
                 st.offset = mean;
                 st.valid = true;
                 st.measured = true;
@@ -144,6 +161,8 @@ impl crate::numeric::persist::Persist for SensorCalState {
             .iter_mut()
             .chain(self.first.iter_mut())
             .chain(self.offset.iter_mut())
+            .chain(self.sumsq.iter_mut())
+            .chain(core::iter::once(&mut self.noise))
         {
             f(x);
         }

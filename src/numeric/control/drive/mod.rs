@@ -746,6 +746,8 @@ impl Drive {
     ) -> ControlFlow<bool, Command> {
         let i_ab = clarke(inp.i_abc);
         let su = &c.startup;
+        let cal = &st.sensor_cal;
+        let noise = cal.measured.then_some(cal.noise);
         let step = match cmd {
             Command::Coast => {
                 let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
@@ -755,13 +757,13 @@ impl Drive {
                         return ControlFlow::Break(true);
                     }
                     su.recatch(&mut st.startup);
-                    c.flying.begin(&mut st.flying, inp.u_dc);
+                    c.flying.begin(&mut st.flying, inp.u_dc, noise);
                     c.flying.step(&mut st.flying, i_ab)
                 } else {
                     // gates off: the catch's wait every sample, in coast until the current stops
                     match c.flying.step(&mut st.flying, i_ab) {
                         FlyStep::Overspeed => {
-                            c.flying.begin(&mut st.flying, inp.u_dc);
+                            c.flying.begin(&mut st.flying, inp.u_dc, noise);
                             return ControlFlow::Break(false);
                         }
                         FlyStep::Short => {
@@ -774,7 +776,7 @@ impl Drive {
             }
             Command::Catch { begin } => {
                 if begin {
-                    c.flying.begin(&mut st.flying, inp.u_dc);
+                    c.flying.begin(&mut st.flying, inp.u_dc, noise);
                 }
                 c.flying.step(&mut st.flying, i_ab)
             }
