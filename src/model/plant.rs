@@ -821,10 +821,10 @@ impl Model for PlantModel {
 
     /// Layout (format version 6): i_α, i_β, θ_e, ω_m (f64); the integrator memo: rotations
     /// (u32), θ, cos, sin (f64); the carrier: whole periods (u64); the noise generator (4 × u64);
-    /// the gate levels at the end of the previous period (u32, bit x = leg x); the time into
-    /// the period, the latched duty cycles (3), the carried blanking (3) and the last current
-    /// sample (3) (f64); the diode states of the gates-off bridge (u32, `DiodeBridge::code`:
-    /// 0 unresolved, else 1 + Σ_x c_x 3^x with c = 0 blocked, 1 lower, 2 upper diode).
+    /// the gate levels at the end of the previous period (u32, bit x = leg x); the leg states of
+    /// the gates-off diode bridge (u32, `DiodeBridge::code`: 0 unresolved, else 1 + Σ_x c_x 3^x
+    /// with c = 0 blocked, 1 lower, 2 upper diode); the time into the period, the latched duty
+    /// cycles (3), the carried blanking (3) and the last current sample (3) (f64).
     fn save_state(&self, w: &mut Vec<u8>) {
         let sys = &self.sys;
         let s = sys.plant.state();
@@ -843,11 +843,11 @@ impl Model for PlantModel {
         }
         let gates = (0..3).fold(0u32, |b, x| b | (pwm.gate_prev[x] as u32) << x);
         w.extend_from_slice(&gates.to_le_bytes());
+        w.extend_from_slice(&sys.bridge.code().to_le_bytes());
         w.extend_from_slice(&pwm.tau.to_le_bytes());
         for x in pwm.duty.iter().chain(&pwm.spill).chain(&sys.i_meas()) {
             w.extend_from_slice(&x.to_le_bytes());
         }
-        w.extend_from_slice(&sys.bridge.code().to_le_bytes());
     }
 
     fn load_state(&mut self, r: &mut super::state_io::Reader) -> Result<(), String> {
@@ -876,13 +876,13 @@ impl Model for PlantModel {
                 "serialized state: gate levels {gates} are not three bits"
             ));
         }
-        let tau = r.f64()?;
-        let mut f3 = || -> Result<[f64; 3], String> { Ok([r.f64()?, r.f64()?, r.f64()?]) };
-        let (duty, spill, i_meas) = (f3()?, f3()?, f3()?);
         let code = r.u32()?;
         let bridge = DiodeBridge::from_code(code).ok_or_else(|| {
             format!("serialized state: diode states {code} are not three legs' (0..=27)")
         })?;
+        let tau = r.f64()?;
+        let mut f3 = || -> Result<[f64; 3], String> { Ok([r.f64()?, r.f64()?, r.f64()?]) };
+        let (duty, spill, i_meas) = (f3()?, f3()?, f3()?);
         let period = self.inverter.period();
         if !(0.0..period).contains(&tau)
             || duty.iter().any(|d| !(0.0..=1.0).contains(d))
@@ -1114,6 +1114,56 @@ mod tests {
         assert_eq!(run(&mut a, 0, 50), run(&mut b, 0, 50));
     }
 
+    /// With the gates off in mid-rectification (√3 ψ_f ω_e = 520 V above the 300 V bus) the
+    /// state, diode states included, round-trips bit for bit, in the switched and the averaged
+    /// model; the input pwm_enable travels with the settable variables (table), the diode states
+    /// in the model's state (a state saved there and loaded into a model whose input is true
+    /// runs with the gates on).
+    #[test]
+    fn gates_off_state_round_trips_bit_for_bit() {
+        for model in [2.0, 1.0] {
+            let make = || {
+                let mut m = PlantModel::default();
+                crate::model::set_by_name(
+                    &mut m,
+                    &[
+                        ("inverter.model", model),
+                        ("inverter.v_drop", 0.8),
+                        ("omega0", 300.0),
+                        ("J", 0.01),
+                    ],
+                )
+                .unwrap();
+                m.start(0.0).unwrap();
+                m
+            };
+            let mut m = make();
+            run(&mut m, 0, 10);
+            m.pwm_enable = false;
+            run(&mut m, 10, 3);
+            assert!(m.sys.bridge.diodes().is_some());
+            assert!(m.sys.i_true().iter().any(|&i| i != 0.0), "rectifying");
+            let mut w = Vec::new();
+            m.save_state(&mut w);
+            let tail = run(&mut m, 13, 20);
+            let mut back = make();
+            back.pwm_enable = false;
+            back.load_state(&mut Reader::new(&w)).unwrap();
+            assert_eq!(back.sys.bridge, {
+                let mut again = make();
+                again.pwm_enable = false;
+                again.load_state(&mut Reader::new(&w)).unwrap();
+                again.sys.bridge
+            });
+            assert_eq!(run(&mut back, 13, 20), tail);
+            // the same state with the input true: the gates are on again
+            let mut on = make();
+            on.load_state(&mut Reader::new(&w)).unwrap();
+            assert!(on.sys.pwm_enable());
+            assert_ne!(run(&mut on, 13, 20), tail);
+        }
+    }
+
     /// Corrupt carrier or generator fields are refused.
     #[test]
     fn corrupt_carrier_state_is_refused() {
@@ -1121,15 +1171,20 @@ mod tests {
         run(&mut m, 0, 3);
         let mut w = Vec::new();
         m.save_state(&mut w);
-        assert_eq!(w.len(), 184);
+        assert_eq!(w.len(), 188);
         let load = |w: &[u8]| switched_noisy().load_state(&mut Reader::new(w));
         assert!(load(&w).is_ok());
         let mut bad = w.clone();
-        bad[104..112].copy_from_slice(&1e-3f64.to_le_bytes()); // τ beyond the 100 µs period
+        bad[108..116].copy_from_slice(&1e-3f64.to_le_bytes()); // τ beyond the 100 µs period
         assert!(load(&bad).unwrap_err().contains("carrier"));
         let mut bad = w.clone();
-        bad[112..120].copy_from_slice(&1.5f64.to_le_bytes()); // duty 1.5
+        bad[116..124].copy_from_slice(&1.5f64.to_le_bytes()); // duty 1.5
         assert!(load(&bad).unwrap_err().contains("carrier"));
+        for code in [28u32, u32::MAX] {
+            let mut bad = w.clone();
+            bad[104..108].copy_from_slice(&code.to_le_bytes()); // no three legs' states
+            assert!(load(&bad).unwrap_err().contains("diode states"));
+        }
         let mut bad = w.clone();
         bad[68..100].fill(0);
         assert!(load(&bad).unwrap_err().contains("generator"));

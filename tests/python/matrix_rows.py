@@ -267,7 +267,7 @@ def valid_call(ctx, fn, c, time=0.0):
         i[0] = int(int_var["start"])
         return r.fmi2SetInteger(c, u(int_var["vr"]), 1, i)
     if fn in ("fmi2GetBoolean", "fmi2SetBoolean"):
-        if bool_var is None:  # SpmsmPlant has no Boolean variables: an empty call
+        if bool_var is None:  # a model without Boolean inputs: an empty call
             return getattr(r, fn)(c, None, 0, None)
         i[0] = 1
         return getattr(r, fn)(c, u(bool_var["vr"]), 1, i)

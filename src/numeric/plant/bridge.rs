@@ -424,3 +424,113 @@ fn transition(plant: &mut Plant, d: [Diode; 3], band: Band, x: usize) -> [Diode;
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numeric::plant::{InverterParams, InverterPlant, PlantParams};
+
+    /// Every state's code reads back; numbers beyond the 27 states are refused.
+    #[test]
+    fn codes_round_trip() {
+        let all = [Diode::Blocked, Diode::Lower, Diode::Upper];
+        let mut seen = Vec::new();
+        for a in all {
+            for b in all {
+                for c in all {
+                    let s = DiodeBridge {
+                        diodes: Some([a, b, c]),
+                    };
+                    assert_eq!(DiodeBridge::from_code(s.code()), Some(s));
+                    seen.push(s.code());
+                }
+            }
+        }
+        seen.sort();
+        assert_eq!(seen, (1..=27).collect::<Vec<_>>());
+        assert_eq!(DiodeBridge::from_code(0), Some(DiodeBridge::default()));
+        assert_eq!(DiodeBridge::from_code(28), None);
+    }
+
+    /// The located commutation, against the closed form. Rotor at rest (no back-EMF), i_a = 20 A,
+    /// i_b = −20 A, i_c = 0, gates off on 300 V with 1 V drops: a through its lower diode, b
+    /// through its upper one, c blocked (its blocking voltage (u_a0 + u_b0)/2 = 150 V), so
+    /// 2 L_s di/dt = −U − 2 R_s i, i(t) = (I + U/(2R_s)) e^{−t/τ} − U/(2R_s), zero at
+    /// t₀ = τ ln(1 + 2 R_s I/U) (13.07 µs, inside the fourteenth 1 µs sub-step). A step to
+    /// t₀ (1 − 10⁻⁶) ends with the closed-form current (to 10⁻⁹ A) and c still at zero; a step to
+    /// t₀ (1 + 10⁻⁶) with every current exactly zero and every leg blocked: the zero crossing
+    /// is located to better than 10⁻⁶ t₀ = 13 ps.
+    #[test]
+    fn the_commutation_is_located_inside_the_sub_step() {
+        let p = PlantParams {
+            j: 1e12,
+            ..Default::default()
+        };
+        let inv = InverterParams {
+            v_drop: 1.0,
+            ..Default::default()
+        };
+        let (r, l, i0) = (p.r_s, p.l_s, 20.0);
+        let u = inv.u_dc + 2.0 * inv.v_drop;
+        let tau = l / r;
+        let t0 = tau * (1.0 + 2.0 * r * i0 / u).ln();
+        let closed = |t: f64| (i0 + u / (2.0 * r)) * (-t / tau).exp() - u / (2.0 * r);
+        let start = || {
+            let mut sys = InverterPlant::new(p, inv, Default::default()).unwrap();
+            let mut s = *sys.plant.state();
+            s.i_ab = clarke([i0, -i0, 0.0]);
+            sys.plant.set_state(s);
+            sys.set_pwm_enable(false);
+            sys
+        };
+        let mut before = start();
+        before.step([0.0; 3], [0.5; 3], 0.0, t0 * (1.0 - 1e-6));
+        let i = before.i_true();
+        assert_eq!(
+            before.bridge.diodes(),
+            Some([Diode::Lower, Diode::Upper, Diode::Blocked])
+        );
+        let want = closed(t0 * (1.0 - 1e-6));
+        assert!(want > 0.0);
+        assert!((i[0] - want).abs() < 1e-9, "{} vs {want}", i[0]);
+        assert!((i[1] + want).abs() < 1e-9 && i[2].abs() < 1e-12, "{i:?}");
+        let mut after = start();
+        after.step([0.0; 3], [0.5; 3], 0.0, t0 * (1.0 + 1e-6));
+        assert_eq!(after.i_true(), [0.0; 3]);
+        assert_eq!(after.bridge.diodes(), Some([Diode::Blocked; 3]));
+        // and the current stays zero (no back-EMF: no line-to-line voltage to conduct)
+        after.step([0.0; 3], [0.5; 3], 0.0, 1e-3);
+        assert_eq!(after.i_true(), [0.0; 3]);
+    }
+
+    /// The blocking voltage from the motor's own stator equation is the surface-magnet closed
+    /// form (u_y0 + u_z0)/2 + (3/2)·e_x, and the holding voltages at zero current are the
+    /// back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
+    #[test]
+    fn blocked_voltages_are_the_motor_s() {
+        let p = PlantParams {
+            omega0: 120.0,
+            theta0: 0.7,
+            ..Default::default()
+        };
+        let mut plant = Plant::new(p).unwrap();
+        let mut s = *plant.state();
+        s.i_ab = clarke([12.0, -12.0, 0.0]);
+        plant.set_state(s);
+        let band = Band {
+            lo: -1.0,
+            hi: 301.0,
+        };
+        let we = p.pole_pairs as f64 * p.omega0;
+        let e = inv_clarke(AlphaBeta::new(-p.theta0.sin(), p.theta0.cos()) * (p.psi_f * we));
+        let v = blocking_voltage(&plant, [band.lo, band.hi, 0.0], 2, band);
+        let want = 0.5 * (band.lo + band.hi) + 1.5 * e[2];
+        assert!((v - want).abs() < 1e-9 * want.abs(), "{v} vs {want}");
+        s.i_ab = AlphaBeta::ZERO;
+        plant.set_state(s);
+        let u = holding_voltages(&plant, band);
+        for x in 0..3 {
+            assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
+        }
+    }
+}

@@ -1,7 +1,11 @@
 //! The inverter in front of the reference motor ([`super::motor`]), and the model of the
 //! current sensors ([`super::sensor`]).
 //!
-//! Two inverter models ([`InverterModel`]):
+//! Three inverter models ([`InverterModel`]; the third, **textbook**, is the averaged model with
+//! the textbook blanking error, see its variant), each with its gates enabled; with the gates
+//! off (`InverterPlant::set_pwm_enable(false)`) every model's six switches are open and the
+//! diode bridge of [`super::bridge`] carries the currents ([`Inverter::step_gates_off`] for the
+//! switched model, whose carrier runs on):
 //!
 //! * **averaged** (the default): the phase voltages u_a..u_c are given and held over a step, as
 //!   if the inverter produced their PWM-period average exactly. [`Plant::step`] unchanged.
