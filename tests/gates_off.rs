@@ -1,7 +1,7 @@
 //! The plant with its gates off (`pwm_enable` false, docs/plant.md "Gates off: the diode
-//! bridge"), on every motor of the zoo (packaging/motors/*.json), in the averaged and the switched
-//! inverter model. Run with `cargo test --release --test gates_off -- --nocapture` for the
-//! figures.
+//! bridge"), on every motor of the zoo (packaging/motors/*.json), in the averaged, the switched
+//! and the textbook inverter model. Run with
+//! `cargo test --release --test gates_off -- --nocapture` for the figures.
 //!
 //! Notation: U = u_dc + 2 v_drop (the bridge's DC side as the phases see it), ê = ψ_f ω_e (the
 //! phase back-EMF amplitude), √3 ê the line-to-line back-EMF amplitude, τ = L_s/R_s.
@@ -14,7 +14,13 @@ use ifsmo_fmu::numeric::{
 use ifsmo_fmu::sim::zoo::Motor;
 
 const T_PWM: f64 = 100e-6;
-const MODELS: [InverterModel; 2] = [InverterModel::Averaged, InverterModel::Switched];
+/// The textbook model goes through the same bridge as the averaged one (it differs only with
+/// the gates on), so it is run too.
+const MODELS: [InverterModel; 3] = [
+    InverterModel::Averaged,
+    InverterModel::Switched,
+    InverterModel::Textbook,
+];
 
 fn zoo() -> Vec<Motor> {
     let m = Motor::load_dir(std::path::Path::new("packaging/motors")).unwrap();
