@@ -27,7 +27,8 @@
 //! is the trapezoidal mean of the blocking voltage at the start and the end of the sub-step
 //! (a first pass gives the end), and the blocked current is put back to zero after the sub-step
 //! (the other two phases share the residual equally, Σ i = 0); all blocked, the rotor coasts
-//! exactly ([`Plant::step_open_circuit`]). The events are located inside a sub-step by the
+//! exactly ([`Plant::step_open_circuit`]), over the whole step at once when the back-EMF's
+//! line-to-line amplitude stays inside the band at both ends of it. The events are located inside a sub-step by the
 //! Illinois method on the sub-step's own integration, to 10⁻⁹ of the sub-step in time:
 //!
 //! * a conducting leg's current reaches zero: it is set to zero and the leg blocks (or, if its
@@ -152,6 +153,9 @@ impl DiodeBridge {
         if self.diodes.is_none() {
             self.diodes = Some(resolve(plant, band));
         }
+        if self.diodes == Some([Diode::Blocked; 3]) && coast_whole_step(plant, band, t_load, h) {
+            return;
+        }
         let h_int = plant.params().h_int;
         let (n, dt) = if h <= h_int {
             (1, h)
@@ -245,6 +249,11 @@ fn blocking_voltage(plant: &Plant, mut u: [f64; 3], x: usize, band: Band) -> f64
 /// The phase voltages to the star point (V) that hold di/dt = 0 (at zero current: the
 /// back-EMF): u* = −M⁻¹ a from three evaluations of the stator equation.
 fn holding_voltages(plant: &Plant, band: Band) -> [f64; 3] {
+    inv_clarke(holding_ab(plant, band))
+}
+
+/// [`holding_voltages`] in α-β (V).
+fn holding_ab(plant: &Plant, band: Band) -> AlphaBeta {
     let s = band.scale();
     let f0 = plant.current_derivative(AlphaBeta::ZERO);
     let fa = plant.current_derivative(AlphaBeta::new(s, 0.0));
@@ -253,11 +262,33 @@ fn holding_voltages(plant: &Plant, band: Band) -> [f64; 3] {
     let (m12, m22) = ((fb.alpha - f0.alpha) / s, (fb.beta - f0.beta) / s);
     let det = m11 * m22 - m12 * m21;
     if det == 0.0 || !det.is_finite() {
-        return [0.0; 3];
+        return AlphaBeta::ZERO;
     }
     let ua = (-f0.alpha * m22 + f0.beta * m12) / det;
     let ub = (-m11 * f0.beta + m21 * f0.alpha) / det;
-    inv_clarke(AlphaBeta::new(ua, ub))
+    AlphaBeta::new(ua, ub)
+}
+
+/// All legs blocked: the whole step `h` as one closed-form coast, if the back-EMF stays inside
+/// the band throughout. The three phase values of the holding voltage u* spread by at most
+/// √3 |u*|, and |u*| of an open-circuited permanent-magnet machine is ψ_f |ω_e| (surface or
+/// interior magnets alike: at zero current the saliency does not act), so over a coast, whose
+/// speed is monotonic, its largest value is at one of the two ends. Returns false (and leaves the
+/// plant) when √3 max(|u*(0)|, |u*(h)|) reaches the band: then the step is taken sub-step by
+/// sub-step with its events.
+fn coast_whole_step(plant: &mut Plant, band: Band, t_load: f64, h: f64) -> bool {
+    let width = band.hi - band.lo;
+    let root3 = 3f64.sqrt();
+    if root3 * holding_ab(plant, band).norm() >= width {
+        return false;
+    }
+    let mut trial = plant.clone();
+    trial.step_open_circuit(t_load, h);
+    if root3 * holding_ab(&trial, band).norm() >= width {
+        return false;
+    }
+    *plant = trial;
+    true
 }
 
 /// The margin of each leg's state (≥ 0: consistent): a conducting leg's current in its
@@ -501,6 +532,38 @@ mod tests {
         // and the current stays zero (no back-EMF: no line-to-line voltage to conduct)
         after.step([0.0; 3], [0.5; 3], 0.0, 1e-3);
         assert_eq!(after.i_true(), [0.0; 3]);
+    }
+
+    /// Cost of a 100 µs step (paper motor, 1 µs sub-steps, averaged model): gates on with a
+    /// turning voltage, gates off coasting below the bus (100 rad/s: √3 ê = 173 V), gates off
+    /// rectifying (300 rad/s: 520 V, the rotor held). `cargo test --release --lib bridge_cost --
+    /// --ignored --nocapture` (timings, not asserted).
+    #[test]
+    #[ignore]
+    fn bridge_cost() {
+        for (name, w, on) in [
+            ("gates on", 100.0, true),
+            ("gates off, coasting", 100.0, false),
+            ("gates off, rectifying", 300.0, false),
+        ] {
+            let p = PlantParams {
+                omega0: w,
+                j: 1e9,
+                ..Default::default()
+            };
+            let mut sys = InverterPlant::new(p, Default::default(), Default::default()).unwrap();
+            sys.set_pwm_enable(on);
+            let n = 2000;
+            let t0 = std::time::Instant::now();
+            for k in 0..n {
+                let th = 400.0 * k as f64 * 1e-4;
+                let u = inv_clarke(AlphaBeta::new(-th.sin(), th.cos()) * 100.0);
+                sys.step(u, [0.5; 3], 0.0, 1e-4);
+            }
+            let dt = t0.elapsed().as_secs_f64() / n as f64;
+            eprintln!("{name}: {:.2} us per 100 us step", dt * 1e6);
+            assert!(sys.plant.state().i_ab.is_finite());
+        }
     }
 
     /// The blocking voltage from the motor's own stator equation is the surface-magnet closed
