@@ -190,13 +190,16 @@ fn gates_off_at_rated_speed_currents_die_and_the_rotor_coasts() {
 
 /// Trapezoidal integrals over steps of the true currents with the gates off: ∫ R Σ i² (J),
 /// ∫ i_dc (A·s, i_dc = Σ over the phases with i_x < 0 of −i_x, the current into the positive
-/// rail through the upper diodes), ∫ Σ |i_x| (A·s: every conducting phase has one diode drop).
+/// rail through the upper diodes), ∫ Σ |i_x| (A·s: every conducting phase has one diode drop),
+/// and of the electromagnetic torque.
 #[derive(Default, Debug)]
 struct Integrals {
     copper: f64,
     dc_charge: f64,
     diode_charge: f64,
     i_peak: f64,
+    /// ∫ T_e dt (N·m·s).
+    torque: f64,
 }
 
 impl Integrals {
@@ -219,9 +222,10 @@ fn run_open(sys: &mut InverterPlant, periods: f64, h: f64) -> Integrals {
     let n = (periods * std::f64::consts::TAU / we / h).round() as usize;
     let mut acc = Integrals::default();
     for _ in 0..n {
-        let a = sys.i_true();
+        let (a, ta) = (sys.i_true(), sys.plant.torque());
         sys.step([0.0; 3], [0.5; 3], 0.0, h);
         acc.add(p.r_s, a, sys.i_true(), h);
+        acc.torque += 0.5 * h * (ta + sys.plant.torque());
     }
     acc
 }
@@ -318,7 +322,13 @@ fn rectification_balances_the_energy() {
 /// The inductance's effect (docs/plant.md): the mean is exact (∫ i = ∫ (e − U)/(2R) over the
 /// conduction interval, which the lag only prolongs by about τ), so the relative error is
 /// ε ≈ (3/4)(ω_e τ)²/φ₀² to leading order. At U/Ê = 0.95 (φ₀ = 18.2°) and ω_e τ = 0.01 that
-/// is 7.4·10⁻⁴; asserted within 2ε (+ the quadrature's 10⁻⁵). Rotor held at speed.
+/// is 7.4·10⁻⁴; asserted within 2ε (+ the quadrature's 10⁻⁵). The braking torque likewise:
+/// −T̄_e ω_m, the mean of e_LL·i, against (3/(2π R_s))(Ê²(φ₀ + sin φ₀ cos φ₀) − 2 U Ê sin φ₀),
+/// within the same bound: with e_LL = U + 2 R_s f, ∫ e_LL i = U ∫ i + 2 R_s ∫ f i, the first
+/// term low by ε as above, the second (a few % of the whole at U/Ê = 0.95) by
+/// τ² ∫ f'²/∫ f² ≈ 2.5 (ω_e τ)²/φ₀² (i = f − τ f' + τ² f'' …, the first-order term vanishing
+/// since f is zero at both ends), so the power is low by slightly more than ε, well inside 2ε.
+/// Rotor held at speed.
 #[test]
 fn six_pulse_mean_dc_current_in_the_small_inductance_limit() {
     for m in zoo() {
@@ -351,13 +361,25 @@ fn six_pulse_mean_dc_current_in_the_small_inductance_limit() {
             let want = 3.0 / std::f64::consts::PI / p.r_s * (e_ll * phi0.sin() - u * phi0);
             let eps = 0.75 * (we * tau).powi(2) / (phi0 * phi0);
             let err = i_dc / want - 1.0;
+            // the braking power −T̄_e ω_m = mean of e_LL i = (3/(2π R))(Ê²(φ₀ + sin φ₀ cos φ₀)
+            // − 2 U Ê sin φ₀)
+            let t_mean = acc.torque / (n * h);
+            let p_brake = -t_mean * p.omega0;
+            let p_want = 3.0 / (2.0 * std::f64::consts::PI * p.r_s)
+                * (e_ll * e_ll * (phi0 + phi0.sin() * phi0.cos()) - 2.0 * u * e_ll * phi0.sin());
+            let err_p = p_brake / p_want - 1.0;
             eprintln!(
-                "{:22} {model:?}: mean i_dc {i_dc:.6e} A, six-pulse formula {want:.6e} A, rel. {err:+.2e} (estimate -{eps:.1e})",
-                m.name
+                "{:22} {model:?}: mean i_dc {i_dc:.6e} A, six-pulse formula {want:.6e} A, rel. {err:+.2e} (estimate -{eps:.1e}); braking torque {:.4e} N.m, power {p_brake:.5e} W vs {p_want:.5e} W, rel. {err_p:+.2e}",
+                m.name, -t_mean
             );
             assert!(
                 err.abs() < 2.0 * eps + 1e-5,
                 "{} {model:?}: {err:e}",
+                m.name
+            );
+            assert!(
+                err_p.abs() < 2.0 * eps + 1e-5,
+                "{} {model:?}: braking power {err_p:e}",
                 m.name
             );
         }
