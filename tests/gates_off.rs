@@ -157,13 +157,12 @@ fn gates_off_at_rated_speed_currents_die_and_the_rotor_coasts() {
             );
             // the coast: currents exactly zero, the speed the closed form
             let w1 = sys.plant.state().omega_m;
+            // ω_∞ + (ω_1 − ω_∞) e^{−Bt/J}, ω_∞ = −T_L/B, written without the cancellation of
+            // a large ω_∞: ω_1 e^{−Bt/J} − T_L (1 − e^{−Bt/J})/B
             let coast = |t: f64| {
-                if p.b == 0.0 {
-                    w1 - t_load / p.j * t
-                } else {
-                    let w_inf = -t_load / p.b;
-                    w_inf + (w1 - w_inf) * (-p.b / p.j * t).exp()
-                }
+                let k = p.b / p.j;
+                let decay = if k == 0.0 { t } else { -(-k * t).exp_m1() / k };
+                w1 * (-k * t).exp() - t_load / p.j * decay
             };
             // long enough to see the deceleration, short of standstill: 20 ms or a quarter of
             // the time to standstill under the load alone

@@ -1,8 +1,8 @@
 //! The reference plant: what the SpmsmPlant FMU integrates. The motor with its mechanics and
 //! integration methods ([`motor`]), the inverter in front of it ([`inverter`]: averaged,
 //! switched with blanking, or textbook; with its gates off the diode bridge of [`bridge`]), the
-//! current sensors ([`sensor`]) and their assembly ([`InverterPlant`]). Nothing here knows the controller: it stands on
-//! [`crate::numeric::check`] and [`crate::numeric::math`] alone.
+//! current sensors ([`sensor`]) and their assembly ([`InverterPlant`]). Nothing here knows the
+//! controller: it stands on [`crate::numeric::check`] and [`crate::numeric::math`] alone.
 
 pub mod bridge;
 pub mod integrators;

@@ -352,10 +352,16 @@ impl Plant {
 
     /// Integrate over `h` seconds with the stator open (all three phases blocked, the currents
     /// zero and held there): no electromagnetic torque, so the rotor coasts,
-    /// J dω_m/dt = −B ω_m − T_L, solved exactly: with k = B/J and ω_∞ = −T_L/B,
-    /// ω_m(h) = ω_∞ + (ω_m0 − ω_∞) e^{−k h} and θ_e(h) = θ_e0 + p [ω_∞ h + (ω_m0 − ω_∞)(1 − e^{−k h})/k]
-    /// (for B = 0: ω_m0 − (T_L/J) h and θ_e0 + p (ω_m0 h − T_L h²/(2J))). The e^{jθ} memo is
-    /// recomputed at the end angle.
+    /// J dω_m/dt = −B ω_m − T_L, solved exactly. With x = −B h/J, φ₁(x) = (eˣ − 1)/x and
+    /// φ₂(x) = (eˣ − 1 − x)/x² (φ₁(0) = 1, φ₂(0) = ½: B = 0 is the same formula):
+    ///
+    /// ```text
+    /// ω_m(h) = ω_m0 eˣ − (T_L h/J) φ₁(x)
+    /// θ_e(h) = θ_e0 + p [ω_m0 h φ₁(x) − (T_L h²/J) φ₂(x)]
+    /// ```
+    ///
+    /// (free of the cancellation of ω_∞ = −T_L/B for small B). The e^{jθ} memo is recomputed
+    /// at the end angle.
     pub fn step_open_circuit(&mut self, t_load: f64, h: f64) {
         if h <= 0.0 {
             return;
@@ -364,17 +370,23 @@ impl Plant {
         let pp = p.pole_pairs as f64;
         let w0 = self.state.omega_m;
         let x = -p.b / p.j * h;
-        let (omega, angle) = if x.abs() < 1e-300 || p.b == 0.0 {
-            let a = t_load / p.j;
-            (w0 - a * h, w0 * h - 0.5 * a * h * h)
+        let em1 = x.exp_m1(); // eˣ − 1
+        let phi1 = if x == 0.0 { 1.0 } else { em1 / x };
+        let phi2 = if x.abs() < 0.1 {
+            // Σ_k x^k/(k + 2)!, to x¹¹/13! (< 10⁻²¹ left at |x| = 0.1)
+            let mut term = 0.5;
+            let mut sum = 0.0;
+            for k in 0..12 {
+                sum += term;
+                term *= x / (k as f64 + 3.0);
+            }
+            sum
         } else {
-            let w_inf = -t_load / p.b;
-            let em1 = x.exp_m1(); // e^{−k h} − 1
-            (
-                w_inf + (w0 - w_inf) * (1.0 + em1),
-                w_inf * h - (w0 - w_inf) * em1 * (p.j / p.b),
-            )
+            (em1 - x) / (x * x)
         };
+        let th = t_load * h / p.j;
+        let omega = w0 * (1.0 + em1) - th * phi1;
+        let angle = w0 * h * phi1 - th * h * phi2;
         let mut theta = self.state.theta_e + pp * angle;
         if theta.abs() > 1e6 {
             theta = wrap_2pi(theta);
@@ -543,6 +555,70 @@ pub(crate) mod tests {
         IntegrationMethod::Exponential,
         IntegrationMethod::Coupled,
     ];
+
+    /// The open-circuit coast against its closed form, computed here in long form: speed and
+    /// angle within 10⁻¹² relative for B from 0 through 10⁻¹² (where ω_∞ = −T_L/B = −10¹² rad/s
+    /// would cancel in the textbook form) to B h/J = 3 (the direct branch of φ₂); 1000 steps
+    /// of h/1000 give the same as one step of h to 10⁻¹²; the currents are exactly zero and the
+    /// memo belongs to the end angle.
+    #[test]
+    fn open_circuit_coast_is_the_closed_form() {
+        let (j, t_l, w0, h) = (0.01, 1.0, 200.0, 0.03);
+        for b in [0.0, 1e-12, 1e-6, 0.01, 1.0] {
+            let p = PlantParams {
+                j,
+                b,
+                omega0: w0,
+                ..Default::default()
+            };
+            let mut one = Plant::new(p).unwrap();
+            one.set_state(PlantState {
+                i_ab: AlphaBeta::new(3.0, -2.0),
+                ..*one.state()
+            });
+            one.step_open_circuit(t_l, h);
+            // closed form by the series in k = B/J (exact to rounding for k h ≤ 3 with 60 terms)
+            let k = b / j;
+            let (mut w, mut ang, mut term) = (0.0, 0.0, 1.0);
+            // e^{−kh} = Σ (−kh)^n/n!; ω = ω0 e^{−kh} − (T_L/J) h Σ (−kh)^n/(n+1)!;
+            // θ/p = ω0 h Σ (−kh)^n/(n+1)! − (T_L/J) h² Σ (−kh)^n/(n+2)!
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for n in 0..60 {
+                w += term;
+                s1 += term / (n as f64 + 1.0);
+                s2 += term / ((n as f64 + 1.0) * (n as f64 + 2.0));
+                term *= -k * h / (n as f64 + 1.0);
+            }
+            let omega = w0 * w - t_l / j * h * s1;
+            ang += w0 * h * s1 - t_l / j * h * h * s2;
+            let theta = p.pole_pairs as f64 * ang;
+            let s = *one.state();
+            assert_eq!(s.i_ab, AlphaBeta::ZERO);
+            assert!(
+                (s.omega_m - omega).abs() <= 1e-12 * w0,
+                "B {b}: {} vs {omega}",
+                s.omega_m
+            );
+            assert!(
+                (s.theta_e - theta).abs() <= 1e-12 * theta.abs(),
+                "B {b}: {} vs {theta}",
+                s.theta_e
+            );
+            let m = one.memo();
+            assert_eq!(m.theta, s.theta_e);
+            assert_eq!((m.sin, m.cos), s.theta_e.sin_cos());
+            let mut many = Plant::new(p).unwrap();
+            for _ in 0..1000 {
+                many.step_open_circuit(t_l, h / 1000.0);
+            }
+            let d = many.state();
+            assert!((d.omega_m - s.omega_m).abs() <= 1e-12 * w0, "B {b}");
+            assert!(
+                (d.theta_e - s.theta_e).abs() <= 1e-12 * theta.abs(),
+                "B {b}"
+            );
+        }
+    }
 
     /// The rotated e^{jθ} memo stays within rounding of sin_cos(θ) over a long spinning run,
     /// at 1 µs and 10 µs exponential sub-steps (200 and 2000 revolutions' worth of rotations)
