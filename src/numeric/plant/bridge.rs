@@ -27,7 +27,8 @@
 //! is the trapezoidal mean of the blocking voltage at the start and the end of the sub-step
 //! (a first pass gives the end), and the blocked current is put back to zero after the sub-step
 //! (the other two phases share the residual equally, Σ i = 0); all blocked, the rotor coasts
-//! exactly ([`Plant::step_open_circuit`]). The events are located inside a sub-step by the
+//! exactly ([`Plant::step_open_circuit`]), over the whole step at once when the back-EMF's
+//! line-to-line amplitude stays inside the band at both ends of it. The events are located inside a sub-step by the
 //! Illinois method on the sub-step's own integration, to 10⁻⁹ of the sub-step in time:
 //!
 //! * a conducting leg's current reaches zero: it is set to zero and the leg blocks (or, if its
@@ -152,6 +153,9 @@ impl DiodeBridge {
         if self.diodes.is_none() {
             self.diodes = Some(resolve(plant, band));
         }
+        if self.diodes == Some([Diode::Blocked; 3]) && coast_whole_step(plant, band, t_load, h) {
+            return;
+        }
         let h_int = plant.params().h_int;
         let (n, dt) = if h <= h_int {
             (1, h)
@@ -245,6 +249,11 @@ fn blocking_voltage(plant: &Plant, mut u: [f64; 3], x: usize, band: Band) -> f64
 /// The phase voltages to the star point (V) that hold di/dt = 0 (at zero current: the
 /// back-EMF): u* = −M⁻¹ a from three evaluations of the stator equation.
 fn holding_voltages(plant: &Plant, band: Band) -> [f64; 3] {
+    inv_clarke(holding_ab(plant, band))
+}
+
+/// [`holding_voltages`] in α-β (V).
+fn holding_ab(plant: &Plant, band: Band) -> AlphaBeta {
     let s = band.scale();
     let f0 = plant.current_derivative(AlphaBeta::ZERO);
     let fa = plant.current_derivative(AlphaBeta::new(s, 0.0));
@@ -253,11 +262,33 @@ fn holding_voltages(plant: &Plant, band: Band) -> [f64; 3] {
     let (m12, m22) = ((fb.alpha - f0.alpha) / s, (fb.beta - f0.beta) / s);
     let det = m11 * m22 - m12 * m21;
     if det == 0.0 || !det.is_finite() {
-        return [0.0; 3];
+        return AlphaBeta::ZERO;
     }
     let ua = (-f0.alpha * m22 + f0.beta * m12) / det;
     let ub = (-m11 * f0.beta + m21 * f0.alpha) / det;
-    inv_clarke(AlphaBeta::new(ua, ub))
+    AlphaBeta::new(ua, ub)
+}
+
+/// All legs blocked: the whole step `h` as one closed-form coast, if the back-EMF stays inside
+/// the band throughout. The three phase values of the holding voltage u* spread by at most
+/// √3 |u*|, and |u*| of an open-circuited permanent-magnet machine is ψ_f |ω_e| (surface or
+/// interior magnets alike: at zero current the saliency does not act), so over a coast, whose
+/// speed is monotonic, its largest value is at one of the two ends. Returns false (and leaves the
+/// plant) when √3 max(|u*(0)|, |u*(h)|) reaches the band: then the step is taken sub-step by
+/// sub-step with its events.
+fn coast_whole_step(plant: &mut Plant, band: Band, t_load: f64, h: f64) -> bool {
+    let width = band.hi - band.lo;
+    let root3 = 3f64.sqrt();
+    if root3 * holding_ab(plant, band).norm() >= width {
+        return false;
+    }
+    let mut trial = plant.clone();
+    trial.step_open_circuit(t_load, h);
+    if root3 * holding_ab(&trial, band).norm() >= width {
+        return false;
+    }
+    *plant = trial;
+    true
 }
 
 /// The margin of each leg's state (≥ 0: consistent): a conducting leg's current in its
@@ -421,6 +452,148 @@ fn transition(plant: &mut Plant, d: [Diode; 3], band: Band, x: usize) -> [Diode;
             d[x] = Diode::Blocked;
             d[x] = single(plant, d, band, x);
             d
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numeric::plant::{InverterParams, InverterPlant, PlantParams};
+
+    /// Every state's code reads back; numbers beyond the 27 states are refused.
+    #[test]
+    fn codes_round_trip() {
+        let all = [Diode::Blocked, Diode::Lower, Diode::Upper];
+        let mut seen = Vec::new();
+        for a in all {
+            for b in all {
+                for c in all {
+                    let s = DiodeBridge {
+                        diodes: Some([a, b, c]),
+                    };
+                    assert_eq!(DiodeBridge::from_code(s.code()), Some(s));
+                    seen.push(s.code());
+                }
+            }
+        }
+        seen.sort();
+        assert_eq!(seen, (1..=27).collect::<Vec<_>>());
+        assert_eq!(DiodeBridge::from_code(0), Some(DiodeBridge::default()));
+        assert_eq!(DiodeBridge::from_code(28), None);
+    }
+
+    /// The located commutation, against the closed form. Rotor at rest (no back-EMF), i_a = 20 A,
+    /// i_b = −20 A, i_c = 0, gates off on 300 V with 1 V drops: a through its lower diode, b
+    /// through its upper one, c blocked (its blocking voltage (u_a0 + u_b0)/2 = 150 V), so
+    /// 2 L_s di/dt = −U − 2 R_s i, i(t) = (I + U/(2R_s)) e^{−t/τ} − U/(2R_s), zero at
+    /// t₀ = τ ln(1 + 2 R_s I/U) (13.07 µs, inside the fourteenth 1 µs sub-step). A step to
+    /// t₀ (1 − 10⁻⁶) ends with the closed-form current (to 10⁻⁹ A) and c still at zero; a step to
+    /// t₀ (1 + 10⁻⁶) with every current exactly zero and every leg blocked: the zero crossing
+    /// is located to better than 10⁻⁶ t₀ = 13 ps.
+    #[test]
+    fn the_commutation_is_located_inside_the_sub_step() {
+        let p = PlantParams {
+            j: 1e12,
+            ..Default::default()
+        };
+        let inv = InverterParams {
+            v_drop: 1.0,
+            ..Default::default()
+        };
+        let (r, l, i0) = (p.r_s, p.l_s, 20.0);
+        let u = inv.u_dc + 2.0 * inv.v_drop;
+        let tau = l / r;
+        let t0 = tau * (1.0 + 2.0 * r * i0 / u).ln();
+        let closed = |t: f64| (i0 + u / (2.0 * r)) * (-t / tau).exp() - u / (2.0 * r);
+        let start = || {
+            let mut sys = InverterPlant::new(p, inv, Default::default()).unwrap();
+            let mut s = *sys.plant.state();
+            s.i_ab = clarke([i0, -i0, 0.0]);
+            sys.plant.set_state(s);
+            sys.set_pwm_enable(false);
+            sys
+        };
+        let mut before = start();
+        before.step([0.0; 3], [0.5; 3], 0.0, t0 * (1.0 - 1e-6));
+        let i = before.i_true();
+        assert_eq!(
+            before.bridge.diodes(),
+            Some([Diode::Lower, Diode::Upper, Diode::Blocked])
+        );
+        let want = closed(t0 * (1.0 - 1e-6));
+        assert!(want > 0.0);
+        assert!((i[0] - want).abs() < 1e-9, "{} vs {want}", i[0]);
+        assert!((i[1] + want).abs() < 1e-9 && i[2].abs() < 1e-12, "{i:?}");
+        let mut after = start();
+        after.step([0.0; 3], [0.5; 3], 0.0, t0 * (1.0 + 1e-6));
+        assert_eq!(after.i_true(), [0.0; 3]);
+        assert_eq!(after.bridge.diodes(), Some([Diode::Blocked; 3]));
+        // and the current stays zero (no back-EMF: no line-to-line voltage to conduct)
+        after.step([0.0; 3], [0.5; 3], 0.0, 1e-3);
+        assert_eq!(after.i_true(), [0.0; 3]);
+    }
+
+    /// Cost of a 100 µs step (paper motor, 1 µs sub-steps, averaged model): gates on with a
+    /// turning voltage, gates off coasting below the bus (100 rad/s: √3 ê = 173 V), gates off
+    /// rectifying (300 rad/s: 520 V, the rotor held). `cargo test --release --lib bridge_cost --
+    /// --ignored --nocapture` (timings, not asserted).
+    #[test]
+    #[ignore]
+    fn bridge_cost() {
+        for (name, w, on) in [
+            ("gates on", 100.0, true),
+            ("gates off, coasting", 100.0, false),
+            ("gates off, rectifying", 300.0, false),
+        ] {
+            let p = PlantParams {
+                omega0: w,
+                j: 1e9,
+                ..Default::default()
+            };
+            let mut sys = InverterPlant::new(p, Default::default(), Default::default()).unwrap();
+            sys.set_pwm_enable(on);
+            let n = 2000;
+            let t0 = std::time::Instant::now();
+            for k in 0..n {
+                let th = 400.0 * k as f64 * 1e-4;
+                let u = inv_clarke(AlphaBeta::new(-th.sin(), th.cos()) * 100.0);
+                sys.step(u, [0.5; 3], 0.0, 1e-4);
+            }
+            let dt = t0.elapsed().as_secs_f64() / n as f64;
+            eprintln!("{name}: {:.2} us per 100 us step", dt * 1e6);
+            assert!(sys.plant.state().i_ab.is_finite());
+        }
+    }
+
+    /// The blocking voltage from the motor's own stator equation is the surface-magnet closed
+    /// form (u_y0 + u_z0)/2 + (3/2)·e_x, and the holding voltages at zero current are the
+    /// back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
+    #[test]
+    fn blocked_voltages_are_the_motor_s() {
+        let p = PlantParams {
+            omega0: 120.0,
+            theta0: 0.7,
+            ..Default::default()
+        };
+        let mut plant = Plant::new(p).unwrap();
+        let mut s = *plant.state();
+        s.i_ab = clarke([12.0, -12.0, 0.0]);
+        plant.set_state(s);
+        let band = Band {
+            lo: -1.0,
+            hi: 301.0,
+        };
+        let we = p.pole_pairs as f64 * p.omega0;
+        let e = inv_clarke(AlphaBeta::new(-p.theta0.sin(), p.theta0.cos()) * (p.psi_f * we));
+        let v = blocking_voltage(&plant, [band.lo, band.hi, 0.0], 2, band);
+        let want = 0.5 * (band.lo + band.hi) + 1.5 * e[2];
+        assert!((v - want).abs() < 1e-9 * want.abs(), "{v} vs {want}");
+        s.i_ab = AlphaBeta::ZERO;
+        plant.set_state(s);
+        let u = holding_voltages(&plant, band);
+        for x in 0..3 {
+            assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
         }
     }
 }
