@@ -121,6 +121,7 @@ fn injected_mirror_estimate_is_detected_and_corrected() {
         j: 3.1e-5,
         i_rated: 3.41,
         n_rated: 3000.0 / RAD_S_TO_RPM,
+        ..Default::default()
     };
     let mut auto = DriveParams {
         motor: servo,

@@ -696,6 +696,12 @@ pub static VARS: &[Var<Controller>] = &[
     param!(106, "motor.n_rated", REAL, Tunable, Some("rad/s"), RPM, Some(1e-6), Some(1e5),
         "rated mechanical speed: the speed range auto tuning designs the observer and the PLL for",
         |p| p.motor.n_rated, |p, v| p.motor.n_rated = v),
+    param!(107, "motor.L_d", REAL, Tunable, Some("H"), None, Some(0.0), Some(10.0),
+        "d-axis inductance of a salient (interior-PM) rotor; 0 = motor.L_s. Give both motor.L_d and motor.L_q, or neither; when given they win over motor.L_s",
+        |p| p.motor.l_d, |p, v| p.motor.l_d = v),
+    param!(108, "motor.L_q", REAL, Tunable, Some("H"), None, Some(0.0), Some(10.0),
+        "q-axis inductance of a salient (interior-PM) rotor; 0 = motor.L_s (see motor.L_d)",
+        |p| p.motor.l_q, |p, v| p.motor.l_q = v),
     // ---- tuning ----
     param!(156, "tuning.mode", VarType::Enumeration(&TUNING_MODE), Fixed, None, None, None, None,
         "auto: every gain derived from the motor data and control.Ts (values in use: the tuned.* outputs); manual: the gains as set",

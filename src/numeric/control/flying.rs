@@ -150,7 +150,9 @@ impl FlyingCoeffs {
         let m = &p.motor;
         let i_max = p.speed.i_max;
         let t_s = p.control.t_s;
-        let l = m.l_s;
+        // the current rises with L_q first (a pulse from zero drives i_q), the braking bound
+        // and the time constant take the larger inductance
+        let l = m.ld().max(m.lq());
         // Beyond three time constants L/R a short circuit's current grows no more. And a pulse
         // from zero current at ω_e brakes by 1.5·p·ψ_f·|i_q| with |i_q| ≈ ψ_f·ω_e·t/L: over T
         // the mechanical speed falls by 0.75·p²·ψ_f²·T²/(L·J) of itself, at most BRAKE for
@@ -164,8 +166,8 @@ impl FlyingCoeffs {
         };
         Self {
             r: m.r_s,
-            l_d: l,
-            l_q: l,
+            l_d: m.ld(),
+            l_q: m.lq(),
             psi_f: m.psi_f,
             t_s,
             i_max,

@@ -22,8 +22,8 @@ pub fn limit_to_circle(u: Dq, u_max: f64) -> Dq {
 }
 
 /// Voltage-mode current control in a frame forced at speed `omega` (rad/s electrical), no
-/// integrator: u = R·i* + r_v·(i* − i) + ω·L·J·i + the EMF ψ·ω on the q axis, limited to
-/// |u| ≤ `u_max`. The virtual resistance r_v acts as a resistance, so a rotor that swings against
+/// integrator: u = R·i* + r_v·(i* − i) + the cross terms (−ω·L_q·i_q on d, ω·L_d·i_d on q) +
+/// the EMF ψ·ω on the q axis, limited to |u| ≤ `u_max`. The virtual resistance r_v acts as a resistance, so a rotor that swings against
 /// the forced vector induces a current that damps it (a current PI would reject that current and
 /// leave the swing undamped). Used by the identification's align and spin and by the drive's
 /// align and I/f start (which adds its I/f integral before the limit).
@@ -32,17 +32,17 @@ pub fn limit_to_circle(u: Dq, u_max: f64) -> Dq {
 pub fn voltage_mode(
     r: f64,
     r_v: f64,
-    l: f64,
+    (l_d, l_q): (f64, f64),
     psi: f64,
     omega: f64,
     i_ref: Dq,
     i: Dq,
     u_max: f64,
 ) -> Dq {
-    let w_l = omega * l;
+    let (w_ld, w_lq) = (omega * l_d, omega * l_q);
     let u = Dq::new(
-        r * i_ref.d + r_v * (i_ref.d - i.d) - w_l * i.q,
-        r * i_ref.q + r_v * (i_ref.q - i.q) + w_l * i.d + psi * omega,
+        r * i_ref.d + r_v * (i_ref.d - i.d) - w_lq * i.q,
+        r * i_ref.q + r_v * (i_ref.q - i.q) + w_ld * i.d + psi * omega,
     );
     limit_to_circle(u, u_max)
 }

@@ -112,7 +112,9 @@ pub struct ObserverCoeffs {
 
 impl ObserverCoeffs {
     pub fn new(p: &ObserverParams, motor: &MotorParams, t_s: f64) -> Self {
-        let ts_over_l = t_s / motor.l_s;
+        // the stator model in α-β with L_d (the extended-EMF form of a salient rotor; L_s for a
+        // round one): the drive takes the saliency's cross term off the voltage it feeds in
+        let ts_over_l = t_s / motor.ld();
         let chi = match p.ifsmo_surface {
             IfsmoSurface::Power => p.chi,
             IfsmoSurface::Linear => 0.0,

@@ -15,8 +15,13 @@ use crate::numeric::code::coded_enum;
 pub struct MotorParams {
     /// Stator resistance R_s (Ω).
     pub r_s: f64,
-    /// Stator inductance L_s (H), surface-mounted: L_d = L_q = L_s.
+    /// Stator inductance L_s (H), surface-mounted: L_d = L_q = L_s (the shorthand that sets
+    /// both, unless `l_d` and `l_q` are given).
     pub l_s: f64,
+    /// d- and q-axis inductances of a salient (interior-PM) rotor (H); 0 = L_s. When both are
+    /// given they win over L_s ([`MotorParams::ld`], [`MotorParams::lq`]).
+    pub l_d: f64,
+    pub l_q: f64,
     /// Permanent-magnet flux linkage ψ_f (Wb); the paper's λ_f.
     pub psi_f: f64,
     /// Pole pairs p (ω_e = p·ω_m).
@@ -39,6 +44,8 @@ impl Default for MotorParams {
         Self {
             r_s: 0.205,
             l_s: 0.1e-3,
+            l_d: 0.0,
+            l_q: 0.0,
             psi_f: 0.25,
             pole_pairs: 4,
             j: 0.0,
@@ -52,6 +59,20 @@ impl MotorParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         non_negative("motor.R_s", self.r_s)?;
         positive("motor.L_s", self.l_s)?;
+        non_negative("motor.L_d", self.l_d)?;
+        non_negative("motor.L_q", self.l_q)?;
+        if (self.l_d > 0.0) != (self.l_q > 0.0) {
+            let (name, v) = if self.l_d > 0.0 {
+                ("motor.L_q", self.l_q)
+            } else {
+                ("motor.L_d", self.l_d)
+            };
+            return Err(ParamError::new(
+                name,
+                v,
+                "> 0 when the other of motor.L_d and motor.L_q is given (both, or neither: then motor.L_s is used for both)",
+            ));
+        }
         positive("motor.psi_f", self.psi_f)?;
         if !(1..=100).contains(&self.pole_pairs) {
             return Err(ParamError::new(
@@ -64,6 +85,32 @@ impl MotorParams {
         positive("motor.i_rated", self.i_rated)?;
         positive("motor.n_rated", self.n_rated)?;
         Ok(())
+    }
+
+    /// The d-axis inductance in use (H): `l_d` when given, else L_s.
+    #[inline]
+    pub fn ld(&self) -> f64 {
+        if self.l_d > 0.0 {
+            self.l_d
+        } else {
+            self.l_s
+        }
+    }
+
+    /// The q-axis inductance in use (H): `l_q` when given, else L_s.
+    #[inline]
+    pub fn lq(&self) -> f64 {
+        if self.l_q > 0.0 {
+            self.l_q
+        } else {
+            self.l_s
+        }
+    }
+
+    /// L_q − L_d (H): 0 for a surface-mounted rotor.
+    #[inline]
+    pub fn saliency(&self) -> f64 {
+        self.lq() - self.ld()
     }
 
     /// Pole pairs as a float.

@@ -125,7 +125,7 @@ impl StartRefCoeffs {
         let t_s = p.control.t_s;
         let k_t = p.motor.torque_constant();
         let j = p.motor.j.max(f64::MIN_POSITIVE);
-        let alpha_c = p.current.kp / p.motor.l_s;
+        let alpha_c = p.current.kp / p.motor.ld();
         let a_max = s.current_ratio * k_t * p.speed.i_max / j;
         let tau_j = if s.jerk_time > 0.0 {
             s.jerk_time

@@ -152,7 +152,7 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
 
     let mut q = *p;
     // current PI: pole-zero cancellation, closed loop α_c/(s + α_c)
-    q.current.kp = alpha_c * m.l_s;
+    q.current.kp = alpha_c * m.ld();
     q.current.ki = alpha_c * m.r_s;
     q.current.emf_feedforward = true;
 
@@ -160,8 +160,8 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
     // EMF error) has the poles s² + 2M·s + 2M² (ζ = 0.707); sampled, a = a'·T_s ≤ 0.5
     let k = K_MARGIN * e_max;
     q.observer.k = k;
-    q.observer.m = m_bw * k * m.l_s;
-    q.observer.delta = PI * k / (2.0 * m_bw * m.l_s);
+    q.observer.m = m_bw * k * m.ld();
+    q.observer.delta = PI * k / (2.0 * m_bw * m.ld());
     // sat(ĩ/Δ) (saturated FSMO, SMO+LPF) has the slope 1/Δ where tanh(π·s/Δ) has π/Δ: the same
     // current-error gain a' = 2M needs a layer π times thinner
     if p.observer.kind == ObserverKind::SmoLpf
@@ -268,7 +268,7 @@ fn surface_chi(gamma: f64, i_rated: f64, delta: f64, a: f64) -> f64 {
 fn virtual_resistance(m: &MotorParams, j: f64, i: f64, alpha_c: f64) -> f64 {
     let omega_p = (m.p() * m.torque_constant() * i / j).sqrt();
     let r_total = 1.5 * m.p() * m.p() * m.psi_f * m.psi_f / (2.0 * 0.7 * j * omega_p);
-    let r_max = alpha_c * m.l_s;
+    let r_max = alpha_c * m.ld();
     (r_total - m.r_s).clamp(1e-3 * r_max, r_max)
 }
 
@@ -283,7 +283,7 @@ fn virtual_resistance(m: &MotorParams, j: f64, i: f64, alpha_c: f64) -> f64 {
 fn if_integral(m: &MotorParams, j: f64, i: f64, r_v: f64) -> f64 {
     let omega_p = (m.p() * m.torque_constant() * i / j).sqrt();
     let r = m.r_s + r_v;
-    r * (omega_p / 4.0).min(0.1 * r / m.l_s)
+    r * (omega_p / 4.0).min(0.1 * r / m.ld())
 }
 
 /// Shaft torque a start from rest is designed for, as a fraction of the rated torque.
@@ -425,6 +425,7 @@ mod tests {
             j: 0.015,
             i_rated: 6.6,
             n_rated: 1500.0 * TAU / 60.0,
+            ..Default::default()
         };
         let (q, d) = auto(motor, 100e-6);
         // ω_max = 1.25·3·157.08 = 589.05; 5·ω_max = 2945 > 0.25/T_s = 2500 → α_c = 2500
@@ -474,6 +475,7 @@ mod tests {
                     j: 4.8e-6,
                     i_rated: 4.0,
                     n_rated: 4000.0 * TAU / 60.0,
+                    ..Default::default()
                 },
             ),
         ] {
@@ -503,7 +505,7 @@ mod tests {
             pole_pairs in 1u32..60, j in proptest::prop_oneof![proptest::strategy::Just(0.0), 1e-8f64..100.0],
             i_rated in 1e-2f64..2000.0, n_rated in 0.1f64..5000.0, t_s in 1e-7f64..1e-2,
         ) {
-            let motor = MotorParams { r_s, l_s, psi_f, pole_pairs, j, i_rated, n_rated };
+            let motor = MotorParams { r_s, l_s, psi_f, pole_pairs, j, i_rated, n_rated, ..Default::default() };
             let mut p = DriveParams { motor, ..Default::default() };
             p.tuning.mode = TuningMode::Auto;
             p.control.t_s = t_s;

@@ -272,6 +272,10 @@ struct Coeffs {
     variant: SampleVariant,
     startup: StartupCoeffs,
     flying: FlyingCoeffs,
+    /// L_q − L_d of the motor (H): 0 for a surface-mounted rotor.
+    saliency: f64,
+    /// With L_d < L_q: the largest |i_q| (A) on the MTPA curve within |i| ≤ i_max.
+    i_q_mtpa_max: f64,
     ident: IdentCoeffs,
     /// `Kernels::Libm`: sin_cos every sample, no series.
     libm: bool,
@@ -316,7 +320,7 @@ impl Coeffs {
             mode,
             p.motor.psi_f,
             t_s,
-            p.observer.k / (p.observer.delta * p.motor.l_s),
+            p.observer.k / (p.observer.delta * p.motor.ld()),
             libm,
         );
         Self {
@@ -337,7 +341,8 @@ impl Coeffs {
                     && observer.is_ifsmo_layer()
                     && pll.is_paper()
                     && !p.speed_obs.enable
-                    && !p.start_ref.enable;
+                    && !p.start_ref.enable
+                    && p.motor.saliency() == 0.0;
                 match (plain, need_half, p.startup.mode) {
                     (true, false, StartupMode::Direct) => SampleVariant::Paper,
                     (true, true, StartupMode::Direct) => SampleVariant::Sampled,
@@ -356,6 +361,8 @@ impl Coeffs {
                     p.speed.i_max,
                 ),
             flying: FlyingCoeffs::new(p),
+            saliency: p.motor.saliency(),
+            i_q_mtpa_max: mtpa_i_q_max(p.motor.psi_f, p.motor.saliency(), p.speed.i_max),
             ident: IdentCoeffs::new(
                 t_s,
                 p.motor.pole_pairs as f64,
@@ -696,7 +703,17 @@ impl Drive {
         Self::estimate::<PLAIN, HALF>(c, st, &m, rot, cmd, speed_ref_in, ctl.i_dq);
 
         // 4. supervision: the lock check and the θ + π correction (see super::lock).
-        let sup = Self::supervise::<PLAIN>(prm, c, st, libm, if_ramp, identify, speed_ref_in, &ctl);
+        let sup = Self::supervise::<PLAIN>(
+            prm,
+            c,
+            st,
+            libm,
+            if_ramp,
+            identify,
+            speed_ref_in,
+            &ctl,
+            m.i_ab,
+        );
 
         st.k += 1;
         let out = &mut st.out;
@@ -873,8 +890,15 @@ impl Drive {
             _ => m.e_dq_k,
         };
         let ff = if prm.current.emf_feedforward {
-            let w_l = omega_k * prm.motor.l_s;
-            Dq::new(e_ff.d - w_l * i_dq.q, e_ff.q + w_l * i_dq.d)
+            // u_d = R·i_d + L_d·di_d/dt − ω·L_q·i_q; on q the extended EMF of the observer
+            // carries ω·(L_d − L_q)·i_d, so its cross term is ω·L_q·i_d (with the speed
+            // observer's ψ_f·ω it is ω·L_d·i_d); both L_s for a round rotor
+            let w_lq = omega_k * prm.motor.lq();
+            let w_l_q_axis = match (PLAIN, c.speed_obs) {
+                (false, Some(_)) => omega_k * prm.motor.ld(),
+                _ => w_lq,
+            };
+            Dq::new(e_ff.d - w_lq * i_dq.q, e_ff.q + w_l_q_axis * i_dq.d)
         } else {
             Dq::default()
         };
@@ -902,6 +926,14 @@ impl Drive {
             -i_max,
             i_max,
         );
+        // a salient rotor (L_d < L_q): the d current of the least current per torque (MTPA),
+        // i_q within the limit |i| ≤ i_max on that curve
+        let (i_d_ref, i_q_ref) = if !PLAIN && c.saliency > 0.0 {
+            let i_q = clamp(i_q_ref, -c.i_q_mtpa_max, c.i_q_mtpa_max);
+            (i_d_ref + mtpa_i_d(prm.motor.psi_f, c.saliency, i_q), i_q)
+        } else {
+            (i_d_ref, i_q_ref)
+        };
         // the smallest current vector (`current_ctrl.i_min`): the d axis supplies the rest,
         // negative; the handover blends i_d from the open loop's to it (no step at its end)
         let i_min = prm.current.i_min;
@@ -1091,8 +1123,19 @@ impl Drive {
         i_dq: Dq,
     ) {
         let omega_k = m.omega_k;
+        // a salient rotor's stator model in α-β: u = R·i + L_d·di/dt + ω·(L_q − L_d)·J·i + E_ex,
+        // so the observer (on L_d) is fed u − ω̂·(L_q − L_d)·J·i, J·i = (−i_β, i_α)
+        let u_obs = if !PLAIN && c.saliency != 0.0 {
+            let w = omega_k * c.saliency;
+            AlphaBeta::new(
+                st.u_applied.alpha + w * m.i_ab.beta,
+                st.u_applied.beta - w * m.i_ab.alpha,
+            )
+        } else {
+            st.u_applied
+        };
         c.observer
-            .step_rot::<PLAIN>(&mut st.observer, m.i_ab, st.u_applied, omega_k, rot.full);
+            .step_rot::<PLAIN>(&mut st.observer, m.i_ab, u_obs, omega_k, rot.full);
         let w_c = if !PLAIN && c.pll.mode == PllMode::Atan2 {
             c.observer.lpf_cutoff(omega_k)
         } else {
@@ -1135,16 +1178,25 @@ impl Drive {
         identify: bool,
         speed_ref_in: f64,
         ctl: &Controlled,
+        i_ab: AlphaBeta,
     ) -> Supervised {
         let s = &prm.startup;
         let w_abs = st.pll.omega.abs();
-        let e_new = st.observer.e_hat;
+        let mut e_new = st.observer.e_hat;
         // (the PLL step has just rotated cs to the new θ̂; libm: recomputed)
         let cs_new = if PLAIN {
             st.pll.cs
         } else {
             st.pll.cos_sin(libm)
         };
+        if !PLAIN && c.saliency != 0.0 {
+            // a salient rotor's extended EMF is ω·(ψ_f − (L_q − L_d)·i_d) (at a steady i_q):
+            // the checks judge it against ψ_f after scaling by ψ_f/ψ_eff, i_d in the new frame
+            let psi = prm.motor.psi_f;
+            let i_d = i_ab.alpha * cs_new.cos + i_ab.beta * cs_new.sin;
+            let psi_eff = (psi - c.saliency * i_d).max(0.1 * psi);
+            e_new = e_new * (psi / psi_eff);
+        }
         let e_q = (-e_new.alpha * cs_new.sin + e_new.beta * cs_new.cos) * sign(st.pll.omega);
         // |ê|², where it is needed
         let e2 = || e_new.alpha * e_new.alpha + e_new.beta * e_new.beta;
@@ -1389,6 +1441,27 @@ fn forced_control(
     }
 }
 
+/// The d current (A) of maximum torque per ampere at the q current `i_q` (A) of a rotor with the
+/// flux `psi` (Wb) and L_q − L_d = `dl` > 0 (H): the torque 1.5·p·i_q·(ψ_f − ΔL·i_d) at a given
+/// |i| is largest where ΔL·i_d² − ψ_f·i_d − ΔL·i_q² = 0, i.e. i_d = (ψ_f − √(ψ_f² + 4ΔL²·i_q²))/(2ΔL),
+/// written without the cancellation at small ΔL: −2ΔL·i_q²/(ψ_f + √(ψ_f² + 4ΔL²·i_q²)) ≤ 0.
+#[inline]
+pub fn mtpa_i_d(psi: f64, dl: f64, i_q: f64) -> f64 {
+    let r = (psi * psi + 4.0 * dl * dl * i_q * i_q).sqrt();
+    -2.0 * dl * i_q * i_q / (psi + r)
+}
+
+/// The largest |i_q| (A) on the MTPA curve with |i| ≤ `i_max` (A): at |i| = i_max the MTPA d
+/// current is (ψ_f − √(ψ_f² + 8ΔL²·i_max²))/(4ΔL) (the same condition in terms of |i|).
+pub fn mtpa_i_q_max(psi: f64, dl: f64, i_max: f64) -> f64 {
+    if dl <= 0.0 {
+        return i_max;
+    }
+    let r = (psi * psi + 8.0 * dl * dl * i_max * i_max).sqrt();
+    let i_d = -2.0 * dl * i_max * i_max / (psi + r);
+    (i_max * i_max - i_d * i_d).max(0.0).sqrt()
+}
+
 /// `p` with the motor data identified so far: R_s, L_s and ψ_f from level 1 on, J at level 2
 /// (when it was measured), auto tuning on.
 fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
@@ -1397,6 +1470,13 @@ fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
     if r.level >= 1 {
         q.motor.r_s = r.r_s;
         q.motor.l_s = r.l_s();
+        // the two axes where they differ by more than 10 % of their mean (a salient rotor),
+        // else the mean for both
+        (q.motor.l_d, q.motor.l_q) = if r.salient() {
+            (r.l_d, r.l_q)
+        } else {
+            (0.0, 0.0)
+        };
         q.motor.psi_f = r.psi_f;
     }
     if r.level >= 2 && r.j > 0.0 {
@@ -1474,16 +1554,58 @@ fn open_loop_voltage(
     };
     let m = &prm.motor;
     if integral == Dq::default() {
-        return voltage_mode(m.r_s, r_v, m.l_s, m.psi_f, omega, i_ref, i, u_max);
+        return voltage_mode(
+            m.r_s,
+            r_v,
+            (m.ld(), m.lq()),
+            m.psi_f,
+            omega,
+            i_ref,
+            i,
+            u_max,
+        );
     }
     // the I/f integral on top, before the limit
-    let u = voltage_mode(m.r_s, r_v, m.l_s, m.psi_f, omega, i_ref, i, f64::INFINITY);
+    let u = voltage_mode(
+        m.r_s,
+        r_v,
+        (m.ld(), m.lq()),
+        m.psi_f,
+        omega,
+        i_ref,
+        i,
+        f64::INFINITY,
+    );
     limit_to_circle(Dq::new(u.d + integral.d, u.q + integral.q), u_max)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// MTPA against a brute-force search over the current angle: at |i| = 1, 5, 9 A on
+    /// motulator's 2.2 kW IPMSM (ψ_f = 0.545 Wb, L_d = 36 mH, L_q = 51 mH) the d current of the
+    /// largest torque is mtpa_i_d's within 1 mA, and mtpa_i_q_max puts the MTPA point on |i| = i_max.
+    #[test]
+    fn mtpa_is_the_largest_torque_per_ampere() {
+        let (psi, dl) = (0.545, 0.051 - 0.036);
+        for i_s in [1.0f64, 5.0, 9.0] {
+            let torque = |b: f64| {
+                let (i_d, i_q) = (-i_s * b.sin(), i_s * b.cos());
+                i_q * (psi - dl * i_d)
+            };
+            let best = (0..200_000)
+                .map(|k| k as f64 * 1e-5 * core::f64::consts::FRAC_PI_2)
+                .max_by(|a, b| torque(*a).total_cmp(&torque(*b)))
+                .unwrap();
+            let (i_d, i_q) = (-i_s * best.sin(), i_s * best.cos());
+            assert!((mtpa_i_d(psi, dl, i_q) - i_d).abs() < 1e-3, "{i_s}");
+            let q_max = mtpa_i_q_max(psi, dl, i_s);
+            let d_max = mtpa_i_d(psi, dl, q_max);
+            assert!((d_max.hypot(q_max) - i_s).abs() < 1e-9, "{i_s}");
+        }
+        assert_eq!(mtpa_i_d(psi, 0.0, 3.0), 0.0);
+    }
 
     /// The cos/sin of θ̂ carried by rotation between resynchronisations stays within rounding
     /// of `sin_cos(θ̂)` through a closed-loop start to 1000 r/min, at both sample periods (the

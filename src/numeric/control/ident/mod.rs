@@ -212,6 +212,11 @@ impl IdResult {
     pub fn l_s(&self) -> f64 {
         0.5 * (self.l_d + self.l_q)
     }
+
+    /// The two axes differ by more than 10 % of their mean: the design uses them apart.
+    pub fn salient(&self) -> bool {
+        (self.l_q - self.l_d).abs() > 0.1 * self.l_s()
+    }
 }
 
 /// Settle-then-measure of a ratio Σnum/Σden over windows: settled when two consecutive
@@ -518,7 +523,7 @@ impl IdentCoeffs {
         let r = &st.result;
         let l = r.l_s();
         let r_v = self.virtual_r(r.r_s, l);
-        super::modulation::voltage_mode(r.r_s, r_v, l, st.psi_ff, st.omega_f, i_ref, i, u_max)
+        super::modulation::voltage_mode(r.r_s, r_v, (l, l), st.psi_ff, st.omega_f, i_ref, i, u_max)
     }
 
     /// EMF over the last interval from the voltage equation (trapezoidal R_s term):
