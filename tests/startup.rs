@@ -143,8 +143,9 @@ fn stall_detection(sc: &Scenario) -> (f64, FaultKind, FaultAction, sim::Trace) {
 }
 
 /// A load 20 % above the torque limit at 1000 r/min is detected within 50 ms (measured 12.7 ms)
-/// and handled as configured: restart re-enters the align phase; stop gives zero voltage, the
-/// fault phase and observer_locked false.
+/// and handled as configured: restart re-enters the start through the flying start (the rotor
+/// may still turn; docs/flying-start.md); stop gives the safe state (gates off), the fault phase
+/// and observer_locked false.
 #[test]
 fn stall_is_detected_within_50_ms_and_handled_as_configured() {
     let mut sc = named("S9");
@@ -154,7 +155,7 @@ fn stall_is_detected_within_50_ms_and_handled_as_configured() {
     assert_eq!(kind, FaultKind::Stall);
     assert_eq!(action, FaultAction::Restart);
     let k = tr.t.partition_point(|&t| t <= 0.4 + dt + 1e-9);
-    assert_eq!(tr.phase[k + 1], StartupPhase::Align);
+    assert_eq!(tr.phase[k + 1], StartupPhase::Catch);
     assert!(!tr.locked[k]);
 
     let mut sc = named("S9s");
