@@ -7,10 +7,16 @@
 //! FMI master does with the two FMUs at h = T_s.
 
 pub mod holdmap;
+pub mod holdmap_map;
 pub mod json;
 pub mod metrics;
+pub mod reference_json;
 pub mod scenario;
+pub mod scenario_table;
+pub mod soak;
+pub mod tuning_study;
 pub mod zoo;
+pub mod zoo_run;
 
 pub use metrics::{Metrics, SegmentMetrics, StartupSummary};
 pub use scenario::{Event, Scenario};
