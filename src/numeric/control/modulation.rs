@@ -11,6 +11,8 @@ pub fn svpwm_limit(u_dc: f64) -> f64 {
 }
 
 /// `u` scaled onto the circle |u| = `u_max` when it lies outside (its direction kept), else `u`.
+/// The current PIs and the standstill PI of the identification limit with their own operations
+/// (docs/architecture.md, "Three voltage limits").
 #[inline]
 pub fn limit_to_circle(u: Dq, u_max: f64) -> Dq {
     let m = u.norm();

@@ -96,6 +96,9 @@ pub fn current_pi(
         if e.q * u.q < 0.0 {
             st.integral.q += ki_ts * e.q;
         }
+        // not `modulation::limit_to_circle`: this test on the squares, the root and the scaling
+        // by one ratio are other floating-point operations (docs/architecture.md, "Three
+        // voltage limits")
         let mag = mag2.sqrt();
         let k = if mag > 0.0 { u_max / mag } else { 0.0 };
         Dq::new(u.d * k, u.q * k)

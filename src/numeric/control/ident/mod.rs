@@ -500,6 +500,8 @@ impl IdentCoeffs {
             st.integ = st.integ + e * ki_ts;
             u
         } else {
+            // x·(u_max/|u|), not `limit_to_circle`'s (x·u_max)/|u| (docs/architecture.md,
+            // "Three voltage limits")
             u * (u_max / u.norm())
         }
     }
