@@ -118,31 +118,14 @@ pub fn max_sample_period(p: &DriveParams) -> f64 {
     TAU / (MIN_SAMPLES_PER_PERIOD * OVERSPEED * p.motor.omega_e_rated())
 }
 
-/// Auto tuning proper (the inputs are assumed valid).
+/// Auto tuning proper (the inputs are assumed valid): the bandwidths, then the current PI, the
+/// observer, the PLL, the speed PI, the start-up and the supervision from them, in that order.
 pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
     let m = &p.motor;
     let t_s = p.control.t_s;
     let omega_max = OVERSPEED * m.omega_e_rated();
     let e_max = m.psi_f * omega_max;
-    let alpha_c = if p.tuning.current_bandwidth > 0.0 {
-        p.tuning.current_bandwidth
-    } else {
-        // the sampling bound wins over the floor (a coarse T_s cannot have 50 Hz)
-        (5.0 * omega_max)
-            .max(TAU * 50.0)
-            .min(CURRENT_BW_TS_MAX / t_s)
-    };
-    let m_bw = if p.tuning.observer_bandwidth > 0.0 {
-        p.tuning.observer_bandwidth
-    } else {
-        (24.0 * omega_max).min(OBSERVER_BW_TS_MAX / t_s)
-    };
-    let lambda0 = 0.5 * m_bw;
-    let alpha_s = if p.tuning.speed_bandwidth > 0.0 {
-        p.tuning.speed_bandwidth
-    } else {
-        0.2 * alpha_c.min(lambda0)
-    };
+    let (alpha_c, m_bw, lambda0, alpha_s) = bandwidths(p, omega_max);
     let k_t = m.torque_constant();
     // rated acceleration time τ = J·n_rated/(K_t·i_rated) ⇔ J = τ·K_t·i_rated/n_rated
     let j_of_tau = |tau: f64| tau * k_t * m.i_rated / m.n_rated;
@@ -155,67 +138,9 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
     q.current.kp = alpha_c * m.l_s;
     q.current.ki = alpha_c * m.r_s;
     q.current.emf_feedforward = true;
-
-    // observer: current-error loop a' = π·k/(Δ·L_s) = 2·M, so that the pair (current error,
-    // EMF error) has the poles s² + 2M·s + 2M² (ζ = 0.707); sampled, a = a'·T_s ≤ 0.5
-    let k = K_MARGIN * e_max;
-    q.observer.k = k;
-    q.observer.m = m_bw * k * m.l_s;
-    q.observer.delta = PI * k / (2.0 * m_bw * m.l_s);
-    // sat(ĩ/Δ) (saturated FSMO, SMO+LPF) has the slope 1/Δ where tanh(π·s/Δ) has π/Δ: the same
-    // current-error gain a' = 2M needs a layer π times thinner
-    if p.observer.kind == ObserverKind::SmoLpf
-        || (p.observer.kind == ObserverKind::Fsmo
-            && p.observer.fsmo_switch == FsmoSwitch::Saturation)
-    {
-        q.observer.delta /= PI;
-    }
-    q.observer.gamma = 0.6;
-    q.observer.chi = surface_chi(
-        q.observer.gamma,
-        m.i_rated,
-        q.observer.delta,
-        2.0 * m_bw * t_s,
-    );
-    q.observer.lpf_min = m_bw / 3.0;
-    q.observer.lpf_ratio = 2.0;
-
-    // PLL: λ0 = M/2 damps the coupled observer–PLL loop (ζ ≈ 0.7)
-    q.pll.lambda0 = lambda0;
-    q.pll.lambda_min = lambda0 / 25.0;
-    q.pll.omega_crit = 0.025 * m.omega_e_rated();
-    q.pll.omega_design = m.omega_e_rated();
-    q.pll.lambda_atan = m_bw / 3.0;
-    q.pll.midpoint = true;
-    if q.pll.shaping == PllShaping::Paper {
-        // the printed shaping is kept only in manual mode (docs/tuning.md)
-        q.pll.shaping = PllShaping::Asin;
-    }
-    q.control.delay_comp = true;
-    q.control.n_delay = 1.0;
-    // the blanking error's current sign is softened over 5 % of the rated current
-    q.control.dead_time_band = 0.05 * m.i_rated;
-    // current_ctrl.i_min is left as set: 4·dead_time_band helps on an inverter whose blanking
-    // error follows the mean current's sign, and harms two zoo motors (docs/tuning.md)
-
-    // speed PI: J s² + K_t k_p s + K_t k_i = J (s + α_s)² for J = j_design. With J unknown the
-    // design inertia is the lightest plausible rotor; a heavier one J gives the poles
-    // s² + 2α_s·(J_lo/J)·s + α_s²·(J_lo/J): ω_n = α_s·√(J_lo/J), ζ = √(J_lo/J), stable for any J.
-    q.speed.kp = 2.0 * alpha_s * j_design / k_t;
-    q.speed.ki = alpha_s * alpha_s * j_design / k_t;
-    q.speed.error_unit = super::params::SpeedErrorUnit::Mechanical;
-    q.speed.i_max = 1.35 * m.i_rated;
-    // integrate fully wherever the P part alone is not saturated (beyond that the anti-windup
-    // stops it anyway): a load that needs up to i_max is then removed at the loop's bandwidth
-    q.speed.int_band = q.speed.i_max / q.speed.kp;
-    // reference slew rate: 80 % of the acceleration i_max gives the speed PI's design inertia
-    // (the rest is left to the PI and a load), and no more than the PLL follows within 0.02 rad
-    // (a type-2 loop lags by a_e/λ0² under an electrical acceleration a_e)
-    let a_drive = 0.8 * k_t * q.speed.i_max / j_design;
-    // the ramp's torque J·a is fed forward, so the PI only corrects the error around it
-    q.speed.accel_ff = j_design / k_t;
-    let a_pll = 0.02 * lambda0 * lambda0 / m.p();
-    q.speed.ramp_rate = a_drive.min(a_pll);
+    observer_gains(&mut q, p, e_max, m_bw);
+    pll_gains(&mut q, m, m_bw, lambda0);
+    speed_gains(&mut q, m, alpha_s, j_design, lambda0);
 
     q.startup = startup(&p.startup, m, j_start, alpha_s, m_bw, lambda0, t_s);
     q.startup.virtual_resistance = virtual_resistance(m, j_start, q.startup.ramp_current, alpha_c);
@@ -244,6 +169,107 @@ pub fn derive(p: &DriveParams) -> (DriveParams, Design) {
         j_start,
     };
     (q, d)
+}
+
+/// The loop bandwidths (rad/s): current α_c, observer M, PLL λ0 = M/2, speed α_s; the user's
+/// where given (> 0), else from the top speed `omega_max` within the sampling bounds.
+fn bandwidths(p: &DriveParams, omega_max: f64) -> (f64, f64, f64, f64) {
+    let t_s = p.control.t_s;
+    let alpha_c = if p.tuning.current_bandwidth > 0.0 {
+        p.tuning.current_bandwidth
+    } else {
+        // the sampling bound wins over the floor (a coarse T_s cannot have 50 Hz)
+        (5.0 * omega_max)
+            .max(TAU * 50.0)
+            .min(CURRENT_BW_TS_MAX / t_s)
+    };
+    let m_bw = if p.tuning.observer_bandwidth > 0.0 {
+        p.tuning.observer_bandwidth
+    } else {
+        (24.0 * omega_max).min(OBSERVER_BW_TS_MAX / t_s)
+    };
+    let lambda0 = 0.5 * m_bw;
+    let alpha_s = if p.tuning.speed_bandwidth > 0.0 {
+        p.tuning.speed_bandwidth
+    } else {
+        0.2 * alpha_c.min(lambda0)
+    };
+    (alpha_c, m_bw, lambda0, alpha_s)
+}
+
+/// The observer's gains for the bandwidth `m_bw` and the largest EMF `e_max`.
+fn observer_gains(q: &mut DriveParams, p: &DriveParams, e_max: f64, m_bw: f64) {
+    let m = &p.motor;
+    let t_s = p.control.t_s;
+    // observer: current-error loop a' = π·k/(Δ·L_s) = 2·M, so that the pair (current error,
+    // EMF error) has the poles s² + 2M·s + 2M² (ζ = 0.707); sampled, a = a'·T_s ≤ 0.5
+    let k = K_MARGIN * e_max;
+    q.observer.k = k;
+    q.observer.m = m_bw * k * m.l_s;
+    q.observer.delta = PI * k / (2.0 * m_bw * m.l_s);
+    // sat(ĩ/Δ) (saturated FSMO, SMO+LPF) has the slope 1/Δ where tanh(π·s/Δ) has π/Δ: the same
+    // current-error gain a' = 2M needs a layer π times thinner
+    if p.observer.kind == ObserverKind::SmoLpf
+        || (p.observer.kind == ObserverKind::Fsmo
+            && p.observer.fsmo_switch == FsmoSwitch::Saturation)
+    {
+        q.observer.delta /= PI;
+    }
+    q.observer.gamma = 0.6;
+    q.observer.chi = surface_chi(
+        q.observer.gamma,
+        m.i_rated,
+        q.observer.delta,
+        2.0 * m_bw * t_s,
+    );
+    q.observer.lpf_min = m_bw / 3.0;
+    q.observer.lpf_ratio = 2.0;
+}
+
+/// The PLL's gains for λ0, and the sampling options auto tuning sets (delay compensation, the
+/// blanking compensation's band).
+fn pll_gains(q: &mut DriveParams, m: &MotorParams, m_bw: f64, lambda0: f64) {
+    // PLL: λ0 = M/2 damps the coupled observer–PLL loop (ζ ≈ 0.7)
+    q.pll.lambda0 = lambda0;
+    q.pll.lambda_min = lambda0 / 25.0;
+    q.pll.omega_crit = 0.025 * m.omega_e_rated();
+    q.pll.omega_design = m.omega_e_rated();
+    q.pll.lambda_atan = m_bw / 3.0;
+    q.pll.midpoint = true;
+    if q.pll.shaping == PllShaping::Paper {
+        // the printed shaping is kept only in manual mode (docs/tuning.md)
+        q.pll.shaping = PllShaping::Asin;
+    }
+    q.control.delay_comp = true;
+    q.control.n_delay = 1.0;
+    // the blanking error's current sign is softened over 5 % of the rated current
+    q.control.dead_time_band = 0.05 * m.i_rated;
+    // current_ctrl.i_min is left as set: 4·dead_time_band helps on an inverter whose blanking
+    // error follows the mean current's sign, and harms two zoo motors (docs/tuning.md)
+}
+
+/// The speed PI for the bandwidth `alpha_s` and the design inertia, its limits and the
+/// reference's slew rate.
+fn speed_gains(q: &mut DriveParams, m: &MotorParams, alpha_s: f64, j_design: f64, lambda0: f64) {
+    let k_t = m.torque_constant();
+    // speed PI: J s² + K_t k_p s + K_t k_i = J (s + α_s)² for J = j_design. With J unknown the
+    // design inertia is the lightest plausible rotor; a heavier one J gives the poles
+    // s² + 2α_s·(J_lo/J)·s + α_s²·(J_lo/J): ω_n = α_s·√(J_lo/J), ζ = √(J_lo/J), stable for any J.
+    q.speed.kp = 2.0 * alpha_s * j_design / k_t;
+    q.speed.ki = alpha_s * alpha_s * j_design / k_t;
+    q.speed.error_unit = super::params::SpeedErrorUnit::Mechanical;
+    q.speed.i_max = 1.35 * m.i_rated;
+    // integrate fully wherever the P part alone is not saturated (beyond that the anti-windup
+    // stops it anyway): a load that needs up to i_max is then removed at the loop's bandwidth
+    q.speed.int_band = q.speed.i_max / q.speed.kp;
+    // reference slew rate: 80 % of the acceleration i_max gives the speed PI's design inertia
+    // (the rest is left to the PI and a load), and no more than the PLL follows within 0.02 rad
+    // (a type-2 loop lags by a_e/λ0² under an electrical acceleration a_e)
+    let a_drive = 0.8 * k_t * q.speed.i_max / j_design;
+    // the ramp's torque J·a is fed forward, so the PI only corrects the error around it
+    q.speed.accel_ff = j_design / k_t;
+    let a_pll = 0.02 * lambda0 * lambda0 / m.p();
+    q.speed.ramp_rate = a_drive.min(a_pll);
 }
 
 /// IFSMO surface weight χ = knee^(1−γ): the power term χ·|ĩ|^γ equals ĩ at the knee.
