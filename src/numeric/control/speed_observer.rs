@@ -32,7 +32,7 @@
 use super::params::MotorParams;
 use super::params::PllParams;
 use super::pll::{scheduled_lambda, shape, PllCoeffs, PllMode, PllState};
-use crate::numeric::check::ParamError;
+use crate::numeric::check::{positive, ParamError};
 use crate::numeric::math::frames::{wrap_2pi, CosSin, Dq};
 
 /// Configuration (part of `DriveParams`; the FMU's `speed_obs.*`).
@@ -63,22 +63,13 @@ impl Default for SpeedObserverParams {
 impl SpeedObserverParams {
     /// `bandwidth_ratio` finite and > 0; when enabled, `motor.J` must be known.
     pub fn validate(&self, motor: &MotorParams) -> Result<(), ParamError> {
-        let r = self.bandwidth_ratio;
-        if !(r.is_finite() && r > 0.0) {
-            return Err(ParamError {
-                name: "speed_obs.bandwidth_ratio",
-                value: r,
-                requirement: "finite and > 0".into(),
-            });
-        }
+        positive("speed_obs.bandwidth_ratio", self.bandwidth_ratio)?;
         if self.enable && motor.j <= 0.0 {
-            return Err(ParamError {
-                name: "motor.J",
-                value: motor.j,
-                requirement:
-                    "> 0 when speed_obs.enable = true (the observer integrates the torque over J)"
-                        .into(),
-            });
+            return Err(ParamError::new(
+                "motor.J",
+                motor.j,
+                "> 0 when speed_obs.enable = true (the observer integrates the torque over J)",
+            ));
         }
         Ok(())
     }

@@ -22,7 +22,7 @@
 //! the current loop follows).
 
 use super::params::DriveParams;
-use crate::numeric::check::ParamError;
+use crate::numeric::check::{check, non_negative, ParamError};
 
 /// Configuration (part of `DriveParams`; the FMU's `start_ref.*`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,28 +51,24 @@ impl Default for StartRefParams {
 
 impl StartRefParams {
     pub fn validate(&self, p: &DriveParams) -> Result<(), ParamError> {
-        let bad = |name, value, requirement: &str| ParamError {
-            name,
-            value,
-            requirement: requirement.into(),
-        };
         let r = self.current_ratio;
-        if !(r.is_finite() && r > 0.0 && r <= 1.0) {
-            return Err(bad("start_ref.current_ratio", r, "finite and in (0, 1]"));
-        }
+        check(
+            "start_ref.current_ratio",
+            r,
+            r > 0.0 && r <= 1.0,
+            "finite and in (0, 1]",
+        )?;
         let t = self.jerk_time;
-        if !(t.is_finite() && t >= 0.0) {
-            return Err(bad("start_ref.jerk_time", t, "finite and >= 0"));
-        }
+        non_negative("start_ref.jerk_time", t)?;
         if self.enable && p.motor.j <= 0.0 {
-            return Err(bad(
+            return Err(ParamError::new(
                 "motor.J",
                 p.motor.j,
                 "> 0 when start_ref.enable = true (the reference's acceleration is K_t*i_max/J)",
             ));
         }
         if self.enable && t == 0.0 && p.current.kp <= 0.0 {
-            return Err(bad(
+            return Err(ParamError::new(
                 "start_ref.jerk_time",
                 t,
                 "> 0 when current_ctrl.kp = 0 (0 derives it from the current loop's bandwidth kp/L_s)",
