@@ -489,13 +489,7 @@ impl StartupCoeffs {
             st.omega_f = omega;
             st.omega_ramp = omega;
             st.i_ol = 0.0;
-            Self::enter(st, StartupPhase::Handover);
-            st.speed_hold = omega / self.p;
-            return Some(Command::Handover {
-                blend: 1.0,
-                speed_ref: st.speed_hold,
-                first: true,
-            });
+            return Some(self.to_handover(st));
         }
         self.enter_low_speed(st, theta, omega, 0.0);
         None
@@ -509,148 +503,178 @@ impl StartupCoeffs {
     }
 
     /// Decide the command of this sample (and make the time-driven transitions).
-    /// `speed_ref` is the user's mechanical speed reference (rad/s).
+    /// `speed_ref` is the user's mechanical speed reference (rad/s). Each phase's sample is a
+    /// method: `None` when it has entered another phase, whose sample follows at once.
     #[inline(always)]
     pub fn pre(&self, st: &mut StartupState, speed_ref: f64) -> Command {
-        let s = &self.params;
         loop {
-            match st.phase {
-                StartupPhase::Fault => return self.safe(),
+            let cmd = match st.phase {
+                StartupPhase::Fault => Some(self.safe()),
                 // the identification's phases are not the sequencer's (treated as stopped)
-                StartupPhase::Identify => return Command::Off,
-                StartupPhase::Stopped => {
-                    if speed_ref == 0.0 {
-                        return Command::Off;
-                    }
-                    st.dir = speed_ref.signum();
-                    let catch = self.catches(st);
-                    st.spun = true;
-                    if catch {
-                        Self::enter(st, StartupPhase::Catch);
-                        continue;
-                    }
-                    Self::enter(st, StartupPhase::Align);
-                }
+                StartupPhase::Identify => Some(Command::Off),
+                StartupPhase::Stopped => self.stopped(st, speed_ref),
                 StartupPhase::Catch => {
                     let begin = st.n == 0;
                     st.n = st.n.saturating_add(1);
-                    return Command::Catch { begin };
+                    Some(Command::Catch { begin })
                 }
-                StartupPhase::Coast => return Command::Coast,
-                StartupPhase::Align => {
-                    let n = st.n;
-                    if n >= self.n_align {
-                        Self::enter_open_loop(st);
-                        st.theta_f = 0.0;
-                        st.omega_f = 0.0;
-                        st.resumed = false;
-                        st.omega_ramp = self.target(st.dir, speed_ref, st.omega_low);
-                        continue;
-                    }
-                    let off = -st.dir * FRAC_PI_2;
-                    let (theta, i) = if n < self.n_align1 {
-                        let rise = (n as f64 / (0.5 * self.n_align1 as f64)).min(1.0);
-                        (off, s.align_current * rise)
-                    } else {
-                        let m = (n - self.n_align1) as f64;
-                        let half = 0.5 * (self.n_align - self.n_align1) as f64;
-                        let turn = (m / half).min(1.0);
-                        (off * (1.0 - turn), s.align_current)
-                    };
-                    return Command::Align {
-                        theta: wrap_2pi(theta),
-                        i,
-                    };
-                }
-                StartupPhase::OpenLoop if st.low => {
-                    // the low-speed I/f: the held current, the forced speed following the
-                    // reference at the ramp's peak acceleration, through zero; back to closed
-                    // loop through the convergence check once the reference is trusted again
-                    if st.pass >= self.n_check {
-                        st.low = false;
-                        Self::enter(st, StartupPhase::Handover);
-                        st.speed_hold = st.omega_f / self.p;
-                        return Command::Handover {
-                            blend: 1.0,
-                            speed_ref: st.speed_hold,
-                            first: true,
-                        };
-                    }
-                    let target = self.target(speed_ref.signum(), speed_ref, st.omega_low);
-                    let omega = self.toward(st, target);
-                    if omega != 0.0 {
-                        st.dir = omega.signum();
-                    }
-                    st.omega_f = omega;
-                    let theta = st.theta_f;
-                    st.theta_f = wrap_2pi(theta + omega * self.t_s);
-                    return Command::OpenLoop {
-                        theta,
-                        omega,
-                        i: st.i_ol,
-                    };
-                }
-                StartupPhase::OpenLoop => {
-                    if speed_ref == 0.0 {
-                        Self::enter(st, StartupPhase::Stopped);
-                        return Command::Off;
-                    }
-                    if speed_ref.signum() != st.dir {
-                        // reversal requested before closed loop: start again the other way
-                        st.dir = speed_ref.signum();
-                        Self::enter(st, StartupPhase::Align);
-                        continue;
-                    }
-                    if st.pass >= self.n_check {
-                        Self::enter(st, StartupPhase::Handover);
-                        st.speed_hold = st.omega_f / self.p;
-                        return Command::Handover {
-                            blend: 1.0,
-                            speed_ref: st.speed_hold,
-                            first: true,
-                        };
-                    }
-                    let n = st.n;
-                    let (omega, frac) = if n < self.n_ramp {
-                        let x = 0.5 * (1.0 - (PI * n as f64 / self.n_ramp as f64).cos());
-                        (st.omega_ramp * x, x)
-                    } else {
-                        if !st.resumed && st.omega_low > 0.0 && !self.trusted(st, st.omega_f) {
-                            // the reference is below the speed where the estimate is trusted:
-                            // the low-speed I/f holds it (its current follows the load)
-                            st.low = true;
-                        }
-                        // follow a changed target at the ramp's peak acceleration
-                        let target = self.target(st.dir, speed_ref, st.omega_low);
-                        (self.toward(st, target), 1.0)
-                    };
-                    // the identification's spin continues with its own current
-                    let i = if st.resumed {
-                        st.i_ol
-                    } else {
-                        s.align_current + (s.ramp_current - s.align_current) * frac
-                    };
-                    st.omega_f = omega;
-                    st.i_ol = i;
-                    let theta = st.theta_f;
-                    st.theta_f = wrap_2pi(theta + omega * self.t_s);
-                    return Command::OpenLoop { theta, omega, i };
-                }
-                StartupPhase::Handover => {
-                    if st.n >= self.n_handover {
-                        Self::enter(st, StartupPhase::ClosedLoop);
-                        continue;
-                    }
-                    let blend = 1.0 - st.n as f64 / self.n_handover as f64;
-                    return Command::Handover {
-                        blend,
-                        speed_ref: st.speed_hold,
-                        first: false,
-                    };
-                }
-                StartupPhase::ClosedLoop => return Command::Closed,
+                StartupPhase::Coast => Some(Command::Coast),
+                StartupPhase::Align => self.align(st, speed_ref),
+                StartupPhase::OpenLoop if st.low => Some(self.low_speed(st, speed_ref)),
+                StartupPhase::OpenLoop => self.open_loop(st, speed_ref),
+                StartupPhase::Handover => self.handover(st),
+                StartupPhase::ClosedLoop => Some(Command::Closed),
+            };
+            if let Some(cmd) = cmd {
+                return cmd;
             }
         }
+    }
+
+    /// `Stopped`: off until the speed reference is non-zero (its sign the direction), then the
+    /// catch (a rotor that may still turn) or the align.
+    #[inline(always)]
+    fn stopped(&self, st: &mut StartupState, speed_ref: f64) -> Option<Command> {
+        if speed_ref == 0.0 {
+            return Some(Command::Off);
+        }
+        st.dir = speed_ref.signum();
+        let catch = self.catches(st);
+        st.spun = true;
+        Self::enter(
+            st,
+            if catch {
+                StartupPhase::Catch
+            } else {
+                StartupPhase::Align
+            },
+        );
+        None
+    }
+
+    /// `Align`: the vector at −90° in the start direction, its current rising over the first
+    /// half of the first third, then turning to the final axis; then the I/f.
+    #[inline(always)]
+    fn align(&self, st: &mut StartupState, speed_ref: f64) -> Option<Command> {
+        let s = &self.params;
+        let n = st.n;
+        if n >= self.n_align {
+            Self::enter_open_loop(st);
+            st.theta_f = 0.0;
+            st.omega_f = 0.0;
+            st.resumed = false;
+            st.omega_ramp = self.target(st.dir, speed_ref, st.omega_low);
+            return None;
+        }
+        let off = -st.dir * FRAC_PI_2;
+        let (theta, i) = if n < self.n_align1 {
+            let rise = (n as f64 / (0.5 * self.n_align1 as f64)).min(1.0);
+            (off, s.align_current * rise)
+        } else {
+            let m = (n - self.n_align1) as f64;
+            let half = 0.5 * (self.n_align - self.n_align1) as f64;
+            let turn = (m / half).min(1.0);
+            (off * (1.0 - turn), s.align_current)
+        };
+        Some(Command::Align {
+            theta: wrap_2pi(theta),
+            i,
+        })
+    }
+
+    /// The hand-over's first sample from the I/f at the forced speed.
+    fn to_handover(&self, st: &mut StartupState) -> Command {
+        Self::enter(st, StartupPhase::Handover);
+        st.speed_hold = st.omega_f / self.p;
+        Command::Handover {
+            blend: 1.0,
+            speed_ref: st.speed_hold,
+            first: true,
+        }
+    }
+
+    /// The low-speed I/f: the held current, the forced speed following the reference at the
+    /// ramp's peak acceleration, through zero; back to closed loop through the convergence
+    /// check once the reference is trusted again.
+    #[inline(always)]
+    fn low_speed(&self, st: &mut StartupState, speed_ref: f64) -> Command {
+        if st.pass >= self.n_check {
+            st.low = false;
+            return self.to_handover(st);
+        }
+        let target = self.target(speed_ref.signum(), speed_ref, st.omega_low);
+        let omega = self.toward(st, target);
+        if omega != 0.0 {
+            st.dir = omega.signum();
+        }
+        st.omega_f = omega;
+        let theta = st.theta_f;
+        st.theta_f = wrap_2pi(theta + omega * self.t_s);
+        Command::OpenLoop {
+            theta,
+            omega,
+            i: st.i_ol,
+        }
+    }
+
+    /// The start's I/f: the raised-cosine ramp, then the target at the ramp's peak
+    /// acceleration until the convergence check hands over (or the low-speed I/f takes it).
+    #[inline(always)]
+    fn open_loop(&self, st: &mut StartupState, speed_ref: f64) -> Option<Command> {
+        let s = &self.params;
+        if speed_ref == 0.0 {
+            Self::enter(st, StartupPhase::Stopped);
+            return Some(Command::Off);
+        }
+        if speed_ref.signum() != st.dir {
+            // reversal requested before closed loop: start again the other way
+            st.dir = speed_ref.signum();
+            Self::enter(st, StartupPhase::Align);
+            return None;
+        }
+        if st.pass >= self.n_check {
+            return Some(self.to_handover(st));
+        }
+        let n = st.n;
+        let (omega, frac) = if n < self.n_ramp {
+            let x = 0.5 * (1.0 - (PI * n as f64 / self.n_ramp as f64).cos());
+            (st.omega_ramp * x, x)
+        } else {
+            if !st.resumed && st.omega_low > 0.0 && !self.trusted(st, st.omega_f) {
+                // the reference is below the speed where the estimate is trusted:
+                // the low-speed I/f holds it (its current follows the load)
+                st.low = true;
+            }
+            // follow a changed target at the ramp's peak acceleration
+            let target = self.target(st.dir, speed_ref, st.omega_low);
+            (self.toward(st, target), 1.0)
+        };
+        // the identification's spin continues with its own current
+        let i = if st.resumed {
+            st.i_ol
+        } else {
+            s.align_current + (s.ramp_current - s.align_current) * frac
+        };
+        st.omega_f = omega;
+        st.i_ol = i;
+        let theta = st.theta_f;
+        st.theta_f = wrap_2pi(theta + omega * self.t_s);
+        Some(Command::OpenLoop { theta, omega, i })
+    }
+
+    /// `Handover`: the open loop's d current blended out over `handover_time`, then closed loop.
+    #[inline(always)]
+    fn handover(&self, st: &mut StartupState) -> Option<Command> {
+        if st.n >= self.n_handover {
+            Self::enter(st, StartupPhase::ClosedLoop);
+            return None;
+        }
+        let blend = 1.0 - st.n as f64 / self.n_handover as f64;
+        Some(Command::Handover {
+            blend,
+            speed_ref: st.speed_hold,
+            first: false,
+        })
     }
 
     /// Continue an I/f spin begun elsewhere (the identification's) after the ramp: forced angle
