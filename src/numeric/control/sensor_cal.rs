@@ -94,9 +94,9 @@ impl SensorCalCoeffs {
             st.n = 0;
             st.valid |= enable;
         } else {
-            for x in 0..3 {
-                st.sum[x] += i_abc[x];
-                let d = i_abc[x] - st.first[x];
+            for (x, i) in i_abc.into_iter().enumerate() {
+                st.sum[x] += i;
+                let d = i - st.first[x];
                 st.sumsq[x] += d * d;
             }
             st.n += 1;

@@ -489,7 +489,7 @@ impl StartupCoeffs {
             st.omega_f = omega;
             st.omega_ramp = omega;
             st.i_ol = 0.0;
-            return Some(self.to_handover(st));
+            return Some(self.enter_handover(st));
         }
         self.enter_low_speed(st, theta, omega, 0.0);
         None
@@ -583,7 +583,7 @@ impl StartupCoeffs {
     }
 
     /// The hand-over's first sample from the I/f at the forced speed.
-    fn to_handover(&self, st: &mut StartupState) -> Command {
+    fn enter_handover(&self, st: &mut StartupState) -> Command {
         Self::enter(st, StartupPhase::Handover);
         st.speed_hold = st.omega_f / self.p;
         Command::Handover {
@@ -600,7 +600,7 @@ impl StartupCoeffs {
     fn low_speed(&self, st: &mut StartupState, speed_ref: f64) -> Command {
         if st.pass >= self.n_check {
             st.low = false;
-            return self.to_handover(st);
+            return self.enter_handover(st);
         }
         let target = self.target(speed_ref.signum(), speed_ref, st.omega_low);
         let omega = self.toward(st, target);
@@ -633,7 +633,7 @@ impl StartupCoeffs {
             return None;
         }
         if st.pass >= self.n_check {
-            return Some(self.to_handover(st));
+            return Some(self.enter_handover(st));
         }
         let n = st.n;
         let (omega, frac) = if n < self.n_ramp {
