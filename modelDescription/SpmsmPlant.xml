@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{2a98725b-c835-d9fe-6d64-eaa3dcb1f2fd}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="SpmsmPlant" guid="{6b5662ef-5a09-c961-3277-460936b5973e}" description="Surface-mounted PMSM with mechanics in the alpha-beta frame (amplitude-invariant Clarke), zero-order-hold voltages or a switched PWM inverter with blanking time, current sensors with offset, noise and quantisation; exponential (exact-electrical) or RK4 integration" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="SpmsmPlant" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -126,7 +126,7 @@
       <Real unit="rad/s" displayUnit="rpm"/>
     </ScalarVariable>
     <!-- index 14 -->
-    <ScalarVariable name="torque" valueReference="25" description="electromagnetic torque 1.5*p*psi_f*i_q" causality="output" variability="continuous" initial="calculated">
+    <ScalarVariable name="torque" valueReference="25" description="electromagnetic torque 1.5*p*(psi_f*i_q + (L_d - L_q)*i_d*i_q)" causality="output" variability="continuous" initial="calculated">
       <Real unit="N.m"/>
     </ScalarVariable>
     <!-- index 15 -->
@@ -146,7 +146,7 @@
       <Real unit="Ohm" min="0.0" max="1000.0" start="0.205"/>
     </ScalarVariable>
     <!-- index 19 -->
-    <ScalarVariable name="L_s" valueReference="101" description="stator inductance (surface magnets: L_d = L_q)" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="L_s" valueReference="101" description="stator inductance: sets L_d = L_q (surface magnets) where L_d or L_q is 0" causality="parameter" variability="tunable" initial="exact">
       <Real unit="H" min="1e-9" max="10.0" start="0.0001"/>
     </ScalarVariable>
     <!-- index 20 -->
@@ -240,6 +240,14 @@
     <!-- index 42 -->
     <ScalarVariable name="sensor.gain_c" valueReference="124" description="relative gain error of phase c&apos;s current sensor: it reads (1 + sensor.gain_c) times the current (0.01 = 1 % high)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="-0.5" max="0.5" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 43 -->
+    <ScalarVariable name="L_d" valueReference="125" description="d-axis inductance (interior magnets); 0: L_s. Given (&gt; 0), it wins over L_s" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="H" min="0.0" max="10.0" start="0.0"/>
+    </ScalarVariable>
+    <!-- index 44 -->
+    <ScalarVariable name="L_q" valueReference="126" description="q-axis inductance (interior magnets); 0: L_s. Given (&gt; 0), it wins over L_s" causality="parameter" variability="tunable" initial="exact">
+      <Real unit="H" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
   </ModelVariables>
   <ModelStructure>

@@ -53,10 +53,13 @@ parameters change after it.</p>
         }
         _ => {
             r#"
-<p>A surface-mounted PMSM with mechanics, in the &alpha;-&beta; frame (amplitude-invariant Clarke, &alpha; on
-phase a), the reference plant of the ifsmo-fmu project. L_s di/dt = &minus;R_s i + u &minus; e,
-e = &psi;_f &omega;_e [&minus;sin &theta;_e, cos &theta;_e], d&theta;_e/dt = p &omega;_m,
-J d&omega;_m/dt = 1.5 p &psi;_f i_q &minus; T_L &minus; B &omega;_m.</p>
+<p>A PMSM with mechanics, in the &alpha;-&beta; frame (amplitude-invariant Clarke, &alpha; on
+phase a), the reference plant of the ifsmo-fmu project. Surface-mounted (L_d = L_q = L_s, the default):
+L_s di/dt = &minus;R_s i + u &minus; e, e = &psi;_f &omega;_e [&minus;sin &theta;_e, cos &theta;_e],
+d&theta;_e/dt = p &omega;_m, J d&omega;_m/dt = T_e &minus; T_L &minus; B &omega;_m. Interior magnets (L_d and L_q
+given, &gt; 0, they win over L_s), in the rotor frame: u_d = R_s i_d + L_d di_d/dt &minus; &omega;_e L_q i_q,
+u_q = R_s i_q + L_q di_q/dt + &omega;_e L_d i_d + &omega;_e &psi;_f,
+T_e = 1.5 p (&psi;_f i_q + (L_d &minus; L_q) i_d i_q).</p>
 <h2>Timing</h2>
 <p>Inputs are held over a communication step (zero-order hold). Each step is split into the fewest equal
 sub-steps no longer than <code>integration_step</code> and integrated by <code>integration_method</code>:

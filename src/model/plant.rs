@@ -341,7 +341,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         "torque",
         Some("N.m"),
         None,
-        "electromagnetic torque 1.5*p*psi_f*i_q",
+        "electromagnetic torque 1.5*p*(psi_f*i_q + (L_d - L_q)*i_d*i_q)",
         |m| m.sys.plant.torque()
     ),
     output!(
@@ -389,7 +389,7 @@ pub static VARS: &[Var<PlantModel>] = &[
         None,
         Some(1e-9),
         Some(10.0),
-        "stator inductance (surface magnets: L_d = L_q)",
+        "stator inductance: sets L_d = L_q (surface magnets) where L_d or L_q is 0",
         params.l_s
     ),
     param!(
@@ -667,6 +667,30 @@ pub static VARS: &[Var<PlantModel>] = &[
         Some(0.5),
         "relative gain error of phase c's current sensor: it reads (1 + sensor.gain_c) times the current (0.01 = 1 % high)",
         sensor.gain_c
+    ),
+    param!(
+        125,
+        "L_d",
+        REAL,
+        Tunable,
+        Some("H"),
+        None,
+        Some(0.0),
+        Some(10.0),
+        "d-axis inductance (interior magnets); 0: L_s. Given (> 0), it wins over L_s",
+        params.l_d
+    ),
+    param!(
+        126,
+        "L_q",
+        REAL,
+        Tunable,
+        Some("H"),
+        None,
+        Some(0.0),
+        Some(10.0),
+        "q-axis inductance (interior magnets); 0: L_s. Given (> 0), it wins over L_s",
+        params.l_q
     ),
 ];
 
@@ -1258,6 +1282,58 @@ mod tests {
                 assert!(e.contains(w), "{set:?}: {e:?} lacks {w:?}");
             }
             assert_eq!(m.inverter, InverterParams::default(), "nothing changed");
+        }
+    }
+
+    /// `L_d`/`L_q`: start value 0 ("use L_s"); L_d = L_q = x runs bit for bit as L_s = x
+    /// (every output of 50 averaged steps with a turning voltage), L_q ≠ L_d does not; a
+    /// negative value is refused when set (name, value, minimum) and by the set's validation
+    /// (name, value, limit).
+    #[test]
+    fn inductance_variables_l_d_and_l_q() {
+        let m = PlantModel::default();
+        let get =
+            |m: &PlantModel, n: &str| (crate::model::var_by_name::<PlantModel>(n).unwrap().get)(m);
+        assert_eq!((get(&m, "L_d"), get(&m, "L_q")), (0.0, 0.0));
+        let outputs = |set: &[(&str, f64)]| {
+            let mut m = PlantModel::default();
+            crate::model::set_by_name(&mut m, set).unwrap();
+            m.start(0.0).unwrap();
+            let mut out = Vec::new();
+            for k in 0..50 {
+                let th = 0.05 * k as f64;
+                m.u_abc = [0.0, 1.0, 2.0]
+                    .map(|x: f64| 20.0 * (th - x * 2.0 * std::f64::consts::PI / 3.0).cos());
+                m.do_step(k as f64 * 1e-4, 1e-4).unwrap();
+                for v in VARS.iter().filter(|v| v.causality == Causality::Output) {
+                    out.push((v.get)(&m).to_bits());
+                }
+            }
+            out
+        };
+        let surface = outputs(&[("L_s", 2e-4)]);
+        assert_eq!(outputs(&[("L_d", 2e-4), ("L_q", 2e-4)]), surface);
+        assert_eq!(
+            outputs(&[("L_s", 2e-4), ("L_d", 0.0), ("L_q", 0.0)]),
+            surface
+        );
+        assert_ne!(outputs(&[("L_d", 1e-4), ("L_q", 2e-4)]), surface);
+        for name in ["L_d", "L_q"] {
+            let mut m = PlantModel::default();
+            let e = crate::model::set_by_name(&mut m, &[(name, -1e-3)]).unwrap_err();
+            for w in [name, "-0.001", "minimum 0"] {
+                assert!(e.contains(w), "{e:?} lacks {w:?}");
+            }
+            let mut m = PlantModel::default();
+            if name == "L_d" {
+                m.params.l_d = -1.0;
+            } else {
+                m.params.l_q = -1.0;
+            }
+            let e = m.validate().unwrap_err();
+            for w in [name, "-1", ">= 0 (0: L_s)"] {
+                assert!(e.contains(w), "{e:?} lacks {w:?}");
+            }
         }
     }
 }

@@ -56,6 +56,9 @@ impl Motor {
         let plant = PlantParams {
             r_s: num(p, "R_s")?,
             l_s: num(p, "L_s")?,
+            // interior magnets: the plant's own L_d and L_q (0, absent: L_s)
+            l_d: p.get("L_d").and_then(Json::as_f64).unwrap_or(0.0),
+            l_q: p.get("L_q").and_then(Json::as_f64).unwrap_or(0.0),
             psi_f: num(p, "psi_f")?,
             pole_pairs: num(p, "pole_pairs")? as u32,
             j: num(p, "J")?,
@@ -499,5 +502,38 @@ mod tests {
         assert!((bad.false_lock - 6e-3).abs() < 1e-9, "{}", bad.false_lock);
         assert!(!bad.pass);
         assert!(bad.failures.iter().any(|f| f.contains("false lock")));
+    }
+
+    /// The salient motor files (packaging/motors-salient) read with their plant's L_d and L_q
+    /// (L_s = L_d for older readers, saliency 1.2 to 3, the controller's L_d/L_q equal to the
+    /// plant's); every zoo file reads without them (L_d = L_q = 0: L_s, surface-mounted).
+    #[test]
+    fn salient_motor_files_read_their_inductances() {
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("packaging");
+        let sal = Motor::load_dir(&root.join("motors-salient")).unwrap();
+        assert!(sal.len() >= 3, "{} salient motors", sal.len());
+        for m in &sal {
+            let p = &m.plant;
+            let ratio = p.l_q / p.l_d;
+            assert!(
+                (1.2..=3.0).contains(&ratio),
+                "{}: L_q/L_d = {ratio}",
+                m.name
+            );
+            assert_eq!(p.l_s, p.l_d, "{}", m.name);
+            assert!(p.is_salient(), "{}", m.name);
+            assert!(!m.source.is_empty(), "{}", m.name);
+            let get = |k: &str| m.nameplate.iter().find(|x| x.0 == k).map(|x| x.1);
+            assert_eq!(get("motor.L_d"), Some(p.l_d), "{}", m.name);
+            assert_eq!(get("motor.L_q"), Some(p.l_q), "{}", m.name);
+            assert_eq!(get("motor.L_s"), Some(p.l_d), "{}", m.name);
+            p.validate().unwrap();
+        }
+        let names: Vec<&str> = sal.iter().map(|m| m.name.as_str()).collect();
+        assert!(names.contains(&"ipm-2k2-motulator"), "{names:?}");
+        for m in Motor::load_dir(&root.join("motors")).unwrap() {
+            assert_eq!((m.plant.l_d, m.plant.l_q), (0.0, 0.0), "{}", m.name);
+            assert!(!m.plant.is_salient(), "{}", m.name);
+        }
     }
 }

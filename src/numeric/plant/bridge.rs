@@ -596,4 +596,129 @@ mod tests {
             assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
         }
     }
+
+    /// With L_q = 2 L_d the blocked leg's voltage makes its current's derivative zero in the
+    /// salient stator equation, written here in the rotor frame (u_dq = e^{−jθ} u_αβ,
+    /// L_d di_d/dt = u_d − R i_d + ω L_q i_q, L_q di_q/dt = u_q − R i_q − ω L_d i_d − ω ψ_f,
+    /// di_αβ/dt = e^{jθ}(di_dq/dt + jω i_dq)): |di_c/dt| ≤ 10⁻⁹ of the loop's di/dt; it differs
+    /// from the surface-mounted closed form (u_y0 + u_z0)/2 + (3/2)·e_x (by more than 1 V
+    /// here); the holding voltages at zero current are still the back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
+    #[test]
+    fn blocked_voltages_with_a_salient_rotor() {
+        let p = PlantParams {
+            omega0: 120.0,
+            theta0: 0.7,
+            l_d: 0.1e-3,
+            l_q: 0.2e-3,
+            ..Default::default()
+        };
+        let mut plant = Plant::new(p).unwrap();
+        let mut s = *plant.state();
+        s.i_ab = clarke([12.0, -12.0, 0.0]);
+        plant.set_state(s);
+        let band = Band {
+            lo: -1.0,
+            hi: 301.0,
+        };
+        let we = p.pole_pairs as f64 * p.omega0;
+        let didt = |u: [f64; 3]| {
+            let (sin, cos) = p.theta0.sin_cos();
+            let (ua, i) = (clarke(u), s.i_ab);
+            let (ud, uq) = (
+                cos * ua.alpha + sin * ua.beta,
+                -sin * ua.alpha + cos * ua.beta,
+            );
+            let (id, iq) = (cos * i.alpha + sin * i.beta, -sin * i.alpha + cos * i.beta);
+            let did = (ud - p.r_s * id + we * p.l_q * iq) / p.l_d;
+            let diq = (uq - p.r_s * iq - we * p.l_d * id - we * p.psi_f) / p.l_q;
+            let (a, b) = (did - we * iq, diq + we * id);
+            inv_clarke(AlphaBeta::new(cos * a - sin * b, sin * a + cos * b))
+        };
+        let v = blocking_voltage(&plant, [band.lo, band.hi, 0.0], 2, band);
+        let d = didt([band.lo, band.hi, v]);
+        assert!(
+            d[2].abs() <= 1e-9 * d[0].abs(),
+            "di_c/dt {} vs di_a/dt {}",
+            d[2],
+            d[0]
+        );
+        let e = inv_clarke(AlphaBeta::new(-p.theta0.sin(), p.theta0.cos()) * (p.psi_f * we));
+        let surface = 0.5 * (band.lo + band.hi) + 1.5 * e[2];
+        assert!(
+            (v - surface).abs() > 1.0,
+            "{v} vs the surface-mounted {surface}"
+        );
+        // the plant's own derivative is the one written here
+        let c = inv_clarke(plant.current_derivative(clarke([band.lo, band.hi, v])));
+        for x in 0..3 {
+            assert!((c[x] - d[x]).abs() <= 1e-9 * d[0].abs(), "{c:?} vs {d:?}");
+        }
+        s.i_ab = AlphaBeta::ZERO;
+        plant.set_state(s);
+        let u = holding_voltages(&plant, band);
+        for x in 0..3 {
+            assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
+        }
+    }
+
+    /// Gates off with L_q = 2 L_d, the rotor held at 100 rad/s (√3 ψ_f ω_e = 173 V below the
+    /// 302 V bus), 12 A in a and −12 A in b: the currents die (every leg blocked, every
+    /// current exactly zero) within 2 L_q·12 A·3/(u_dc + 2 v_drop − √3 ψ_f ω_e − 2 R_s·12 A)
+    /// (the a-b loop's inductance is at most 3 L_q in amplitude-invariant terms, its driving
+    /// voltage at least the denominator) and stay zero; 1 µs and 0.1 µs sub-steps agree on the
+    /// currents before that to 10⁻⁶ A.
+    #[test]
+    fn gates_off_extinction_with_a_salient_rotor() {
+        let inv = InverterParams {
+            v_drop: 1.0,
+            ..Default::default()
+        };
+        let run = |h_int: f64| {
+            let p = PlantParams {
+                omega0: 100.0,
+                j: 1e12,
+                l_d: 0.1e-3,
+                l_q: 0.2e-3,
+                h_int,
+                ..Default::default()
+            };
+            let mut sys = InverterPlant::new(p, inv, Default::default()).unwrap();
+            let mut s = *sys.plant.state();
+            s.i_ab = clarke([12.0, -12.0, 0.0]);
+            sys.plant.set_state(s);
+            sys.set_pwm_enable(false);
+            let mut out = Vec::new();
+            for _ in 0..400 {
+                sys.step([0.0; 3], [0.5; 3], 0.0, 1e-6);
+                out.push((sys.i_true(), sys.bridge.diodes()));
+            }
+            (p, out)
+        };
+        let (p, fine) = run(0.1e-6);
+        let (_, coarse) = run(1e-6);
+        let we = p.pole_pairs as f64 * p.omega0;
+        let drive = inv.u_dc + 2.0 * inv.v_drop - 3f64.sqrt() * p.psi_f * we - 2.0 * p.r_s * 12.0;
+        let bound = 3.0 * 2.0 * p.l_q * 12.0 / drive;
+        let k_ext = coarse
+            .iter()
+            .position(|(i, _)| *i == [0.0; 3])
+            .expect("the currents must die");
+        assert!(
+            (k_ext as f64) * 1e-6 <= bound,
+            "extinct after {k_ext} us, bound {bound:e} s"
+        );
+        for (i, d) in &coarse[k_ext..] {
+            assert_eq!(*i, [0.0; 3]);
+            assert_eq!(*d, Some([Diode::Blocked; 3]));
+        }
+        for ((a, _), (b, _)) in coarse.iter().zip(&fine) {
+            for x in 0..3 {
+                assert!((a[x] - b[x]).abs() < 1e-6, "{a:?} vs {b:?}");
+            }
+        }
+        eprintln!(
+            "salient gates-off extinction after {k_ext} us (bound {:.1} us)",
+            bound * 1e6
+        );
+    }
 }

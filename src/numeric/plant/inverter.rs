@@ -1139,4 +1139,62 @@ mod tests {
             assert!(sys.plant.state().i_ab.is_finite());
         }
     }
+
+    /// The switched inverter (no blanking, no drop) with L_q = 2 L_d, a free rotor spun up
+    /// from 50 rad/s by a rotating duty pattern: the currents at every period boundary against
+    /// the rotor-frame RK4 reference of the salient tests, fed the exact leg voltages of the
+    /// centre-aligned carrier (each leg high for τ ∈ [T(1 − d)/2, T(1 + d)/2], the intervals
+    /// between edges integrated with 200 steps each): within 10⁻⁶ A and 10⁻⁶ rad/s over 200
+    /// periods, at the default 1 µs sub-step.
+    #[test]
+    fn switched_with_a_salient_rotor_matches_the_reference() {
+        use crate::numeric::plant::salient::tests::{i_ab, reference_step};
+        let p = PlantParams {
+            l_d: 0.1e-3,
+            l_q: 0.2e-3,
+            omega0: 50.0,
+            ..Default::default()
+        };
+        let inv = InverterParams {
+            model: InverterModel::Switched,
+            ..Default::default()
+        };
+        let mut sys = InverterPlant::new(p, inv, Default::default()).unwrap();
+        let t_p = inv.period();
+        let mut r = [0.0, 0.0, p.theta0, p.omega0];
+        let (mut di, mut dw, mut imax) = (0.0f64, 0.0f64, 0.0f64);
+        for k in 0..200 {
+            let th = 0.3 + 200.0 * k as f64 * t_p + 1.6;
+            let duty = [0.0, 1.0, 2.0]
+                .map(|x| 0.5 + 0.3 * (th - x * 2.0 * std::f64::consts::FRAC_PI_3).cos());
+            sys.step([0.0; 3], duty, 0.0, t_p);
+            let mut edges: Vec<f64> = duty
+                .iter()
+                .flat_map(|d| [t_p * (1.0 - d) / 2.0, t_p * (1.0 + d) / 2.0])
+                .chain([0.0, t_p])
+                .collect();
+            edges.sort_by(f64::total_cmp);
+            for w in edges.windows(2) {
+                if w[1] <= w[0] {
+                    continue;
+                }
+                let mid = 0.5 * (w[0] + w[1]);
+                let legs = duty.map(|d| {
+                    if (t_p * (1.0 - d) / 2.0..=t_p * (1.0 + d) / 2.0).contains(&mid) {
+                        inv.u_dc
+                    } else {
+                        0.0
+                    }
+                });
+                reference_step(&p, &mut r, clarke(legs), 0.0, w[1] - w[0], 200);
+            }
+            let s = sys.plant.state();
+            di = di.max((s.i_ab - i_ab(&r)).norm());
+            dw = dw.max((s.omega_m - r[3]).abs());
+            imax = imax.max(s.i_ab.norm());
+        }
+        eprintln!("salient switched: |di| {di:.2e} A (peak {imax:.1} A), |domega| {dw:.2e} rad/s");
+        assert!(imax > 5.0, "a weak test: {imax} A");
+        assert!(di < 1e-6 && dw < 1e-6, "{di:e} A, {dw:e} rad/s");
+    }
 }

@@ -8,6 +8,7 @@ pub mod bridge;
 pub mod integrators;
 pub mod inverter;
 pub mod motor;
+mod salient;
 pub mod sensor;
 
 pub use bridge::{Diode, DiodeBridge};

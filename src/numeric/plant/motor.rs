@@ -1,5 +1,7 @@
-//! Reference surface-mounted PMSM with mechanics (docs/design.md §4), in the conventions of
-//! docs/design.md §1.
+//! Reference PMSM with mechanics (docs/design.md §4), in the conventions of docs/design.md §1:
+//! surface-mounted (below) unless the parameters give L_d ≠ L_q, then salient (the rotor-frame
+//! model and its sub-steps in [`super::salient`]; docs/plant.md, "Salient rotor"). The
+//! surface-mounted model:
 //!
 //! ```text
 //! L_s di_αβ/dt = −R_s i_αβ + u_αβ − e,   e = ψ_f ω_e [−sin θ_e, cos θ_e]ᵀ
@@ -116,6 +118,7 @@
 //!   extrapolated one (test `coupled_stays_accurate_at_long_sub_steps`).
 
 use super::integrators::{coupled, exponential, Cx, ExpCoef, UnitMemo};
+use super::salient;
 use crate::numeric::check::{check, ParamError};
 use crate::numeric::code::coded_enum;
 use crate::numeric::math::frames::{clarke, inv_clarke, wrap_2pi, AlphaBeta};
@@ -147,8 +150,12 @@ coded_enum! {
 pub struct PlantParams {
     /// Stator resistance (Ω).
     pub r_s: f64,
-    /// Stator inductance (H).
+    /// Stator inductance (H): the surface-mounted shorthand for L_d = L_q = L_s.
     pub l_s: f64,
+    /// d-axis inductance (H); 0: L_s. Given (> 0), it wins over L_s.
+    pub l_d: f64,
+    /// q-axis inductance (H); 0: L_s. Given (> 0), it wins over L_s.
+    pub l_q: f64,
     /// Magnet flux linkage (Wb).
     pub psi_f: f64,
     /// Pole pairs.
@@ -173,6 +180,8 @@ impl Default for PlantParams {
         Self {
             r_s: 0.205,
             l_s: 0.1e-3,
+            l_d: 0.0,
+            l_q: 0.0,
             psi_f: 0.25,
             pole_pairs: 4,
             j: 0.0015,
@@ -189,6 +198,8 @@ impl PlantParams {
     pub fn validate(&self) -> Result<(), ParamError> {
         check("R_s", self.r_s, self.r_s >= 0.0, "finite and >= 0")?;
         check("L_s", self.l_s, self.l_s > 0.0, "finite and > 0")?;
+        check("L_d", self.l_d, self.l_d >= 0.0, "finite and >= 0 (0: L_s)")?;
+        check("L_q", self.l_q, self.l_q >= 0.0, "finite and >= 0 (0: L_s)")?;
         check("psi_f", self.psi_f, self.psi_f >= 0.0, "finite and >= 0")?;
         let pp = self.pole_pairs as f64;
         check(
@@ -208,6 +219,32 @@ impl PlantParams {
             "in [1e-9, 1e-3]",
         )?;
         Ok(())
+    }
+
+    /// The d- and q-axis inductances in effect (H): `l_d`/`l_q` where given (> 0), else `l_s`.
+    pub fn inductances(&self) -> (f64, f64) {
+        let pick = |l: f64| if l > 0.0 { l } else { self.l_s };
+        (pick(self.l_d), pick(self.l_q))
+    }
+
+    /// The parameters with the inductances resolved ([`PlantParams::inductances`]): `l_d` and
+    /// `l_q` the ones in effect, and `l_s` = L_d when the two are equal (the surface-mounted
+    /// model then runs with that one inductance; with `l_d` = `l_q` = 0 nothing changes).
+    pub fn resolved(&self) -> Self {
+        let (l_d, l_q) = self.inductances();
+        let l_s = if l_d == l_q { l_d } else { self.l_s };
+        Self {
+            l_s,
+            l_d,
+            l_q,
+            ..*self
+        }
+    }
+
+    /// L_d ≠ L_q (after [`PlantParams::resolved`]: the salient model runs).
+    pub fn is_salient(&self) -> bool {
+        let (l_d, l_q) = self.inductances();
+        l_d != l_q
     }
 }
 
@@ -242,6 +279,8 @@ pub struct Plant {
     /// Memo of e^{jθ}, so that a sub-step reuses the previous one's end angle and `torque()`
     /// costs no `sin_cos`.
     unit: UnitMemo,
+    /// L_d ≠ L_q: the salient model ([`super::salient`]) instead of the surface-mounted one.
+    salient: bool,
 }
 
 /// The exponential method's e^{jθ} memo, part of an FMU state so that a restored run repeats
@@ -258,7 +297,9 @@ pub struct PlantMemo {
 impl Plant {
     pub fn new(params: PlantParams) -> Result<Self, ParamError> {
         params.validate()?;
+        let params = params.resolved();
         Ok(Self {
+            salient: params.is_salient(),
             state: PlantState {
                 i_ab: AlphaBeta::ZERO,
                 theta_e: params.theta0,
@@ -279,6 +320,7 @@ impl Plant {
         })
     }
 
+    /// The parameters, with the inductances resolved ([`PlantParams::resolved`]).
     pub fn params(&self) -> &PlantParams {
         &self.params
     }
@@ -286,7 +328,8 @@ impl Plant {
     /// Replace the parameters; the state is kept.
     pub fn set_params(&mut self, params: PlantParams) -> Result<(), ParamError> {
         params.validate()?;
-        self.params = params;
+        self.params = params.resolved();
+        self.salient = self.params.is_salient();
         self.coef = ExpCoef::NONE;
         self.coef_whole = ExpCoef::NONE;
         Ok(())
@@ -310,7 +353,7 @@ impl Plant {
         wrap_2pi(self.state.theta_e)
     }
 
-    /// Electromagnetic torque T_e = 1.5 p ψ_f i_q (N·m).
+    /// Electromagnetic torque T_e = 1.5 p (ψ_f i_q + (L_d − L_q) i_d i_q) (N·m).
     pub fn torque(&self) -> f64 {
         let th = self.state.theta_e;
         let cs = if th.to_bits() == self.unit.theta.to_bits() {
@@ -319,8 +362,11 @@ impl Plant {
             let (sin, cos) = th.sin_cos();
             Cx::new(cos, sin)
         };
-        let i_q = Cx::of(self.state.i_ab).mul_conj(cs).im;
-        1.5 * self.params.pole_pairs as f64 * self.params.psi_f * i_q
+        let x = Cx::of(self.state.i_ab).mul_conj(cs);
+        if self.salient {
+            return salient::torque(&self.params, x);
+        }
+        1.5 * self.params.pole_pairs as f64 * self.params.psi_f * x.im
     }
 
     /// The e^{jθ} memo (for FMU states).
@@ -347,6 +393,9 @@ impl Plant {
     /// (the inverter's diode bridge derives the voltage of a blocked phase from it, without
     /// assuming one scalar inductance).
     pub fn current_derivative(&self, u: AlphaBeta) -> AlphaBeta {
+        if self.salient {
+            return self.deriv_salient(&self.state, u, 0.0).di;
+        }
         self.deriv(&self.state, u, 0.0).di
     }
 
@@ -420,6 +469,23 @@ impl Plant {
         }
     }
 
+    /// As [`Plant::deriv`] for the salient rotor: the stator equation in the rotor frame,
+    /// di_αβ/dt = e^{jθ_e} (di_dq/dt + j ω_e i_dq).
+    fn deriv_salient(&self, s: &PlantState, u: AlphaBeta, t_load: f64) -> Deriv {
+        let p = &self.params;
+        let omega_e = p.pole_pairs as f64 * s.omega_m;
+        let (sin, cos) = s.theta_e.sin_cos();
+        let c = Cx::new(cos, sin);
+        let x = Cx::of(s.i_ab).mul_conj(c);
+        let d = salient::didt(p, x, Cx::of(u).mul_conj(c), omega_e);
+        let di = d.add(Cx::new(-omega_e * x.im, omega_e * x.re)).mul(c);
+        Deriv {
+            di: di.ab(),
+            dtheta: omega_e,
+            domega: (salient::torque(p, x) - t_load - p.b * s.omega_m) / p.j,
+        }
+    }
+
     fn add(s: &PlantState, d: &Deriv, h: f64) -> PlantState {
         PlantState {
             i_ab: s.i_ab + d.di * h,
@@ -447,10 +513,56 @@ impl Plant {
             let n = (h / self.params.h_int).ceil().max(1.0);
             (n, h / n)
         };
+        if self.salient {
+            self.step_salient(Cx::of(u), t_load, n as u64, dt);
+        } else {
+            self.step_spmsm(u, t_load, n, dt);
+        }
+        // Keep the angle bounded over long runs without changing sin/cos.
+        if self.state.theta_e.abs() > 1e6 {
+            self.state.theta_e = wrap_2pi(self.state.theta_e);
+        }
+    }
+
+    /// `n` salient sub-steps of the length `dt` (s) (docs/plant.md, "Salient rotor"): rk4 on the
+    /// rotor-frame derivative; exponential the exact constant-speed solution of
+    /// [`super::salient`]; extrapolated and coupled its Richardson extrapolation (the coupled
+    /// method's second-order coupling is derived for L_d = L_q).
+    #[cold]
+    #[inline(never)]
+    fn step_salient(&mut self, u: Cx, t_load: f64, n: u64, dt: f64) {
+        for _ in 0..n {
+            match self.params.method {
+                IntegrationMethod::Rk4 => self.rk4::<true>(u.ab(), t_load, dt),
+                IntegrationMethod::Exponential => salient::exponential(
+                    &self.params,
+                    dt,
+                    &mut self.state,
+                    &mut self.unit,
+                    u,
+                    t_load,
+                ),
+                IntegrationMethod::Extrapolated | IntegrationMethod::Coupled => {
+                    salient::extrapolated(
+                        &self.params,
+                        dt,
+                        &mut self.state,
+                        &mut self.unit,
+                        u,
+                        t_load,
+                    )
+                }
+            }
+        }
+    }
+
+    /// The surface-mounted sub-steps.
+    #[inline(always)]
+    fn step_spmsm(&mut self, u: AlphaBeta, t_load: f64, n: f64, dt: f64) {
         match self.params.method {
             IntegrationMethod::Rk4 => {
                 for _ in 0..n as u64 {
-                    self.rk4(u, t_load, dt);
+                    self.rk4::<false>(u, t_load, dt);
                 }
             }
             IntegrationMethod::Exponential => {
@@ -486,10 +598,6 @@ impl Plant {
                 }
             }
         }
-        // Keep the angle bounded over long runs without changing sin/cos.
-        if self.state.theta_e.abs() > 1e6 {
-            self.state.theta_e = wrap_2pi(self.state.theta_e);
-        }
     }
 
     /// One exponential sub-step out of line (a step of one sub-step: the paper profile's).
@@ -506,12 +614,20 @@ impl Plant {
     }
 
     /// One classical RK4 sub-step of length `dt` (s).
-    fn rk4(&mut self, u: AlphaBeta, t_load: f64, dt: f64) {
+    /// `SALIENT`: the salient rotor's derivative (a constant: the branch is outside the loop).
+    fn rk4<const SALIENT: bool>(&mut self, u: AlphaBeta, t_load: f64, dt: f64) {
         let s = self.state;
-        let k1 = self.deriv(&s, u, t_load);
-        let k2 = self.deriv(&Self::add(&s, &k1, 0.5 * dt), u, t_load);
-        let k3 = self.deriv(&Self::add(&s, &k2, 0.5 * dt), u, t_load);
-        let k4 = self.deriv(&Self::add(&s, &k3, dt), u, t_load);
+        let f = |pl: &Self, s: &PlantState| {
+            if SALIENT {
+                pl.deriv_salient(s, u, t_load)
+            } else {
+                pl.deriv(s, u, t_load)
+            }
+        };
+        let k1 = f(self, &s);
+        let k2 = f(self, &Self::add(&s, &k1, 0.5 * dt));
+        let k3 = f(self, &Self::add(&s, &k2, 0.5 * dt));
+        let k4 = f(self, &Self::add(&s, &k3, dt));
         let w = dt / 6.0;
         self.state = PlantState {
             i_ab: s.i_ab + (k1.di + k2.di * 2.0 + k3.di * 2.0 + k4.di) * w,
