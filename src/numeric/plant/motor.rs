@@ -281,6 +281,34 @@ pub struct Plant {
     unit: UnitMemo,
     /// L_d ≠ L_q: the salient model ([`super::salient`]) instead of the surface-mounted one.
     salient: bool,
+    /// What a sub-step runs: the method, or the salient sub-steps (one `match` per step).
+    path: Path,
+}
+
+/// The sub-steps [`Plant::step_ab`] runs: the surface-mounted method, or the salient rotor's
+/// (whatever the method: [`Plant::step_salient`] dispatches on it), so that saliency costs the
+/// surface-mounted path no branch of its own.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Path {
+    Rk4,
+    Exponential,
+    Extrapolated,
+    Coupled,
+    Salient,
+}
+
+impl Path {
+    fn of(p: &PlantParams) -> Self {
+        if p.is_salient() {
+            return Path::Salient;
+        }
+        match p.method {
+            IntegrationMethod::Rk4 => Path::Rk4,
+            IntegrationMethod::Exponential => Path::Exponential,
+            IntegrationMethod::Extrapolated => Path::Extrapolated,
+            IntegrationMethod::Coupled => Path::Coupled,
+        }
+    }
 }
 
 /// The exponential method's e^{jθ} memo, part of an FMU state so that a restored run repeats
@@ -300,6 +328,7 @@ impl Plant {
         let params = params.resolved();
         Ok(Self {
             salient: params.is_salient(),
+            path: Path::of(&params),
             state: PlantState {
                 i_ab: AlphaBeta::ZERO,
                 theta_e: params.theta0,
@@ -330,6 +359,7 @@ impl Plant {
         params.validate()?;
         self.params = params.resolved();
         self.salient = self.params.is_salient();
+        self.path = Path::of(&self.params);
         self.coef = ExpCoef::NONE;
         self.coef_whole = ExpCoef::NONE;
         Ok(())
@@ -513,11 +543,7 @@ impl Plant {
             let n = (h / self.params.h_int).ceil().max(1.0);
             (n, h / n)
         };
-        if self.salient {
-            self.step_salient(Cx::of(u), t_load, n as u64, dt);
-        } else {
-            self.step_spmsm(u, t_load, n, dt);
-        }
+        self.step_path(u, t_load, n, dt);
         // Keep the angle bounded over long runs without changing sin/cos.
         if self.state.theta_e.abs() > 1e6 {
             self.state.theta_e = wrap_2pi(self.state.theta_e);
@@ -556,16 +582,18 @@ impl Plant {
         }
     }
 
-    /// The surface-mounted sub-steps.
+    /// `n` sub-steps of `dt` (s) on the plant's path: the surface-mounted method's, or the
+    /// salient ones.
     #[inline(always)]
-    fn step_spmsm(&mut self, u: AlphaBeta, t_load: f64, n: f64, dt: f64) {
-        match self.params.method {
-            IntegrationMethod::Rk4 => {
+    fn step_path(&mut self, u: AlphaBeta, t_load: f64, n: f64, dt: f64) {
+        match self.path {
+            Path::Salient => self.step_salient(Cx::of(u), t_load, n as u64, dt),
+            Path::Rk4 => {
                 for _ in 0..n as u64 {
                     self.rk4::<false>(u, t_load, dt);
                 }
             }
-            IntegrationMethod::Exponential => {
+            Path::Exponential => {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
@@ -579,7 +607,7 @@ impl Plant {
                     }
                 }
             }
-            IntegrationMethod::Coupled => {
+            Path::Coupled => {
                 if dt.to_bits() != self.coef.dt.to_bits() {
                     self.coef = ExpCoef::new(&self.params, dt);
                 }
@@ -588,7 +616,7 @@ impl Plant {
                     coupled(p, k, &mut self.state, &mut self.unit, Cx::of(u), t_load);
                 }
             }
-            IntegrationMethod::Extrapolated => {
+            Path::Extrapolated => {
                 if dt.to_bits() != self.coef_whole.dt.to_bits() {
                     self.coef_whole = ExpCoef::new(&self.params, dt);
                     self.coef = ExpCoef::new(&self.params, 0.5 * dt);
