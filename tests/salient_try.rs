@@ -1,0 +1,54 @@
+//! One-off look at a salient motor in closed loop (ignored): `SAL=file cargo test --release --test salient_try -- --ignored --nocapture`.
+use ifsmo_fmu::numeric::math::frames::wrap_pi;
+use ifsmo_fmu::numeric::{Drive, DriveInputs, InverterModel, InverterPlant, StartupPhase};
+use ifsmo_fmu::sim::holdmap::setup_with;
+use ifsmo_fmu::sim::zoo::Motor;
+
+#[test]
+#[ignore]
+fn salient_try() {
+    let name = std::env::var("SAL").unwrap_or("ipm-2k2-motulator".into());
+    let m = Motor::load(std::path::Path::new(&format!("packaging/motors-salient/{name}.json"))).unwrap();
+    for told in [true, false] {
+        let mut s = setup_with(&m, 0.0, true, InverterModel::Averaged).unwrap();
+        let t_s = s.drive.control.t_s;
+        let mut extra = vec![];
+        if !told {
+            extra.push(("motor.L_d".to_string(), 0.0));
+            extra.push(("motor.L_q".to_string(), 0.0));
+            extra.push(("motor.L_s".to_string(), 0.5 * (m.plant.l_d + m.plant.l_q)));
+        }
+        s.drive = m.drive_params(t_s, &extra).unwrap();
+        s.inv.dead_time = 0.0;
+        s.sensor.lsb = 0.0;
+        s.sensor.offset_abc = [0.0; 3];
+        let mut drive = Drive::new(s.drive).unwrap();
+        let mut sys = InverterPlant::new(s.plant, s.inv, s.sensor).unwrap();
+        let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+        let w = 0.5 * rated;
+        let mut inp = DriveInputs { u_dc: s.inv.u_dc, speed_ref: w, ..Default::default() };
+        let (mut u, mut pwm) = ([0.0; 3], false);
+        let n = (4.0 / t_s) as usize;
+        let (mut sum, mut cnt, mut amax, mut locked_all) = (0.0, 0, 0.0f64, true);
+        let (mut sum2, mut cnt2, mut amax2, mut locked2) = (0.0, 0, 0.0f64, true);
+        for k in 0..n {
+            let t = k as f64 * t_s;
+            inp.i_abc = sys.i_meas();
+            let out = *drive.step(&inp).unwrap();
+            sys.set_pwm_enable(pwm);
+            let load = if t > 2.5 { 0.5 * m.rated_torque } else { 0.0 };
+            sys.step(u, out.duty, load, t_s);
+            (u, pwm) = (out.u_abc, out.pwm_enable);
+            let sp = sys.plant.state().omega_m;
+            let ae = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
+            if (2.3..2.5).contains(&t) { sum += sp; cnt += 1; amax = amax.max(ae); locked_all &= out.observer_locked; }
+            if (3.8..4.0).contains(&t) { sum2 += sp; cnt2 += 1; amax2 = amax2.max(ae); locked2 &= out.observer_locked; }
+            if k % ((0.25 / t_s) as usize) == 0 {
+                eprintln!("  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}°", out.startup_phase, sp, 100.0 * sp / w, ae.to_degrees());
+            }
+            let _ = StartupPhase::Catch;
+        }
+        eprintln!("{name} told L_d/L_q {told}: no load mean {:.2} % angle max {:.2}° locked {locked_all}; half load mean {:.2} % angle {:.2}° locked {locked2}",
+            100.0 * (sum / cnt as f64 / w - 1.0), amax.to_degrees(), 100.0 * (sum2 / cnt2 as f64 / w - 1.0), amax2.to_degrees());
+    }
+}
