@@ -136,10 +136,13 @@ fn no_allocation_per_step_and_small_instances() {
     // the glue's copied table of read accessors dropped (the general path reads the static
     // variable table) and its direct tables sized by the references they serve: 4746 B.
     // 5.25 KiB: the current sensors' offset calibration (window sums, first sample and offsets,
-    // 9 f64 and its flags), the I/f integral and the convergence check's two means: 5206 B
+    // 9 f64 and its flags), the I/f integral and the convergence check's two means: 5206 B.
+    // 5.5 KiB: the flying start (its state, 15 numbers and flags; its coefficients, 9 numbers,
+    // in the drive's coefficients), the sensors' noise measured with their offsets, the two
+    // start-up parameters in both configurations and three more variables: 5506 B
     assert!(
-        c_bytes <= 5376,
-        "controller instance holds {c_bytes} B of heap (budget 5.25 KiB)"
+        c_bytes <= 5632,
+        "controller instance holds {c_bytes} B of heap (budget 5.5 KiB)"
     );
     assert!(
         p_bytes <= 4096,
