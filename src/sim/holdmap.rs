@@ -139,7 +139,8 @@ pub fn run(
         ..Default::default()
     };
     let n_rated = m.n_rated_rpm();
-    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], drive.outputs().pwm_enable);
+    // (the plant's pwm_enable starts at its start value, true, as in sim::run)
+    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], true);
     let mut acc: Vec<(f64, f64, f64, f64, bool)> =
         vec![(0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0, true); windows.len()];
     let mut open = vec![true; windows.len()];

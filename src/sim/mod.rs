@@ -146,7 +146,9 @@ pub fn run(sc: &Scenario) -> Result<Trace, ParamError> {
     let mut tr = Trace::with_capacity(n);
     // The command travels as phase voltages, as between two FMUs, so that the in-process loop
     // and an FMU co-simulation are bit-identical.
-    let (mut u_applied, mut pwm) = ([0.0; 3], drive.outputs().pwm_enable);
+    // the plant's input starts at its start value (true) and follows the drive's output from
+    // the first step on, as a master that connects them after initialization
+    let (mut u_applied, mut pwm) = ([0.0; 3], true);
     let mut inp = DriveInputs {
         u_dc: sc.u_dc,
         ..Default::default()

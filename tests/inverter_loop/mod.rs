@@ -30,7 +30,7 @@ pub fn run(
         speed_ref,
         ..Default::default()
     };
-    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], drive.outputs().pwm_enable);
+    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], true);
     for k in 0..samples {
         inp.i_abc = sys.i_meas();
         let out = *drive.step(&inp).unwrap();
