@@ -8,7 +8,10 @@ use ifsmo_fmu::sim::zoo::Motor;
 #[ignore]
 fn salient_try() {
     let name = std::env::var("SAL").unwrap_or("ipm-2k2-motulator".into());
-    let m = Motor::load(std::path::Path::new(&format!("packaging/motors-salient/{name}.json"))).unwrap();
+    let m = Motor::load(std::path::Path::new(&format!(
+        "packaging/motors-salient/{name}.json"
+    )))
+    .unwrap();
     for told in [true, false] {
         let mut s = setup_with(&m, 0.0, true, InverterModel::Averaged).unwrap();
         let t_s = s.drive.control.t_s;
@@ -26,7 +29,11 @@ fn salient_try() {
         let mut sys = InverterPlant::new(s.plant, s.inv, s.sensor).unwrap();
         let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
         let w = 0.5 * rated;
-        let mut inp = DriveInputs { u_dc: s.inv.u_dc, speed_ref: w, ..Default::default() };
+        let mut inp = DriveInputs {
+            u_dc: s.inv.u_dc,
+            speed_ref: w,
+            ..Default::default()
+        };
         let (mut u, mut pwm) = ([0.0; 3], false);
         let n = (4.0 / t_s) as usize;
         let (mut sum, mut cnt, mut amax, mut locked_all) = (0.0, 0, 0.0f64, true);
@@ -41,10 +48,26 @@ fn salient_try() {
             (u, pwm) = (out.u_abc, out.pwm_enable);
             let sp = sys.plant.state().omega_m;
             let ae = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
-            if (2.3..2.5).contains(&t) { sum += sp; cnt += 1; amax = amax.max(ae); locked_all &= out.observer_locked; }
-            if (3.8..4.0).contains(&t) { sum2 += sp; cnt2 += 1; amax2 = amax2.max(ae); locked2 &= out.observer_locked; }
+            if (2.3..2.5).contains(&t) {
+                sum += sp;
+                cnt += 1;
+                amax = amax.max(ae);
+                locked_all &= out.observer_locked;
+            }
+            if (3.8..4.0).contains(&t) {
+                sum2 += sp;
+                cnt2 += 1;
+                amax2 = amax2.max(ae);
+                locked2 &= out.observer_locked;
+            }
             if k % ((0.25 / t_s) as usize) == 0 {
-                eprintln!("  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}°", out.startup_phase, sp, 100.0 * sp / w, ae.to_degrees());
+                eprintln!(
+                    "  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}°",
+                    out.startup_phase,
+                    sp,
+                    100.0 * sp / w,
+                    ae.to_degrees()
+                );
             }
             let _ = StartupPhase::Catch;
         }

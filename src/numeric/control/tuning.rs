@@ -451,6 +451,7 @@ mod tests {
             j: 0.015,
             i_rated: 6.6,
             n_rated: 1500.0 * TAU / 60.0,
+            ..Default::default()
         };
         let (q, d) = auto(motor, 100e-6);
         // ω_max = 1.25·3·157.08 = 589.05; 5·ω_max = 2945 > 0.25/T_s = 2500 → α_c = 2500
@@ -500,6 +501,7 @@ mod tests {
                     j: 4.8e-6,
                     i_rated: 4.0,
                     n_rated: 4000.0 * TAU / 60.0,
+                    ..Default::default()
                 },
             ),
         ] {
@@ -529,7 +531,7 @@ mod tests {
             pole_pairs in 1u32..60, j in proptest::prop_oneof![proptest::strategy::Just(0.0), 1e-8f64..100.0],
             i_rated in 1e-2f64..2000.0, n_rated in 0.1f64..5000.0, t_s in 1e-7f64..1e-2,
         ) {
-            let motor = MotorParams { r_s, l_s, psi_f, pole_pairs, j, i_rated, n_rated };
+            let motor = MotorParams { r_s, l_s, psi_f, pole_pairs, j, i_rated, n_rated, ..Default::default() };
             let mut p = DriveParams { motor, ..Default::default() };
             p.tuning.mode = TuningMode::Auto;
             p.control.t_s = t_s;
