@@ -60,16 +60,20 @@ fn salient_try() {
                 amax2 = amax2.max(ae);
                 locked2 &= out.observer_locked;
             }
-            if k % ((0.25 / t_s) as usize) == 0 {
+            if k % ((0.05 / t_s) as usize) == 0 && t < 1.8 {
+                let emf = out.e_ab_est.norm() / (m.plant.psi_f * out.omega_est.abs());
                 eprintln!(
-                    "  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}°",
-                    out.startup_phase,
-                    sp,
-                    100.0 * sp / w,
-                    ae.to_degrees()
+                    "  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}° |e|/(psi w) {emf:.3} i_dq {:.2} {:.2} locked {}",
+                    out.startup_phase, sp, 100.0 * sp / w, ae.to_degrees(), out.i_dq.d, out.i_dq.q, out.observer_locked
                 );
             }
             let _ = StartupPhase::Catch;
+            if let Some(e) = out.event {
+                eprintln!(
+                    "  {t:.4} event {:?} {:?} speed {:.1} locked {} e_q/psi·w? ",
+                    e.kind, e.action, sp, out.observer_locked
+                );
+            }
         }
         eprintln!("{name} told L_d/L_q {told}: no load mean {:.2} % angle max {:.2}° locked {locked_all}; half load mean {:.2} % angle {:.2}° locked {locked2}",
             100.0 * (sum / cnt as f64 / w - 1.0), amax.to_degrees(), 100.0 * (sum2 / cnt2 as f64 / w - 1.0), amax2.to_degrees());
