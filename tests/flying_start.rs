@@ -16,6 +16,13 @@ fn motors() -> Vec<Motor> {
     Motor::load_dir(std::path::Path::new("packaging/motors")).unwrap()
 }
 
+fn motor(name: &str) -> Motor {
+    Motor::load(std::path::Path::new(&format!(
+        "packaging/motors/{name}.json"
+    )))
+    .unwrap()
+}
+
 /// The hold map's real inverter, or (`real` false) the ideal plant with the same carrier and
 /// sample period: averaged inverter, no blanking, exact sensors.
 fn setup(m: &Motor, real: bool) -> Setup {
@@ -156,7 +163,7 @@ fn settled(tr: &[Sample], speed_ref: f64, rated: f64) -> Option<f64> {
 fn catches_a_turning_rotor_on_every_zoo_motor() {
     let mut failures = Vec::new();
     for m in motors() {
-        let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+        let rated = m.n_rated();
         for real in [false, true] {
             for frac in [0.1, 0.5, 1.0] {
                 for dir in [1.0, -1.0] {
@@ -267,7 +274,7 @@ fn catches_a_turning_rotor_on_every_zoo_motor() {
 #[test]
 fn disabled_drive_coasts_and_catches_again() {
     for m in motors() {
-        let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+        let rated = m.n_rated();
         let s = setup(&m, true);
         let mut sim = Sim::new(&s);
         let tr = sim.run(2.0, rated, true);
@@ -316,11 +323,8 @@ fn disabled_drive_coasts_and_catches_again() {
 #[test]
 fn restart_after_loss_of_lock_catches() {
     for name in ["servo-400w-estun", "industrial-2k2", "hoverboard-hub"] {
-        let m = Motor::load(std::path::Path::new(&format!(
-            "packaging/motors/{name}.json"
-        )))
-        .unwrap();
-        let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+        let m = motor(name);
+        let rated = m.n_rated();
         let s = setup(&m, true);
         let mut sim = Sim::new(&s);
         let w = 0.5 * rated;
@@ -368,11 +372,8 @@ fn restart_after_loss_of_lock_catches() {
 /// too small to be told from no current, and the catch begins there).
 #[test]
 fn above_the_bus_it_coasts_in_the_safe_state() {
-    let m = Motor::load(std::path::Path::new(
-        "packaging/motors/servo-400w-estun.json",
-    ))
-    .unwrap();
-    let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+    let m = motor("servo-400w-estun");
+    let rated = m.n_rated();
     let pp = m.plant.pole_pairs as f64;
     for safe in [SafeState::GatesOff, SafeState::ShortCircuit] {
         let mut s = setup(&m, false);
@@ -422,12 +423,8 @@ fn above_the_bus_it_coasts_in_the_safe_state() {
 fn trace() {
     let spec = std::env::var("FLY").unwrap_or("servo-400w-estun,1,0.5".into());
     let f: Vec<&str> = spec.split(',').collect();
-    let m = Motor::load(std::path::Path::new(&format!(
-        "packaging/motors/{}.json",
-        f[0]
-    )))
-    .unwrap();
-    let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
+    let m = motor(f[0]);
+    let rated = m.n_rated();
     let w = f[2].parse::<f64>().unwrap() * rated;
     let secs = f.get(3).map_or(0.5, |s| s.parse().unwrap());
     let mut s = setup(&m, f[1] == "1");
@@ -448,42 +445,6 @@ fn trace() {
                 "{:.5} {:?} speed {:.1} ({:.0} %) err {:.1}° i {:.3} pwm {} fly {:?}/{} n_pulse {}/{} i_detect {:.4} ω̂ {:.1} θc {:.2}",
                 x.t, x.phase, x.speed, 100.0 * x.speed / w, x.angle_err.to_degrees(), x.i_peak, x.pwm,
                 st.flying.stage, st.flying.which, st.flying.n_pulse, st.flying.n_max, st.flying.i_detect, st.flying.omega_c, st.flying.theta_c
-            );
-            last = Some(x.phase);
-        }
-    }
-}
-
-/// The restart test's run, traced: `FLY=motor` as for [`trace`].
-#[test]
-#[ignore]
-fn trace_restart() {
-    let name = std::env::var("FLY").unwrap_or("servo-400w-estun".into());
-    let m = Motor::load(std::path::Path::new(&format!(
-        "packaging/motors/{name}.json"
-    )))
-    .unwrap();
-    let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
-    let s = setup(&m, true);
-    let mut sim = Sim::new(&s);
-    let w = 0.5 * rated;
-    sim.run(2.0, w, true);
-    let mut last = None;
-    let mut dropout = true;
-    for k in 0..(1.0 / sim.t_s) as usize {
-        if dropout {
-            sim.sys.set_i_meas([0.0; 3]);
-        }
-        let x = sim.step(w, true, 0.0);
-        if x.phase == StartupPhase::Catch {
-            dropout = false;
-        }
-        let st = sim.drive.state();
-        if last != Some(x.phase) || k % 200 == 0 {
-            eprintln!(
-                "{:.4} {:?} speed {:.1} ({:.0} %) err {:.1}° i {:.3} locked {} ω̂ {:.1} fly {:?}/{} ω̂c {:.1}",
-                x.t, x.phase, x.speed, 100.0 * x.speed / w, x.angle_err.to_degrees(), x.i_peak,
-                x.locked, st.pll.omega, st.flying.stage, st.flying.which, st.flying.omega_c
             );
             last = Some(x.phase);
         }

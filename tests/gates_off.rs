@@ -38,14 +38,6 @@ fn inverter(model: InverterModel, u_dc: f64, v_drop: f64) -> InverterParams {
     }
 }
 
-fn n_rated(m: &Motor) -> f64 {
-    m.nameplate
-        .iter()
-        .find(|x| x.0 == "motor.n_rated")
-        .unwrap()
-        .1
-}
-
 /// Step with the gates on and the α-β voltage `u` (averaged: its phase voltages; switched: its
 /// centred SVPWM duty cycles).
 fn step_on(sys: &mut InverterPlant, u: AlphaBeta, t_load: f64, h: f64) {
@@ -104,7 +96,7 @@ fn i_q_that_fits(p: &PlantParams, we: f64, i_rated: f64, u_dc: f64) -> f64 {
 fn gates_off_at_rated_speed_currents_die_and_the_rotor_coasts() {
     for m in zoo() {
         for model in MODELS {
-            let w_m = n_rated(&m);
+            let w_m = m.n_rated();
             let p = PlantParams {
                 omega0: w_m,
                 ..m.plant
@@ -394,7 +386,7 @@ fn six_pulse_mean_dc_current_in_the_small_inductance_limit() {
 fn re_enabled_the_plant_is_the_plant_with_gates_on() {
     for m in zoo() {
         for model in MODELS {
-            let w_m = n_rated(&m);
+            let w_m = m.n_rated();
             let p = PlantParams {
                 omega0: w_m,
                 ..m.plant

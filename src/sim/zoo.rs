@@ -143,9 +143,14 @@ impl Motor {
         self.value("motor.i_rated")
     }
 
+    /// Rated mechanical speed (rad/s).
+    pub fn n_rated(&self) -> f64 {
+        self.value("motor.n_rated")
+    }
+
     /// Rated speed in r/min.
     pub fn n_rated_rpm(&self) -> f64 {
-        self.value("motor.n_rated") * RAD_S_TO_RPM
+        self.n_rated() * RAD_S_TO_RPM
     }
 
     fn value(&self, name: &str) -> f64 {

@@ -434,11 +434,18 @@ impl StartupCoeffs {
         }
     }
 
-    /// The command of the safe state (`startup.safe_state`).
+    /// The safe state (`startup.safe_state`) is the active short circuit (else all gates off).
+    #[inline]
+    pub fn safe_shorted(&self) -> bool {
+        self.params.safe_state == SafeState::ShortCircuit
+    }
+
+    /// The command of the safe state.
     fn safe(&self) -> Command {
-        match self.params.safe_state {
-            SafeState::GatesOff => Command::Off,
-            SafeState::ShortCircuit => Command::Short,
+        if self.safe_shorted() {
+            Command::Short
+        } else {
+            Command::Off
         }
     }
 

@@ -750,8 +750,7 @@ impl Drive {
         let noise = cal.measured.then_some(cal.noise);
         let step = match cmd {
             Command::Coast => {
-                let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
-                if short {
+                if su.safe_shorted() {
                     // shorted: every fault_time the gates open for the catch's wait
                     if !su.coast_over(&mut st.startup) {
                         return ControlFlow::Break(true);
@@ -787,8 +786,7 @@ impl Drive {
             FlyStep::Short => ControlFlow::Break(true),
             FlyStep::Overspeed => {
                 su.caught_overspeed(&mut st.startup);
-                let short = su.params.safe_state == super::params::SafeState::ShortCircuit;
-                ControlFlow::Break(short)
+                ControlFlow::Break(su.safe_shorted())
             }
             FlyStep::AtRest => {
                 su.caught_at_rest(&mut st.startup);
