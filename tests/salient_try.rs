@@ -21,11 +21,29 @@ fn salient_try() {
             extra.push(("motor.L_q".to_string(), 0.0));
             extra.push(("motor.L_s".to_string(), 0.5 * (m.plant.l_d + m.plant.l_q)));
         }
+        if let Ok(v) = std::env::var("SAL_LQ") {
+            let lq: f64 = v.parse().unwrap();
+            s.plant.l_q = lq;
+            extra.push(("motor.L_q".to_string(), lq));
+        }
+        if let Ok(v) = std::env::var("SAL_P") {
+            for kv in v.split(',') {
+                let (k, x) = kv.split_once('=').unwrap();
+                extra.push((k.to_string(), x.parse().unwrap()));
+            }
+        }
         s.drive = m.drive_params(t_s, &extra).unwrap();
         s.inv.dead_time = 0.0;
         s.sensor.lsb = 0.0;
         s.sensor.offset_abc = [0.0; 3];
         let mut drive = Drive::new(s.drive).unwrap();
+        {
+            let q = drive.params();
+            eprintln!(
+                "speed kp {} ki {} current kp {} ki {} pll {:?} obs {:?} start {:?}",
+                q.speed.kp, q.speed.ki, q.current.kp, q.current.ki, q.pll, q.observer, q.startup
+            );
+        }
         let mut sys = InverterPlant::new(s.plant, s.inv, s.sensor).unwrap();
         let rated = m.n_rated_rpm() * std::f64::consts::TAU / 60.0;
         let w = 0.5 * rated;
@@ -35,6 +53,7 @@ fn salient_try() {
             ..Default::default()
         };
         let (mut u, mut pwm) = ([0.0; 3], false);
+        let mut tq_prev = 0.0;
         let n = (4.0 / t_s) as usize;
         let (mut sum, mut cnt, mut amax, mut locked_all) = (0.0, 0, 0.0f64, true);
         let (mut sum2, mut cnt2, mut amax2, mut locked2) = (0.0, 0, 0.0f64, true);
@@ -43,10 +62,28 @@ fn salient_try() {
             inp.i_abc = sys.i_meas();
             let out = *drive.step(&inp).unwrap();
             sys.set_pwm_enable(pwm);
-            let load = if t > 2.5 { 0.5 * m.rated_torque } else { 0.0 };
+            let l0: f64 = std::env::var("SAL_L0")
+                .map(|v| v.parse().unwrap())
+                .unwrap_or(0.0);
+            let load = if t > 2.5 {
+                0.5 * m.rated_torque
+            } else {
+                l0 * m.rated_torque
+            };
             sys.step(u, out.duty, load, t_s);
             (u, pwm) = (out.u_abc, out.pwm_enable);
             let sp = sys.plant.state().omega_m;
+            let th = sys.plant.theta_e();
+            let ip = sys.plant.state().i_ab;
+            let (td, tq) = (
+                ip.alpha * th.cos() + ip.beta * th.sin(),
+                -ip.alpha * th.sin() + ip.beta * th.cos(),
+            );
+            let dl = m.plant.l_q - m.plant.l_d;
+            let we = sp * 3.0;
+            let e_true = we * (m.plant.psi_f - dl * td) + dl * (tq - tq_prev) / t_s;
+            let e_comp = we * (m.plant.psi_f - dl * td);
+            tq_prev = tq;
             let ae = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
             if (2.3..2.5).contains(&t) {
                 sum += sp;
@@ -60,8 +97,18 @@ fn salient_try() {
                 amax2 = amax2.max(ae);
                 locked2 &= out.observer_locked;
             }
-            if k % ((0.05 / t_s) as usize) == 0 && t < 1.8 {
+            let (t0, t1, dt): (f64, f64, f64) = std::env::var("SAL_T")
+                .map(|v| {
+                    let x: Vec<f64> = v.split(',').map(|y| y.parse().unwrap()).collect();
+                    (x[0], x[1], x[2])
+                })
+                .unwrap_or((0.0, 4.0, 0.05));
+            if k % ((dt / t_s).round() as usize).max(1) == 0 && (t0..t1).contains(&t) {
                 let emf = out.e_ab_est.norm() / (m.plant.psi_f * out.omega_est.abs());
+                let cs = (out.theta_est.cos(), out.theta_est.sin());
+                let e_d = out.e_ab_est.alpha * cs.0 + out.e_ab_est.beta * cs.1;
+                let e_q = -out.e_ab_est.alpha * cs.1 + out.e_ab_est.beta * cs.0;
+                eprintln!("  T {t:.4} w {sp:.2} w_est {:.2} iq* {:.2} iq {:.2} id {:.2} e_dq {e_d:.2} {e_q:.1} E_ex {e_true:.1} w·psi_a {e_comp:.1}", out.omega_est / 3.0, out.i_dq_ref.q, out.i_dq.q, out.i_dq.d);
                 eprintln!(
                     "  {t:.2} {:?} speed {:.1} ({:.0} %) err {:.1}° |e|/(psi w) {emf:.3} i_dq {:.2} {:.2} locked {}",
                     out.startup_phase, sp, 100.0 * sp / w, ae.to_degrees(), out.i_dq.d, out.i_dq.q, out.observer_locked

@@ -17,8 +17,9 @@ pub(super) const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// and the last current sample. Version 6: the plant's settable variables add the input
 /// `pwm_enable` and its state the diode states of the gates-off bridge; the controller's state
 /// adds the flying start's, the start-up sequencer's `spun` flag and the `pwm_enable` output.
+/// Version 7: the controller's state adds a salient rotor's last observer inputs.
 /// Older versions are refused, not converted.
-pub(super) const SER_VERSION: u32 = 6;
+pub(super) const SER_VERSION: u32 = 7;
 
 /// A saved FMU state (fmi2GetFMUstate).
 #[repr(C)]

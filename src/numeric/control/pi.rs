@@ -1,6 +1,6 @@
 //! Speed and current PI controllers (the paper's Fig. 3).
 
-use super::params::{CurrentCtrlParams, SpeedCtrlParams, SpeedErrorUnit};
+use super::params::{SpeedCtrlParams, SpeedErrorUnit};
 use crate::numeric::math::fastmath::clamp;
 use crate::numeric::math::frames::Dq;
 
@@ -65,12 +65,14 @@ pub struct CurrentPiState {
 }
 
 /// Current PIs in the estimated d-q frame with voltage limit and conditional-integration
-/// anti-windup. `feedforward` is added to the PI output before limiting (V).
+/// anti-windup. `kp` holds the proportional gains of the d and q axes (V/A: `current.kp` on
+/// both for a round rotor, `current.kp`·L_q/L_d on q for a salient one). `feedforward` is
+/// added to the PI output before limiting (V).
 /// `u_max` is the largest allowed |u_dq| (V), `f64::INFINITY` for no limit.
 /// `ki_ts` = ki·T_s. Returns the limited voltage command u_dq* (V).
 #[inline]
 pub fn current_pi(
-    c: &CurrentCtrlParams,
+    kp: Dq,
     st: &mut CurrentPiState,
     i_ref: Dq,
     i: Dq,
@@ -80,8 +82,8 @@ pub fn current_pi(
 ) -> Dq {
     let e = Dq::new(i_ref.d - i.d, i_ref.q - i.q);
     let u = Dq::new(
-        c.kp * e.d + st.integral.d + feedforward.d,
-        c.kp * e.q + st.integral.q + feedforward.q,
+        kp.d * e.d + st.integral.d + feedforward.d,
+        kp.q * e.q + st.integral.q + feedforward.q,
     );
     let mag2 = u.d * u.d + u.q * u.q;
     if mag2 <= u_max * u_max {
@@ -171,12 +173,12 @@ mod tests {
 
     #[test]
     fn current_pi_limits_the_vector_and_freezes_the_integral() {
-        let c = CurrentCtrlParams::default();
+        let c = super::super::params::CurrentCtrlParams::default();
         let mut st = CurrentPiState::default();
         let u_max = 10.0;
         for _ in 0..100_000 {
             let u = current_pi(
-                &c,
+                Dq::new(c.kp, c.kp),
                 &mut st,
                 Dq::new(0.0, 100.0),
                 Dq::new(0.0, 0.0),

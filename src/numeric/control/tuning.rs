@@ -332,8 +332,21 @@ fn startup(
     // The I/f current carries a start against START_LOAD·T_rated (a hoist, a slope) at a load
     // angle of at most START_ANGLE, with 25 % of its torque left for the ramp's acceleration:
     // K_t·i·sin δ_max ≥ START_LOAD·K_t·i_rated + 0.25·K_t·i (within the current limit).
-    let i_if = (START_LOAD * m.i_rated / (START_ANGLE.sin() - 0.25)).min(1.35 * m.i_rated);
-    let handover = 0.15 * m.n_rated;
+    // A salient rotor (ΔL = L_q − L_d > 0): a current i on the d axis leaves the extended EMF
+    // ω·(ψ_f − ΔL·i) and the restoring torque 1.5·p·i·(ψ_f − ΔL·i)·δ; at i = ψ_f/ΔL both vanish
+    // (the rotor no longer aligns with the current, the observer sees no EMF). The I/f current
+    // is kept at most ψ_f/(2·ΔL): half the magnet's EMF and stiffness remain.
+    let mut i_if = (START_LOAD * m.i_rated / (START_ANGLE.sin() - 0.25)).min(1.35 * m.i_rated);
+    let dl = m.saliency();
+    if dl > 0.0 {
+        i_if = i_if.min(0.5 * m.psi_f / dl);
+    }
+    // the torque per ampere against a small load angle: K_t·(1 − ΔL·i/ψ_f) (K_t when round)
+    let psi_if = m.psi_f - dl * i_if;
+    let k_t = k_t * (psi_if / m.psi_f);
+    // the hand-over where the EMF the observer sees in I/f, ω·(ψ_f − ΔL·i), is a round rotor's
+    // at 15 % of rated speed
+    let handover = 0.15 * m.n_rated * (m.psi_f / psi_if);
     // the rotor at the align/forced vector is a pendulum: J δ'' = −p·K_t·i·sin δ (δ electrical)
     let omega_p = (m.p() * k_t * i_if / j).sqrt();
     let period = TAU / omega_p;

@@ -220,6 +220,32 @@ pub struct DriveState {
     pub sensor_cal: SensorCalState,
     /// The flying start (phase `Catch`).
     pub flying: FlyingState,
+    /// A salient rotor: what the observer's last step took for its inputs.
+    pub salient: SalientPrev,
+}
+
+/// A salient rotor's observer: the last sample's values its corrections over the interval
+/// that has just ended need (all 0 where the estimator was reset).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SalientPrev {
+    /// The measured current (A) and its q component in the frame estimated then (A).
+    pub i_ab: AlphaBeta,
+    pub i_q: f64,
+    /// The electrical speed the step's cross term used (rad/s).
+    pub omega: f64,
+}
+
+impl crate::numeric::persist::Persist for SalientPrev {
+    fn visit_f64(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in [
+            &mut self.i_ab.alpha,
+            &mut self.i_ab.beta,
+            &mut self.i_q,
+            &mut self.omega,
+        ] {
+            f(x);
+        }
+    }
 }
 
 impl DriveState {
@@ -264,6 +290,9 @@ struct Coeffs {
     /// Speed PI K₂·T_s (A per unit of speed error), current PIs ki·T_s (V/A).
     speed_ki_ts: f64,
     current_ki_ts: f64,
+    /// The current PIs' proportional gains (V/A): `current.kp` on d, on q scaled by L_q/L_d
+    /// (the same bandwidth on both axes of a salient rotor).
+    current_kp: Dq,
     /// The lock check and its θ + π correction.
     lock: LockCheck,
     /// The rotation by ½ω̂T_s is used (PLL midpoint or delay compensation).
@@ -274,6 +303,9 @@ struct Coeffs {
     flying: FlyingCoeffs,
     /// L_q − L_d of the motor (H): 0 for a surface-mounted rotor.
     saliency: f64,
+    /// (L_q − L_d)/L_d, and T_s times that (s).
+    saliency_over_ld: f64,
+    saliency_ts_over_ld: f64,
     /// With L_d < L_q: the largest |i_q| (A) on the MTPA curve within |i| ≤ i_max.
     i_q_mtpa_max: f64,
     ident: IdentCoeffs,
@@ -331,6 +363,14 @@ impl Coeffs {
             inv_p: 1.0 / p.motor.pole_pairs as f64,
             speed_ki_ts: p.speed.ki * t_s,
             current_ki_ts: p.current.ki * t_s,
+            current_kp: Dq::new(
+                p.current.kp,
+                if p.motor.saliency() != 0.0 {
+                    p.current.kp * p.motor.lq() / p.motor.ld()
+                } else {
+                    p.current.kp
+                },
+            ),
             lock: LockCheck::new(&p.startup, p.motor.psi_f, t_s),
             need_half,
             variant: {
@@ -362,6 +402,8 @@ impl Coeffs {
                 ),
             flying: FlyingCoeffs::new(p),
             saliency: p.motor.saliency(),
+            saliency_over_ld: p.motor.saliency() / p.motor.ld(),
+            saliency_ts_over_ld: t_s * p.motor.saliency() / p.motor.ld(),
             i_q_mtpa_max: mtpa_i_q_max(p.motor.psi_f, p.motor.saliency(), p.speed.i_max),
             ident: IdentCoeffs::new(
                 t_s,
@@ -947,7 +989,7 @@ impl Drive {
         };
         let i_ref = Dq::new(i_d_ref, i_q_ref);
         let u = current_pi(
-            &prm.current,
+            c.current_kp,
             &mut st.current_pi,
             i_ref,
             i_dq,
@@ -997,10 +1039,10 @@ impl Drive {
         let i0 = rot(Dq::new(su.i_ol, 0.0));
         let u0 = rot(u_f);
         su.i_d0 = i0.d;
-        let kp = prm.current.kp;
+        let kp = c.current_kp;
         st.current_pi.integral = Dq::new(
-            u0.d - kp * (i0.d - i_dq.d) - ff.d,
-            u0.q - kp * (i0.q - i_dq.q) - ff.q,
+            u0.d - kp.d * (i0.d - i_dq.d) - ff.d,
+            u0.q - kp.q * (i0.q - i_dq.q) - ff.q,
         );
         let x1 = speed_error(&prm.speed, speed_ref, m.omega_k, c.p, c.inv_p);
         st.speed_pi.integral = i0.q - prm.speed.kp * x1;
@@ -1121,10 +1163,41 @@ impl Drive {
         i_dq: Dq,
     ) {
         let omega_k = m.omega_k;
-        // a salient rotor's stator model in α-β: u = R·i + L_d·di/dt + ω·(L_q − L_d)·J·i + E_ex,
-        // so the observer (on L_d) is fed u − ω̂·(L_q − L_d)·J·i, J·i = (−i_β, i_α)
+        // a salient rotor's stator model in α-β (docs/salient.md):
+        // u = R·i + L_d·di/dt + ω·(L_q − L_d)·J·i + E_ex·q̂, J·i = (−i_β, i_α), with the extended
+        // EMF E_ex = ω·ψ_a + (L_q − L_d)·di_q/dt. The observer (on L_d) is fed
+        // u − ω·(L_q − L_d)·J·i; in hand-over and closed loop its prediction î_k is corrected
+        // for the interval that has just ended before it meets i_k: the current change
+        // (L_q − L_d)·Δi_q·q̂/L_d (its EMF is then ω·ψ_a alone: a current transient neither
+        // shrinks it nor turns it over), and the cross term at the interval's mean current
+        // where the step took the current at its start.
         let u_obs = if !PLAIN && c.saliency != 0.0 {
-            let w = omega_k * c.saliency;
+            let cs = m.cs_k;
+            let i_q = -m.i_ab.alpha * cs.sin + m.i_ab.beta * cs.cos;
+            let prev = &mut st.salient;
+            if let Command::Handover { .. } | Command::Closed = cmd {
+                let di = (i_q - prev.i_q) * c.saliency_over_ld;
+                let d_ab = (m.i_ab - prev.i_ab) * (0.5 * prev.omega * c.saliency_ts_over_ld);
+                let ih = &mut st.observer.i_hat;
+                *ih = AlphaBeta::new(
+                    ih.alpha + di * cs.sin - d_ab.beta,
+                    ih.beta - di * cs.cos + d_ab.alpha,
+                );
+            }
+            // the cross term's speed: in align and I/f the forced frame's (the rotor follows
+            // it; the PLL's estimate is still converging, and with a large d current its error
+            // times (L_q − L_d)·i would outweigh the EMF), else the estimate's
+            let omega = match cmd {
+                Command::Align { .. } => 0.0,
+                Command::OpenLoop { omega, .. } => omega,
+                _ => omega_k,
+            };
+            *prev = SalientPrev {
+                i_ab: m.i_ab,
+                i_q,
+                omega,
+            };
+            let w = omega * c.saliency;
             AlphaBeta::new(
                 st.u_applied.alpha + w * m.i_ab.beta,
                 st.u_applied.beta - w * m.i_ab.alpha,

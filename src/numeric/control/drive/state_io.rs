@@ -36,6 +36,7 @@ impl DriveState {
         w.put_f64s(&self.sensor_cal);
         w.put_f64s(&self.out);
         w.put_f64s(&self.flying);
+        w.put_f64s(&self.salient);
     }
 
     /// Read what [`DriveState::save`] wrote; every code and every number is checked.
@@ -66,6 +67,7 @@ impl DriveState {
         r.get_f64s(&mut s.sensor_cal)?;
         r.get_f64s(&mut s.out)?;
         r.get_f64s(&mut s.flying)?;
+        r.get_f64s(&mut s.salient)?;
         Ok(s)
     }
 }
