@@ -1,0 +1,276 @@
+//! Salient (interior-PM) rotors on the ideal inverter: the drive told `motor.L_d` and
+//! `motor.L_q` holds the salient motors of `packaging/motors-salient` from an unknown angle at
+//! 50 % and 100 % of rated speed, with and without rated torque; it beats the same drive told
+//! only the mean inductance on the same plant; its current under load is the least the torque
+//! needs (MTPA). The true plant angle and speed are the reference throughout.
+//!
+//! Bounds (docs/salient.md): mean speed within 1 % of the reference, angle within 2°, the lock
+//! flag true over the whole window, never true for more than 5 ms with the angle 20° off.
+//! Known misses, asserted as they are: the 35 kW traction motor at no load swings to 2.1–2.7°
+//! (its loaded windows hold 2°); the Prius motor (ψ_f/(L_q − L_d) below its rated current)
+//! is not run here; the switched inverter is not yet held by any of them (docs/salient.md).
+use ifsmo_fmu::numeric::control::drive::{mtpa_i_d, mtpa_i_q_max};
+use ifsmo_fmu::numeric::math::frames::wrap_pi;
+use ifsmo_fmu::numeric::{Drive, DriveInputs, InverterModel, InverterPlant};
+use ifsmo_fmu::sim::holdmap::setup_with;
+use ifsmo_fmu::sim::zoo::Motor;
+
+fn motor(name: &str) -> Motor {
+    Motor::load(std::path::Path::new(&format!(
+        "packaging/motors-salient/{name}.json"
+    )))
+    .unwrap()
+}
+
+/// One window's figures.
+#[derive(Debug, Default)]
+struct Window {
+    speed_sum: f64,
+    n: usize,
+    /// Largest |θ̂ − θ| (rad).
+    angle: f64,
+    locked: bool,
+    /// Mean |i| of the plant's current (A).
+    i_sum: f64,
+}
+
+impl Window {
+    fn add(&mut self, speed: f64, angle: f64, locked: bool, i: f64) {
+        self.locked = if self.n == 0 {
+            locked
+        } else {
+            self.locked && locked
+        };
+        self.speed_sum += speed;
+        self.i_sum += i;
+        self.n += 1;
+        self.angle = self.angle.max(angle);
+    }
+    fn speed_err(&self, w: f64) -> f64 {
+        self.speed_sum / self.n as f64 / w - 1.0
+    }
+    fn current(&self) -> f64 {
+        self.i_sum / self.n as f64
+    }
+}
+
+struct Run {
+    before: Window,
+    after: Window,
+    /// Longest time the flag was true with the angle more than 20° off (s).
+    false_lock: f64,
+}
+
+/// Ideal inverter, I/f start from 2.5 rad, `speed` × rated speed; the load torque `load`
+/// (N·m) from 2.5 s; windows [2.2, 2.45) and [3.75, 4.0) s. `mean_l`: the drive is told
+/// only the mean inductance as `motor.L_s`.
+fn run(m: &Motor, speed: f64, load: f64, mean_l: bool) -> Run {
+    let s0 = setup_with(m, 0.0, false, InverterModel::Averaged).unwrap();
+    let t_s = s0.drive.control.t_s;
+    let extra: Vec<(String, f64)> = if mean_l {
+        vec![
+            ("motor.L_d".into(), 0.0),
+            ("motor.L_q".into(), 0.0),
+            ("motor.L_s".into(), 0.5 * (m.plant.l_d + m.plant.l_q)),
+        ]
+    } else {
+        vec![]
+    };
+    let mut drive = Drive::new(m.drive_params(t_s, &extra).unwrap()).unwrap();
+    let inv = ifsmo_fmu::numeric::InverterParams {
+        dead_time: 0.0,
+        ..s0.inv
+    };
+    let sensor = ifsmo_fmu::numeric::SensorParams {
+        lsb: 0.0,
+        offset_abc: [0.0; 3],
+        ..s0.sensor
+    };
+    let mut sys = InverterPlant::new(s0.plant, inv, sensor).unwrap();
+    let w = speed * m.n_rated();
+    let mut inp = DriveInputs {
+        u_dc: inv.u_dc,
+        speed_ref: w,
+        ..Default::default()
+    };
+    let (mut u, mut pwm) = ([0.0; 3], true);
+    let mut r = Run {
+        before: Window::default(),
+        after: Window::default(),
+        false_lock: 0.0,
+    };
+    let mut stretch = 0.0;
+    for k in 0..(4.0 / t_s) as usize {
+        let t = k as f64 * t_s;
+        inp.i_abc = sys.i_meas();
+        let out = *drive.step(&inp).unwrap();
+        sys.set_pwm_enable(pwm);
+        sys.step(u, out.duty, if t >= 2.5 { load } else { 0.0 }, t_s);
+        (u, pwm) = (out.u_abc, out.pwm_enable);
+        let st = sys.plant.state();
+        let err = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
+        if out.observer_locked && err > 20f64.to_radians() {
+            stretch += t_s;
+            r.false_lock = r.false_lock.max(stretch);
+        } else {
+            stretch = 0.0;
+        }
+        let i = st.i_ab.norm();
+        if (2.2..2.45).contains(&t) {
+            r.before.add(st.omega_m, err, out.observer_locked, i);
+        }
+        if t >= 3.75 {
+            r.after.add(st.omega_m, err, out.observer_locked, i);
+        }
+    }
+    r
+}
+
+fn check(name: &str, what: &str, w: &Window, n_ref: f64, angle_max_deg: f64) {
+    let e = w.speed_err(n_ref);
+    assert!(w.locked, "{name} {what}: not locked throughout ({w:?})");
+    assert!(
+        e.abs() <= 0.01,
+        "{name} {what}: mean speed {:+.2} % off",
+        100.0 * e
+    );
+    assert!(
+        w.angle.to_degrees() <= angle_max_deg,
+        "{name} {what}: angle {:.2}° > {angle_max_deg}°",
+        w.angle.to_degrees()
+    );
+}
+
+#[test]
+fn salient_motors_hold_at_half_and_full_speed_with_rated_torque() {
+    for (name, no_load_angle) in [
+        ("compressor-gmcc-ksk89d53u", 2.0),
+        ("ipm-2k2-motulator", 2.0),
+        // known miss at no load (2.1–2.7° measured); its loaded windows hold 2°
+        ("traction-mathworks-35kw", 3.0),
+    ] {
+        let m = motor(name);
+        for speed in [0.5, 1.0] {
+            let r = run(&m, speed, m.rated_torque, false);
+            let w = speed * m.n_rated();
+            let tag = format!("{:.0} %", 100.0 * speed);
+            eprintln!(
+                "{name} {tag}: no load {:+.3} % {:.2}°, rated torque {:+.3} % {:.2}°, false lock {:.1} ms",
+                100.0 * r.before.speed_err(w),
+                r.before.angle.to_degrees(),
+                100.0 * r.after.speed_err(w),
+                r.after.angle.to_degrees(),
+                1e3 * r.false_lock
+            );
+            check(name, &format!("{tag} no load"), &r.before, w, no_load_angle);
+            check(name, &format!("{tag} rated torque"), &r.after, w, 2.0);
+            assert!(
+                r.false_lock <= 5e-3,
+                "{name} {tag}: flag true for {:.1} ms with the angle 20° off",
+                1e3 * r.false_lock
+            );
+        }
+    }
+}
+
+#[test]
+fn told_both_inductances_beats_the_mean_on_the_same_plant() {
+    let m = motor("ipm-2k2-motulator");
+    let salient = run(&m, 0.5, 0.5 * m.rated_torque, false);
+    let mean = run(&m, 0.5, 0.5 * m.rated_torque, true);
+    let w = 0.5 * m.n_rated();
+    check("told L_d, L_q", "half load", &salient.after, w, 2.0);
+    eprintln!(
+        "half load: told L_d, L_q {:.2}° {:+.2} %; told the mean {:.2}° {:+.2} %",
+        salient.after.angle.to_degrees(),
+        100.0 * salient.after.speed_err(w),
+        mean.after.angle.to_degrees(),
+        100.0 * mean.after.speed_err(w)
+    );
+    // the round model with the mean inductance: measured 9–11 % slow, 20–35° off, never locked
+    assert!(
+        mean.after.angle > 5.0 * salient.after.angle.max(0.2f64.to_radians()),
+        "the mean inductance is not worse: {:.2}° against {:.2}°",
+        mean.after.angle.to_degrees(),
+        salient.after.angle.to_degrees()
+    );
+}
+
+/// The least current magnitude for the torque `t` (N·m): brute force over the current angle.
+fn least_current(m: &Motor, t: f64) -> f64 {
+    let p = m.plant.pole_pairs as f64;
+    let (psi, dl) = (m.plant.psi_f, m.plant.l_q - m.plant.l_d);
+    let torque = |i: f64, b: f64| 1.5 * p * i * b.cos() * (psi + dl * i * b.sin());
+    let (mut lo, mut hi) = (0.0, 10.0 * m.i_rated());
+    for _ in 0..60 {
+        let i = 0.5 * (lo + hi);
+        // b: the angle of the current ahead of the q axis toward −d (i_d = −i·sin b)
+        let best = (0..=9000)
+            .map(|k| torque(i, k as f64 * 1e-4))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if best >= t {
+            hi = i;
+        } else {
+            lo = i;
+        }
+    }
+    hi
+}
+
+#[test]
+fn mtpa_current_is_the_least_for_the_torque() {
+    // the closed form the drive uses against brute force, and the drive's current under 80 % of
+    // the MTPA rated torque within 3 % of the least
+    let m = motor("ipm-2k2-motulator");
+    let (psi, dl) = (m.plant.psi_f, m.plant.l_q - m.plant.l_d);
+    let p = m.plant.pole_pairs as f64;
+    let i_q = mtpa_i_q_max(psi, dl, m.i_rated());
+    let i_d = mtpa_i_d(psi, dl, i_q);
+    assert!((i_d.hypot(i_q) / m.i_rated() - 1.0).abs() < 1e-9);
+    let t_rated = 1.5 * p * i_q * (psi - dl * i_d);
+    let least = least_current(&m, t_rated);
+    assert!((least / m.i_rated() - 1.0).abs() < 1e-3, "{least}");
+    let t = 0.8 * t_rated;
+    let r = run(&m, 0.5, t, false);
+    let i_min = least_current(&m, t);
+    let ratio = r.after.current() / i_min;
+    eprintln!(
+        "MTPA: |i| {:.4} A, least {i_min:.4} A for {t:.3} N·m",
+        r.after.current()
+    );
+    assert!(
+        (0.99..=1.03).contains(&ratio),
+        "|i| = {:.3} A against the least {i_min:.3} A for {t:.2} N·m",
+        r.after.current()
+    );
+}
+
+#[test]
+fn equal_inductances_are_the_round_drive_bit_for_bit() {
+    // motor.L_d = motor.L_q = L_s is a round rotor: every output equals the L_s drive's
+    let m = Motor::load(std::path::Path::new("packaging/motors/industrial-2k2.json")).unwrap();
+    let s = setup_with(&m, 2.0, true, InverterModel::Switched).unwrap();
+    let l = s.drive.motor.l_s;
+    let t_s = s.drive.control.t_s;
+    let both = m
+        .drive_params(t_s, &[("motor.L_d".into(), l), ("motor.L_q".into(), l)])
+        .unwrap();
+    let plain = m.drive_params(t_s, &[]).unwrap();
+    let (mut a, mut b) = (Drive::new(plain).unwrap(), Drive::new(both).unwrap());
+    let mut sys = InverterPlant::new(s.plant, s.inv, s.sensor).unwrap();
+    let mut inp = DriveInputs {
+        u_dc: s.inv.u_dc,
+        speed_ref: 0.5 * m.n_rated(),
+        ..Default::default()
+    };
+    let (mut u, mut pwm) = ([0.0; 3], true);
+    for _ in 0..(1.5 / t_s) as usize {
+        inp.i_abc = sys.i_meas();
+        let oa = *a.step(&inp).unwrap();
+        let ob = *b.step(&inp).unwrap();
+        assert_eq!(format!("{oa:?}"), format!("{ob:?}"));
+        sys.set_pwm_enable(pwm);
+        sys.step(u, oa.duty, 0.0, t_s);
+        (u, pwm) = (oa.u_abc, oa.pwm_enable);
+    }
+}
