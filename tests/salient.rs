@@ -1,14 +1,19 @@
-//! Salient (interior-PM) rotors on the ideal inverter: the drive told `motor.L_d` and
-//! `motor.L_q` holds the salient motors of `packaging/motors-salient` from an unknown angle at
-//! 50 % and 100 % of rated speed, with and without rated torque; it beats the same drive told
-//! only the mean inductance on the same plant; its current under load is the least the torque
-//! needs (MTPA). The true plant angle and speed are the reference throughout.
+//! Salient (interior-PM) rotors: the drive told `motor.L_d` and `motor.L_q` holds the salient
+//! motors of `packaging/motors-salient` from an unknown angle at 50 % and 100 % of rated speed,
+//! with and without rated torque, on the ideal inverter; the compressor also behind the switched
+//! inverter, both blanking models (1 % of the period, compensated, 2 LSB of noise, offsets
+//! calibrated). It beats the same drive told only the mean inductance on the same plant; its
+//! current under load is the least the torque needs (MTPA); it reverses under half load; its
+//! identification measures L_d and L_q apart and the design uses them. The true plant angle and
+//! speed are the reference throughout.
 //!
 //! Bounds (docs/salient.md): mean speed within 1 % of the reference, angle within 2°, the lock
 //! flag true over the whole window, never true for more than 5 ms with the angle 20° off.
 //! Known misses, asserted as they are: the 35 kW traction motor at no load swings to 2.1–2.7°
-//! (its loaded windows hold 2°); the Prius motor (ψ_f/(L_q − L_d) below its rated current)
-//! is not run here; the switched inverter is not yet held by any of them (docs/salient.md).
+//! (its loaded windows hold 2°), the 2.2 kW machine's speed after a reversal swings ±3 %, the
+//! compressor behind the textbook inverter model at half speed without load is 2.39° off; the
+//! Prius motor (ψ_f/(L_q − L_d) below its rated current) is not run here; behind a real
+//! inverter only the compressor holds yet (docs/salient.md).
 use ifsmo_fmu::numeric::control::drive::{mtpa_i_d, mtpa_i_q_max};
 use ifsmo_fmu::numeric::math::frames::wrap_pi;
 use ifsmo_fmu::numeric::{Drive, DriveInputs, InverterModel, InverterPlant};
@@ -65,6 +70,12 @@ struct Run {
 /// (N·m) from 2.5 s; windows [2.2, 2.45) and [3.75, 4.0) s. `mean_l`: the drive is told
 /// only the mean inductance as `motor.L_s`.
 fn run(m: &Motor, speed: f64, load: f64, mean_l: bool) -> Run {
+    run_profile(m, speed, load, mean_l, None)
+}
+
+/// [`run`] with the reference reversed to −`speed` at `reverse_at` (s, if given) and the run
+/// 2.5 s longer, the second window its last 0.25 s.
+fn run_profile(m: &Motor, speed: f64, load: f64, mean_l: bool, reverse_at: Option<f64>) -> Run {
     let s0 = setup_with(m, 0.0, false, InverterModel::Averaged).unwrap();
     let t_s = s0.drive.control.t_s;
     let extra: Vec<(String, f64)> = if mean_l {
@@ -76,7 +87,7 @@ fn run(m: &Motor, speed: f64, load: f64, mean_l: bool) -> Run {
     } else {
         vec![]
     };
-    let mut drive = Drive::new(m.drive_params(t_s, &extra).unwrap()).unwrap();
+    let drive = m.drive_params(t_s, &extra).unwrap();
     let inv = ifsmo_fmu::numeric::InverterParams {
         dead_time: 0.0,
         ..s0.inv
@@ -86,27 +97,55 @@ fn run(m: &Motor, speed: f64, load: f64, mean_l: bool) -> Run {
         offset_abc: [0.0; 3],
         ..s0.sensor
     };
-    let mut sys = InverterPlant::new(s0.plant, inv, sensor).unwrap();
+    run_setup(m, drive, s0.plant, inv, sensor, speed, load, reverse_at)
+}
+
+/// Behind the switched inverter of the hold map (`sim::holdmap::setup_with`): blanking of 1 %
+/// of the carrier period, compensated; a 12-bit ADC with 2 LSB of noise and per-phase offsets
+/// the drive calibrates at standstill.
+fn run_switched(m: &Motor, model: InverterModel, speed: f64, load: f64) -> Run {
+    let s = setup_with(m, 2.0, true, model).unwrap();
+    run_setup(m, s.drive, s.plant, s.inv, s.sensor, speed, load, None)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run_setup(
+    m: &Motor,
+    drive: ifsmo_fmu::numeric::DriveParams,
+    plant: ifsmo_fmu::numeric::PlantParams,
+    inv: ifsmo_fmu::numeric::InverterParams,
+    sensor: ifsmo_fmu::numeric::SensorParams,
+    speed: f64,
+    load: f64,
+    reverse_at: Option<f64>,
+) -> Run {
+    let t_s = drive.control.t_s;
+    let mut drive = Drive::new(drive).unwrap();
+    let mut sys = InverterPlant::new(plant, inv, sensor).unwrap();
     let w = speed * m.n_rated();
     let mut inp = DriveInputs {
         u_dc: inv.u_dc,
         speed_ref: w,
         ..Default::default()
     };
-    let (mut u, mut pwm) = ([0.0; 3], true);
+    let (mut u, mut duty, mut pwm) = ([0.0; 3], [0.5; 3], true);
     let mut r = Run {
         before: Window::default(),
         after: Window::default(),
         false_lock: 0.0,
     };
     let mut stretch = 0.0;
-    for k in 0..(4.0 / t_s) as usize {
+    let t_end = if reverse_at.is_some() { 6.5 } else { 4.0 };
+    for k in 0..(t_end / t_s) as usize {
         let t = k as f64 * t_s;
+        if reverse_at.is_some_and(|tr| t >= tr) {
+            inp.speed_ref = -w;
+        }
         inp.i_abc = sys.i_meas();
         let out = *drive.step(&inp).unwrap();
         sys.set_pwm_enable(pwm);
-        sys.step(u, out.duty, if t >= 2.5 { load } else { 0.0 }, t_s);
-        (u, pwm) = (out.u_abc, out.pwm_enable);
+        sys.step(u, duty, if t >= 2.5 { load } else { 0.0 }, t_s);
+        (u, duty, pwm) = (out.u_abc, out.duty, out.pwm_enable);
         let st = sys.plant.state();
         let err = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
         if out.observer_locked && err > 20f64.to_radians() {
@@ -119,7 +158,7 @@ fn run(m: &Motor, speed: f64, load: f64, mean_l: bool) -> Run {
         if (2.2..2.45).contains(&t) {
             r.before.add(st.omega_m, err, out.observer_locked, i);
         }
-        if t >= 3.75 {
+        if t >= t_end - 0.25 {
             r.after.add(st.omega_m, err, out.observer_locked, i);
         }
     }
@@ -141,6 +180,32 @@ fn check(name: &str, what: &str, w: &Window, n_ref: f64, angle_max_deg: f64) {
     );
 }
 
+/// Prints a run's two windows and holds them to the bounds: the no-load window's angle within
+/// `no_load_angle_deg`, the loaded one's within 2°, no false lock beyond 5 ms.
+fn check_run(name: &str, tag: &str, r: &Run, w: f64, no_load_angle_deg: f64) {
+    eprintln!(
+        "{name} {tag}: no load {:+.3} % {:.2}°, rated torque {:+.3} % {:.2}°, false lock {:.1} ms",
+        100.0 * r.before.speed_err(w),
+        r.before.angle.to_degrees(),
+        100.0 * r.after.speed_err(w),
+        r.after.angle.to_degrees(),
+        1e3 * r.false_lock
+    );
+    check(
+        name,
+        &format!("{tag} no load"),
+        &r.before,
+        w,
+        no_load_angle_deg,
+    );
+    check(name, &format!("{tag} rated torque"), &r.after, w, 2.0);
+    assert!(
+        r.false_lock <= 5e-3,
+        "{name} {tag}: flag true for {:.1} ms with the angle 20° off",
+        1e3 * r.false_lock
+    );
+}
+
 #[test]
 fn salient_motors_hold_at_half_and_full_speed_with_rated_torque() {
     for (name, no_load_angle) in [
@@ -152,22 +217,12 @@ fn salient_motors_hold_at_half_and_full_speed_with_rated_torque() {
         let m = motor(name);
         for speed in [0.5, 1.0] {
             let r = run(&m, speed, m.rated_torque, false);
-            let w = speed * m.n_rated();
-            let tag = format!("{:.0} %", 100.0 * speed);
-            eprintln!(
-                "{name} {tag}: no load {:+.3} % {:.2}°, rated torque {:+.3} % {:.2}°, false lock {:.1} ms",
-                100.0 * r.before.speed_err(w),
-                r.before.angle.to_degrees(),
-                100.0 * r.after.speed_err(w),
-                r.after.angle.to_degrees(),
-                1e3 * r.false_lock
-            );
-            check(name, &format!("{tag} no load"), &r.before, w, no_load_angle);
-            check(name, &format!("{tag} rated torque"), &r.after, w, 2.0);
-            assert!(
-                r.false_lock <= 5e-3,
-                "{name} {tag}: flag true for {:.1} ms with the angle 20° off",
-                1e3 * r.false_lock
+            check_run(
+                name,
+                &format!("{:.0} %", 100.0 * speed),
+                &r,
+                speed * m.n_rated(),
+                no_load_angle,
             );
         }
     }
@@ -263,14 +318,170 @@ fn equal_inductances_are_the_round_drive_bit_for_bit() {
         speed_ref: 0.5 * m.n_rated(),
         ..Default::default()
     };
-    let (mut u, mut pwm) = ([0.0; 3], true);
+    let (mut u, mut duty, mut pwm) = ([0.0; 3], [0.5; 3], true);
     for _ in 0..(1.5 / t_s) as usize {
         inp.i_abc = sys.i_meas();
         let oa = *a.step(&inp).unwrap();
         let ob = *b.step(&inp).unwrap();
         assert_eq!(format!("{oa:?}"), format!("{ob:?}"));
         sys.set_pwm_enable(pwm);
-        sys.step(u, oa.duty, 0.0, t_s);
-        (u, pwm) = (oa.u_abc, oa.pwm_enable);
+        sys.step(u, duty, 0.0, t_s);
+        (u, duty, pwm) = (oa.u_abc, oa.duty, oa.pwm_enable);
+    }
+}
+
+#[test]
+fn identification_measures_both_axes_and_uses_them() {
+    // `startup.mode = identify` from p, i_rated and n_rated alone (R_s, L_s, ψ_f another
+    // motor's, J unknown): L_d and L_q within 5 % and used apart, R_s within 5 %, ψ_f within
+    // 3 %, J within 25 % (the round motors' bounds), then the drive at half speed
+    for name in ["compressor-gmcc-ksk89d53u", "ipm-2k2-motulator"] {
+        let m = motor(name);
+        let t_s = 100e-6;
+        let p = m.identify_params(t_s, &[]).unwrap();
+        assert_eq!(
+            (p.motor.l_d, p.motor.l_q),
+            (0.0, 0.0),
+            "{name}: told nothing"
+        );
+        let mut drive = Drive::new(p).unwrap();
+        let plant = ifsmo_fmu::numeric::PlantParams {
+            h_int: t_s / 10.0,
+            theta0: 2.0,
+            ..m.plant
+        };
+        let mut plant = ifsmo_fmu::numeric::Plant::new(plant).unwrap();
+        let w = 0.5 * m.n_rated();
+        let mut u = ifsmo_fmu::numeric::math::frames::AlphaBeta::ZERO;
+        let mut saliency_logged = false;
+        let (n, tail) = ((4.0 / t_s) as usize, (0.2 / t_s) as usize);
+        let (mut angle, mut speed) = (0.0f64, 0.0f64);
+        for k in 0..n {
+            let inp = DriveInputs {
+                i_abc: plant.i_abc(),
+                u_dc: m.u_dc,
+                speed_ref: w,
+                enable: true,
+            };
+            let out = *drive.step(&inp).unwrap();
+            saliency_logged |= matches!(
+                drive.id_event(),
+                Some(ifsmo_fmu::numeric::control::ident::IdEvent::Saliency { .. })
+            );
+            assert!(out.event.is_none(), "{name}: {:?}", out.event);
+            plant.step_ab(u, 0.0, t_s);
+            u = out.u_ab;
+            if k >= n - tail {
+                let s = plant.state();
+                angle = angle.max(wrap_pi(out.theta_est - s.theta_e).abs());
+                speed = speed.max((s.omega_m / w - 1.0).abs());
+            }
+        }
+        let r = *drive.identified();
+        let (l_d, l_q) = (m.plant.l_d, m.plant.l_q);
+        eprintln!(
+            "{name}: L_d {:.4e} ({:+.2} %), L_q {:.4e} ({:+.2} %); then {:.3} % {:.2}°",
+            r.l_d,
+            100.0 * (r.l_d / l_d - 1.0),
+            r.l_q,
+            100.0 * (r.l_q / l_q - 1.0),
+            100.0 * speed,
+            angle.to_degrees()
+        );
+        assert!(
+            (r.l_d / l_d - 1.0).abs() < 0.05,
+            "{name}: L_d {} vs {l_d}",
+            r.l_d
+        );
+        assert!(
+            (r.l_q / l_q - 1.0).abs() < 0.05,
+            "{name}: L_q {} vs {l_q}",
+            r.l_q
+        );
+        let pl = &m.plant;
+        for (what, got, truth, tol) in [
+            ("R_s", r.r_s, pl.r_s, 0.05),
+            ("psi_f", r.psi_f, pl.psi_f, 0.03),
+            ("J", r.j, pl.j, 0.25),
+        ] {
+            assert!(
+                (got / truth - 1.0).abs() < tol,
+                "{name}: {what} {got} vs {truth}"
+            );
+        }
+        assert!(saliency_logged, "{name}: the saliency was not logged");
+        let a = drive.params();
+        assert_eq!(
+            (a.motor.l_d, a.motor.l_q),
+            (r.l_d, r.l_q),
+            "{name}: not in use"
+        );
+        assert!(speed < 0.01, "{name}: speed off by {:.2} %", 100.0 * speed);
+        assert!(
+            angle < 2f64.to_radians(),
+            "{name}: angle {:.2}°",
+            angle.to_degrees()
+        );
+    }
+}
+
+#[test]
+fn reversal_under_half_load() {
+    // +50 % with half the rated torque from 2.5 s, the reference reversed to −50 % at 3 s: the
+    // load now drives the rotor through zero. The compressor: at the end locked at −50 % within
+    // 1 % and 2°. The 2.2 kW machine: locked and turning the commanded way with the angle
+    // within 2°, its speed within the ±3 % swing of its light-torque limit cycle (the known miss
+    // of docs/salient.md; measured +1.1 % mean over the last 0.25 s)
+    for (name, speed_tol) in [
+        ("compressor-gmcc-ksk89d53u", 0.01),
+        ("ipm-2k2-motulator", 0.03),
+    ] {
+        let m = motor(name);
+        let r = run_profile(&m, 0.5, 0.5 * m.rated_torque, false, Some(3.0));
+        let w = -0.5 * m.n_rated();
+        let e = r.after.speed_err(w);
+        eprintln!(
+            "{name} reversed: {:+.3} % {:.2}°, false lock {:.1} ms",
+            100.0 * e,
+            r.after.angle.to_degrees(),
+            1e3 * r.false_lock
+        );
+        assert!(r.after.locked, "{name}: not locked after the reversal");
+        assert!(
+            e.abs() <= speed_tol,
+            "{name}: mean speed {:+.2} % off",
+            100.0 * e
+        );
+        assert!(
+            r.after.angle.to_degrees() <= 2.0,
+            "{name}: angle {:.2}°",
+            r.after.angle.to_degrees()
+        );
+        assert!(
+            r.false_lock <= 5e-3,
+            "{name}: false lock {:.1} ms",
+            1e3 * r.false_lock
+        );
+    }
+}
+
+#[test]
+fn compressor_holds_behind_a_real_inverter() {
+    // the GMCC compressor behind switched PWM with 1 % blanking and 2 LSB of noise, and behind
+    // the textbook average of the same blanking (a second, independent inverter model), from an
+    // unknown angle, 50 % and 100 % with rated torque: the same bounds as on the ideal inverter
+    // (the other salient motors do not hold here yet, nor do their round twins: docs/salient.md)
+    let name = "compressor-gmcc-ksk89d53u";
+    let m = motor(name);
+    for (model, speed, no_load_angle) in [
+        (InverterModel::Switched, 0.5, 2.0),
+        (InverterModel::Switched, 1.0, 2.0),
+        // known miss: 2.39° measured at half speed without load; its loaded window holds 2°
+        (InverterModel::Textbook, 0.5, 3.0),
+        (InverterModel::Textbook, 1.0, 2.0),
+    ] {
+        let r = run_switched(&m, model, speed, m.rated_torque);
+        let tag = format!("{model:?} {:.0} %", 100.0 * speed);
+        check_run(name, &tag, &r, speed * m.n_rated(), no_load_angle);
     }
 }

@@ -8,7 +8,9 @@
 //! the last 0.25 s before the load and before the end, the lock flag over both windows, and the
 //! longest time the flag was true with the angle more than 20° off (a false lock).
 //! `SAL=NAME` runs one motor; `SAL_ROUND=1` runs their round twins (L_q = L_d, the drive told
-//! `motor.L_s` alone), to tell the saliency's part from the inverter's.
+//! `motor.L_s` alone), to tell the saliency's part from the inverter's; `SAL_P=name=value,...`
+//! sets controller parameters (the switched runs keep the dead time and calibration);
+//! `SAL_T=t0,t1,dt` prints a trace; `SAL_INV=ideal|real` runs one inverter.
 use ifsmo_fmu::numeric::math::frames::wrap_pi;
 use ifsmo_fmu::numeric::{Drive, DriveInputs, InverterModel, InverterPlant};
 use ifsmo_fmu::sim::holdmap::setup_with;
@@ -49,6 +51,18 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         InverterModel::Averaged
     };
     let mut s = setup_with(m, if real { 2.0 } else { 0.0 }, true, model).unwrap();
+    if let Ok(v) = std::env::var("SAL_P") {
+        let mut extra = vec![
+            ("control.dead_time".to_string(), s.drive.control.dead_time),
+            ("control.dead_time_comp".to_string(), 1.0),
+            ("control.offset_cal".to_string(), 2.0),
+        ];
+        for kv in v.split(',') {
+            let (k, x) = kv.split_once('=').expect("SAL_P: name=value,...");
+            extra.push((k.to_string(), x.parse().expect("SAL_P: a number")));
+        }
+        s.drive = m.drive_params(s.drive.control.t_s, &extra).unwrap();
+    }
     if !real {
         // nothing to compensate or calibrate
         s.drive = m.drive_params(s.drive.control.t_s, &[]).unwrap();
@@ -65,11 +79,19 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         speed_ref: w,
         ..Default::default()
     };
-    let (mut u, mut pwm) = ([0.0; 3], true);
+    let (mut u, mut duty, mut pwm) = ([0.0; 3], [0.5; 3], true);
     let (t_load, t_end) = (2.5, 4.0);
     let (mut before, mut after) = (Window::default(), Window::default());
     let (mut false_lock, mut run_fl, mut events) = (0.0f64, 0.0, 0);
     let n = (t_end / t_s) as usize;
+    // SAL_T=t0,t1,dt: print a line every dt over [t0, t1) (s), and the events
+    let trace: Option<(f64, f64, f64)> = std::env::var("SAL_T").ok().map(|v| {
+        let x: Vec<f64> = v
+            .split(',')
+            .map(|y| y.parse().expect("SAL_T: t0,t1,dt"))
+            .collect();
+        (x[0], x[1], x[2])
+    });
     for k in 0..n {
         let t = k as f64 * t_s;
         inp.i_abc = sys.i_meas();
@@ -80,8 +102,8 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         } else {
             0.0
         };
-        sys.step(u, out.duty, tl, t_s);
-        (u, pwm) = (out.u_abc, out.pwm_enable);
+        sys.step(u, duty, tl, t_s);
+        (u, duty, pwm) = (out.u_abc, out.duty, out.pwm_enable);
         let sp = sys.plant.state().omega_m;
         let err = wrap_pi(out.theta_est - sys.plant.theta_e()).abs();
         if out.observer_locked && err > 20f64.to_radians() {
@@ -90,8 +112,27 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         } else {
             run_fl = 0.0;
         }
-        if out.event.is_some() {
+        if let Some(e) = out.event {
             events += 1;
+            if trace.is_some() {
+                eprintln!("  {t:.4} {:?} {:?}", e.kind, e.action);
+            }
+        }
+        if let Some((t0, t1, dt)) = trace {
+            if (t0..t1).contains(&t) && k % ((dt / t_s).round() as usize).max(1) == 0 {
+                eprintln!(
+                    "  {t:.4} {:?} w {sp:.2} w_est {:.2} err {:.1}° i_dq* {:.2} {:.2} i_dq {:.2} {:.2} e {:.1} locked {}",
+                    out.startup_phase,
+                    out.omega_est / m.plant.pole_pairs as f64,
+                    err.to_degrees(),
+                    out.i_dq_ref.d,
+                    out.i_dq_ref.q,
+                    out.i_dq.d,
+                    out.i_dq.q,
+                    out.e_ab_est.norm(),
+                    out.observer_locked
+                );
+            }
         }
         if (t_load - 0.3..t_load - 0.05).contains(&t) {
             before.add(sp, err, out.observer_locked);
@@ -127,7 +168,7 @@ fn salient_map() {
     for f in files {
         let mut m = Motor::load(&f).unwrap();
         if std::env::var("SAL_ROUND").is_ok() {
-            m.plant.l_q = m.plant.l_d;
+            (m.plant.l_d, m.plant.l_q) = (0.0, 0.0);
             m.nameplate
                 .retain(|(k, _)| k != "motor.L_d" && k != "motor.L_q");
         }
@@ -135,6 +176,10 @@ fn salient_map() {
             continue;
         }
         for real in [false, true] {
+            let inv = std::env::var("SAL_INV").ok();
+            if inv.is_some_and(|v| v != if real { "real" } else { "ideal" }) {
+                continue;
+            }
             for speed in [0.5, 1.0] {
                 eprintln!("{}", run(&m, real, speed, 1.0));
             }

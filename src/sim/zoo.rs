@@ -242,6 +242,7 @@ fn as_identify(p: &mut DriveParams) {
     let def = crate::numeric::MotorParams::default();
     p.motor.r_s = def.r_s;
     p.motor.l_s = def.l_s;
+    (p.motor.l_d, p.motor.l_q) = (def.l_d, def.l_q);
     p.motor.psi_f = def.psi_f;
     p.motor.j = 0.0;
     p.startup.mode = StartupMode::Identify;

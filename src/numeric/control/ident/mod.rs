@@ -156,8 +156,8 @@ pub enum IdEvent {
         /// Duration of the stage (s).
         time: f64,
     },
-    /// L_d and L_q differ by more than 10 %: the motor is not surface-mounted (the drive uses
-    /// their mean).
+    /// L_d and L_q differ by more than 10 % of their mean: the motor is not surface-mounted
+    /// (the drive uses them apart).
     Saliency {
         l_d: f64,
         l_q: f64,
@@ -184,7 +184,7 @@ impl core::fmt::Display for IdEvent {
             ),
             IdEvent::Saliency { l_d, l_q } => write!(
                 f,
-                "identification: L_d = {l_d:.4e} H and L_q = {l_q:.4e} H differ by more than 10 %: the motor is salient, the drive uses their mean as L_s"
+                "identification: L_d = {l_d:.4e} H and L_q = {l_q:.4e} H differ by more than 10 % of their mean: the motor is salient, the drive uses them apart (motor.L_d, motor.L_q)"
             ),
             IdEvent::Done { time } => write!(
                 f,
