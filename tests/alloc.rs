@@ -139,10 +139,13 @@ fn no_allocation_per_step_and_small_instances() {
     // 9 f64 and its flags), the I/f integral and the convergence check's two means: 5206 B.
     // 5.5 KiB: the flying start (its state, 15 numbers and flags; its coefficients, 9 numbers,
     // in the drive's coefficients), the sensors' noise measured with their offsets, the two
-    // start-up parameters in both configurations and three more variables: 5506 B
+    // start-up parameters in both configurations and three more variables: 5506 B.
+    // 5.75 KiB: a salient rotor (L_d, L_q in both configurations, the per-axis current gain,
+    // the observer's last inputs) and the speed estimate's noise measure (its state and
+    // coefficients, the noise limit in both configurations): 5702 B
     assert!(
-        c_bytes <= 5632,
-        "controller instance holds {c_bytes} B of heap (budget 5.5 KiB)"
+        c_bytes <= 5888,
+        "controller instance holds {c_bytes} B of heap (budget 5.75 KiB)"
     );
     assert!(
         p_bytes <= 4096,

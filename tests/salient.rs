@@ -1,19 +1,19 @@
 //! Salient (interior-PM) rotors: the drive told `motor.L_d` and `motor.L_q` holds the salient
 //! motors of `packaging/motors-salient` from an unknown angle at 50 % and 100 % of rated speed,
-//! with and without rated torque, on the ideal inverter; the compressor also behind the switched
-//! inverter, both blanking models (1 % of the period, compensated, 2 LSB of noise, offsets
-//! calibrated). It beats the same drive told only the mean inductance on the same plant; its
+//! with and without rated torque, on the ideal inverter; the compressor (both blanking models)
+//! and the 2.2 kW machine (the switched one) also behind a real inverter (1 % of the period of
+//! blanking, compensated, 2 LSB of noise, offsets calibrated). It beats the same drive told only the mean inductance on the same plant; its
 //! current under load is the least the torque needs (MTPA); it reverses under half load; its
 //! identification measures L_d and L_q apart and the design uses them. The true plant angle and
 //! speed are the reference throughout.
 //!
 //! Bounds (docs/salient.md): mean speed within 1 % of the reference, angle within 2°, the lock
 //! flag true over the whole window, never true for more than 5 ms with the angle 20° off.
-//! Known misses, asserted as they are: the 35 kW traction motor at no load swings to 2.1–2.7°
-//! (its loaded windows hold 2°), the 2.2 kW machine's speed after a reversal swings ±3 %, the
-//! compressor behind the textbook inverter model at half speed without load is 2.39° off; the
+//! Known miss, asserted as it is: the
+//! compressor behind the textbook inverter model at half speed without load is 2.49° off; the
 //! Prius motor (ψ_f/(L_q − L_d) below its rated current) is not run here; behind a real
-//! inverter only the compressor holds yet (docs/salient.md).
+//! inverter the compressor holds on both blanking models, the 2.2 kW machine on the switched one
+//! (docs/salient.md).
 use ifsmo_fmu::numeric::control::drive::{mtpa_i_d, mtpa_i_q_max};
 use ifsmo_fmu::numeric::math::frames::wrap_pi;
 use ifsmo_fmu::numeric::{Drive, DriveInputs, InverterModel, InverterPlant};
@@ -208,12 +208,12 @@ fn check_run(name: &str, tag: &str, r: &Run, w: f64, no_load_angle_deg: f64) {
 
 #[test]
 fn salient_motors_hold_at_half_and_full_speed_with_rated_torque() {
-    for (name, no_load_angle) in [
-        ("compressor-gmcc-ksk89d53u", 2.0),
-        ("ipm-2k2-motulator", 2.0),
-        // known miss at no load (2.1–2.7° measured); its loaded windows hold 2°
-        ("traction-mathworks-35kw", 3.0),
+    for name in [
+        "compressor-gmcc-ksk89d53u",
+        "ipm-2k2-motulator",
+        "traction-mathworks-35kw",
     ] {
+        let no_load_angle = 2.0;
         let m = motor(name);
         for speed in [0.5, 1.0] {
             let r = run(&m, speed, m.rated_torque, false);
@@ -428,14 +428,9 @@ fn identification_measures_both_axes_and_uses_them() {
 #[test]
 fn reversal_under_half_load() {
     // +50 % with half the rated torque from 2.5 s, the reference reversed to −50 % at 3 s: the
-    // load now drives the rotor through zero. The compressor: at the end locked at −50 % within
-    // 1 % and 2°. The 2.2 kW machine: locked and turning the commanded way with the angle
-    // within 2°, its speed within the ±3 % swing of its light-torque limit cycle (the known miss
-    // of docs/salient.md; measured +1.1 % mean over the last 0.25 s)
-    for (name, speed_tol) in [
-        ("compressor-gmcc-ksk89d53u", 0.01),
-        ("ipm-2k2-motulator", 0.03),
-    ] {
+    // load now drives the rotor through zero. At the end locked at −50 % within 1 % and 2°
+    for name in ["compressor-gmcc-ksk89d53u", "ipm-2k2-motulator"] {
+        let speed_tol = 0.01;
         let m = motor(name);
         let r = run_profile(&m, 0.5, 0.5 * m.rated_torque, false, Some(3.0));
         let w = -0.5 * m.n_rated();
@@ -466,20 +461,44 @@ fn reversal_under_half_load() {
 }
 
 #[test]
-fn compressor_holds_behind_a_real_inverter() {
-    // the GMCC compressor behind switched PWM with 1 % blanking and 2 LSB of noise, and behind
-    // the textbook average of the same blanking (a second, independent inverter model), from an
-    // unknown angle, 50 % and 100 % with rated torque: the same bounds as on the ideal inverter
-    // (the other salient motors do not hold here yet, nor do their round twins: docs/salient.md)
-    let name = "compressor-gmcc-ksk89d53u";
-    let m = motor(name);
-    for (model, speed, no_load_angle) in [
-        (InverterModel::Switched, 0.5, 2.0),
-        (InverterModel::Switched, 1.0, 2.0),
-        // known miss: 2.39° measured at half speed without load; its loaded window holds 2°
-        (InverterModel::Textbook, 0.5, 3.0),
-        (InverterModel::Textbook, 1.0, 2.0),
+fn salient_motors_hold_behind_a_real_inverter() {
+    // the GMCC compressor and the 2.2 kW machine behind switched PWM with 1 % blanking and 2 LSB
+    // of noise, and behind the textbook average of the same blanking (a second, independent
+    // inverter model), from an unknown angle, 50 % and 100 % with rated torque: the same bounds
+    // as on the ideal inverter. The 2.2 kW machine holds there since the speed PI's bandwidth
+    // follows the speed estimate's measured noise (before, it lost lock at the hand-over); not
+    // yet behind the textbook model (it loses lock at the hand-over there), nor do the 35 kW and
+    // Prius machines (docs/salient.md)
+    for (name, model, speed, no_load_angle) in [
+        (
+            "compressor-gmcc-ksk89d53u",
+            InverterModel::Switched,
+            0.5,
+            2.0,
+        ),
+        (
+            "compressor-gmcc-ksk89d53u",
+            InverterModel::Switched,
+            1.0,
+            2.0,
+        ),
+        // known miss: 2.49° measured at half speed without load; its loaded window holds 2°
+        (
+            "compressor-gmcc-ksk89d53u",
+            InverterModel::Textbook,
+            0.5,
+            3.0,
+        ),
+        (
+            "compressor-gmcc-ksk89d53u",
+            InverterModel::Textbook,
+            1.0,
+            2.0,
+        ),
+        ("ipm-2k2-motulator", InverterModel::Switched, 0.5, 2.0),
+        ("ipm-2k2-motulator", InverterModel::Switched, 1.0, 2.0),
     ] {
+        let m = motor(name);
         let r = run_switched(&m, model, speed, m.rated_torque);
         let tag = format!("{model:?} {:.0} %", 100.0 * speed);
         check_run(name, &tag, &r, speed * m.n_rated(), no_load_angle);

@@ -174,7 +174,7 @@ pub fn run(
             if k % 10 == 0 {
                 let _ = writeln!(
                     tr,
-                    "{t1:.6},{:?},{n:.3},{:.3},{:.4},{},{:.4},{:.4},{:.4},{:.4}",
+                    "{t1:.6},{:?},{n:.3},{:.3},{:.4},{},{:.4},{:.4},{:.4},{:.4},{:.4}",
                     out.startup_phase,
                     out.speed_est,
                     wrap_pi(out.theta_est - sys.plant.theta_e()),
@@ -182,7 +182,8 @@ pub fn run(
                     out.i_dq.d,
                     out.i_dq.q,
                     out.i_dq_ref.d,
-                    out.i_dq_ref.q
+                    out.i_dq_ref.q,
+                    drive.state().speed_noise.scale
                 );
             }
         }

@@ -155,7 +155,8 @@ pub fn trace(
     t_load: f64,
 ) -> Result<(String, Result<TraceEnd, String>), String> {
     let s = setup_with(m, o.noise_lsb, o.offset_cal, o.model)?;
-    let mut tr = String::from("t,phase,n,n_est,angle_err,locked,i_d,i_q,i_d_ref,i_q_ref\n");
+    let mut tr =
+        String::from("t,phase,n,n_est,angle_err,locked,i_d,i_q,i_d_ref,i_q_ref,speed_scale\n");
     let t_rated = m.rated_torque;
     let r = run(
         &s,

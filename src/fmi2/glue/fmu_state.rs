@@ -18,8 +18,9 @@ pub(super) const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// `pwm_enable` and its state the diode states of the gates-off bridge; the controller's state
 /// adds the flying start's, the start-up sequencer's `spun` flag and the `pwm_enable` output.
 /// Version 7: the controller's state adds a salient rotor's last observer inputs.
+/// Version 8: the controller's state adds the speed estimate's noise measure.
 /// Older versions are refused, not converted.
-pub(super) const SER_VERSION: u32 = 7;
+pub(super) const SER_VERSION: u32 = 8;
 
 /// A saved FMU state (fmi2GetFMUstate).
 #[repr(C)]

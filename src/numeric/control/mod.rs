@@ -5,7 +5,8 @@
 //!   [`speed_observer`]: the speed and load-torque estimate from the angle error and the torque.
 //! * [`start_ref`]: the current- and jerk-limited start reference.
 //! * [`sensor_cal`]: the current sensors' offsets, measured at standstill.
-//! * [`pi`]: the speed and current controllers; [`modulation`]: SVPWM and its voltage limit.
+//! * [`pi`]: the speed and current controllers; [`speed_noise`]: the speed estimate's noise and
+//!   the speed PI's bandwidth it allows; [`modulation`]: SVPWM and its voltage limit.
 //! * [`lock`]: the lock check and its θ + π correction; [`startup`]: the start-up sequencer and
 //!   supervision; [`ident`]: self-commissioning.
 //! * [`drive`]: the sample that ties them together.
@@ -23,6 +24,7 @@ pub mod params;
 pub mod pi;
 pub mod pll;
 pub mod sensor_cal;
+pub mod speed_noise;
 pub mod speed_observer;
 pub mod start_ref;
 pub mod startup;

@@ -429,6 +429,10 @@ pub struct SpeedCtrlParams {
     /// Acceleration feed-forward J/K_t (A per rad/s² mechanical): i_q* gets this times the ramped
     /// reference's acceleration; 0 = none.
     pub accel_ff: f64,
+    /// The largest 3σ of q current (A) the speed PI's proportional part may take from the speed
+    /// estimate's noise: the drive measures that noise while it runs and scales the PI's
+    /// bandwidth down until it holds (`control::speed_noise`); 0 = off (the gains as given).
+    pub noise_limit: f64,
 }
 
 impl Default for SpeedCtrlParams {
@@ -441,6 +445,7 @@ impl Default for SpeedCtrlParams {
             int_band: 5.0,
             ramp_rate: 0.0,
             accel_ff: 0.0,
+            noise_limit: 0.0,
         }
     }
 }
@@ -451,6 +456,7 @@ impl SpeedCtrlParams {
         non_negative("speed_ctrl.ki", self.ki)?;
         positive("speed_ctrl.i_max", self.i_max)?;
         positive("speed_ctrl.int_band", self.int_band)?;
+        non_negative("speed_ctrl.noise_limit", self.noise_limit)?;
         non_negative("speed_ctrl.ramp_rate", self.ramp_rate)?;
         non_negative("speed_ctrl.accel_ff", self.accel_ff)?;
         Ok(())

@@ -19,11 +19,12 @@ pub struct SpeedPiState {
 /// start: at 1000 r/min the integrand is 0.2 % of the error), while a load droop larger than the
 /// band is still removed, slowly at first (a hard band would leave it uncorrected for ever).
 ///
-/// `x1` is the speed error in the unit of `c.error_unit` ([`speed_error`]), `ki_ts` = K₂·T_s.
+/// `x1` is the speed error in the unit of `c.error_unit` ([`speed_error`]), `kp` = K₁ and
+/// `ki_ts` = K₂·T_s in use (`c.kp` and `c.ki`·T_s, or both scaled for the estimate's noise).
 /// Returns i_q* (A).
 #[inline]
-pub fn speed_pi(c: &SpeedCtrlParams, st: &mut SpeedPiState, x1: f64, ki_ts: f64) -> f64 {
-    let unsat = c.kp * x1 + st.integral;
+pub fn speed_pi(c: &SpeedCtrlParams, st: &mut SpeedPiState, x1: f64, kp: f64, ki_ts: f64) -> f64 {
+    let unsat = kp * x1 + st.integral;
     let out = clamp(unsat, -c.i_max, c.i_max);
     // saturated with the error pushing further in the same direction
     let pushing_further = unsat.abs() > c.i_max && unsat * x1 > 0.0;
@@ -132,7 +133,7 @@ mod tests {
         let mut st = SpeedPiState::default();
         // 1000 r/min step, speed stays 0 for 50 ms: the error is far outside the band.
         for _ in 0..50_000 {
-            speed_pi(&c, &mut st, 104.72, c.ki * 1e-6);
+            speed_pi(&c, &mut st, 104.72, c.kp, c.ki * 1e-6);
         }
         // soft band: the integrand is b³/x₁² (≈ 0.01 rad/s for b = 5) instead of 104.72
         let x_int = c.int_band.powi(3) / 104.72f64.powi(2);
@@ -145,7 +146,7 @@ mod tests {
         // Near the set-point the integral removes a constant error.
         let mut st = SpeedPiState::default();
         for _ in 0..100_000 {
-            speed_pi(&c, &mut st, 1.0, c.ki * 1e-6);
+            speed_pi(&c, &mut st, 1.0, c.kp, c.ki * 1e-6);
         }
         assert!((st.integral - c.ki * 0.1 * 1.0).abs() < 1e-9);
     }
@@ -161,13 +162,13 @@ mod tests {
         };
         let mut st = SpeedPiState::default();
         for _ in 0..1000 {
-            let out = speed_pi(&c, &mut st, 100.0, c.ki * 1e-6);
+            let out = speed_pi(&c, &mut st, 100.0, c.kp, c.ki * 1e-6);
             assert!(out.abs() <= 5.0);
         }
         // saturated from the P part alone: the integral stops growing
         assert!(st.integral <= 5.0);
         let i_before = st.integral;
-        speed_pi(&c, &mut st, 100.0, c.ki * 1e-6);
+        speed_pi(&c, &mut st, 100.0, c.kp, c.ki * 1e-6);
         assert_eq!(st.integral, i_before);
     }
 

@@ -22,6 +22,7 @@ use super::params::{DriveParams, Kernels, ObserverKind, PllSelect, StartupMode};
 use super::pi::{current_pi, speed_error, speed_pi, CurrentPiState, SpeedPiState};
 use super::pll::{PllCoeffs, PllMode, PllState, Rotations};
 use super::sensor_cal::{CalStep, SensorCalCoeffs, SensorCalState};
+use super::speed_noise::{SpeedNoiseCoeffs, SpeedNoiseState};
 use super::speed_observer::{SpeedObserverCoeffs, SpeedObserverState};
 use super::start_ref::{StartRefCoeffs, StartRefState};
 pub use super::startup::StartupPhase;
@@ -222,6 +223,8 @@ pub struct DriveState {
     pub flying: FlyingState,
     /// A salient rotor: what the observer's last step took for its inputs.
     pub salient: SalientPrev,
+    /// The speed estimate's noise and the speed PI's bandwidth scale (`speed_ctrl.noise_limit`).
+    pub speed_noise: SpeedNoiseState,
 }
 
 /// A salient rotor's observer: the last sample's values its corrections over the interval
@@ -315,6 +318,8 @@ struct Coeffs {
     speed_obs: Option<SpeedObserverCoeffs>,
     sensor_cal: Option<SensorCalCoeffs>,
     start_ref: Option<StartRefCoeffs>,
+    /// The speed PI's noise limit, when on (general instance only).
+    speed_noise: Option<SpeedNoiseCoeffs>,
 }
 
 /// The compiled variants of the sample. The plain ones are for configurations with none of the
@@ -382,7 +387,8 @@ impl Coeffs {
                     && pll.is_paper()
                     && !p.speed_obs.enable
                     && !p.start_ref.enable
-                    && p.motor.saliency() == 0.0;
+                    && p.motor.saliency() == 0.0
+                    && p.speed.noise_limit <= 0.0;
                 match (plain, need_half, p.startup.mode) {
                     (true, false, StartupMode::Direct) => SampleVariant::Paper,
                     (true, true, StartupMode::Direct) => SampleVariant::Sampled,
@@ -422,6 +428,7 @@ impl Coeffs {
                 .offset_cal
                 .active(p.tuning.mode)
                 .then(|| SensorCalCoeffs::new(p.speed.i_max)),
+            speed_noise: SpeedNoiseCoeffs::new(&p.speed, p.motor.pole_pairs as f64, t_s),
         }
     }
 }
@@ -961,8 +968,9 @@ impl Drive {
         // PI on the speed error plus the ramp's acceleration current
         let i_max = prm.speed.i_max;
         let x1 = speed_error(&prm.speed, speed_ref, omega_k, c.p, c.inv_p);
+        let (kp, ki_ts) = Self::speed_gains::<PLAIN>(prm, c, st);
         let i_q_ref = clamp(
-            speed_pi(&prm.speed, &mut st.speed_pi, x1, c.speed_ki_ts) + i_accel,
+            speed_pi(&prm.speed, &mut st.speed_pi, x1, kp, ki_ts) + i_accel,
             -i_max,
             i_max,
         );
@@ -1045,7 +1053,24 @@ impl Drive {
             u0.q - kp.q * (i0.q - i_dq.q) - ff.q,
         );
         let x1 = speed_error(&prm.speed, speed_ref, m.omega_k, c.p, c.inv_p);
-        st.speed_pi.integral = i0.q - prm.speed.kp * x1;
+        st.speed_pi.integral = i0.q - Self::speed_gains::<false>(prm, c, st).0 * x1;
+    }
+
+    /// The speed PI's k_p and k_i·T_s in use: the design's, or both scaled for the speed
+    /// estimate's measured noise (k_p by s, k_i by s²: the bandwidth by s).
+    #[inline(always)]
+    fn speed_gains<const PLAIN: bool>(
+        prm: &DriveParams,
+        c: &Coeffs,
+        st: &DriveState,
+    ) -> (f64, f64) {
+        match (PLAIN, &c.speed_noise) {
+            (false, Some(_)) => {
+                let s = st.speed_noise.scale;
+                (prm.speed.kp * s, c.speed_ki_ts * s * s)
+            }
+            _ => (prm.speed.kp, c.speed_ki_ts),
+        }
     }
 
     /// The closed loop's speed reference: slew-rate limited (with the current its acceleration
@@ -1233,6 +1258,21 @@ impl Drive {
                 dtheta,
                 i_dq,
             );
+        }
+        // the speed estimate's noise while the PLL runs (I/f, hand-over, closed loop)
+        if let (false, Some(sn)) = (PLAIN, &c.speed_noise) {
+            match cmd {
+                Command::OpenLoop { .. } => {
+                    sn.update(&mut st.speed_noise, st.pll.omega, None, st.lock_count > 0)
+                }
+                Command::Handover { .. } | Command::Closed => sn.update(
+                    &mut st.speed_noise,
+                    st.pll.omega,
+                    Some(st.speed_cmd),
+                    st.lock_count > 0,
+                ),
+                _ => sn.reset(&mut st.speed_noise, st.pll.omega),
+            }
         }
     }
 
@@ -1722,16 +1762,21 @@ mod tests {
     }
 
     /// The variants of the sample compiled for a plain configuration (the paper's; auto
-    /// tuning's with the half-sample rotation; digital-10k's with it and the I/f sequencer)
-    /// give the same states and outputs, bit for bit, as the general one through a closed-loop
-    /// start to 1000 r/min and a reversal.
+    /// tuning's gains with the half-sample rotation, the speed PI's noise limit off; digital-10k's
+    /// with it and the I/f sequencer) give the same states and outputs, bit for bit, as the
+    /// general one through a closed-loop start to 1000 r/min and a reversal.
     #[test]
     fn plain_variants_match_the_general_one() {
         let paper = DriveParams::default();
         plain_matches_general(paper, SampleVariant::Paper);
         let mut auto = paper;
         auto.tuning.mode = crate::numeric::TuningMode::Auto;
-        plain_matches_general(auto, SampleVariant::Sampled);
+        // auto tuning measures the speed estimate's noise (the general variant): its gains in
+        // manual mode without that
+        let (mut sampled, _) = super::super::tuning::active(&auto).unwrap();
+        sampled.tuning.mode = crate::numeric::TuningMode::Manual;
+        sampled.speed.noise_limit = 0.0;
+        plain_matches_general(sampled, SampleVariant::Sampled);
         plain_matches_general(DriveParams::digital_10k(), SampleVariant::SampledIf);
     }
 

@@ -37,6 +37,7 @@ impl DriveState {
         w.put_f64s(&self.out);
         w.put_f64s(&self.flying);
         w.put_f64s(&self.salient);
+        w.put_f64s(&self.speed_noise);
     }
 
     /// Read what [`DriveState::save`] wrote; every code and every number is checked.
@@ -68,6 +69,7 @@ impl DriveState {
         r.get_f64s(&mut s.out)?;
         r.get_f64s(&mut s.flying)?;
         r.get_f64s(&mut s.salient)?;
+        r.get_f64s(&mut s.speed_noise)?;
         Ok(s)
     }
 }
