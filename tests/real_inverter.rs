@@ -190,3 +190,49 @@ fn holds_ten_percent_speed_in_the_low_speed_mode() {
         }
     }
 }
+
+/// The speed PI's noise limit (`speed_ctrl.noise_limit`, set by auto tuning): the 2.2 kW machine,
+/// whose speed PI (k_p = 7.2 A per rad/s) turns 2 LSB of current noise into a q current that
+/// saturates sample by sample, holds at half and full rated speed without load with it (locked,
+/// within 1 %, fluctuation ≤ 1 % of rated speed, angle ≤ 2°); the same run with the limit off
+/// and auto tuning's gains otherwise fluctuates at least three times as much (measured here:
+/// 0.39 against 2.90 % of rated speed at half speed, 0.31 against 2.78 % at full speed).
+#[test]
+fn the_noise_limit_holds_the_noisiest_motor() {
+    use ifsmo_fmu::numeric::control::tuning;
+    use ifsmo_fmu::numeric::TuningMode;
+    let name = "industrial-2k2";
+    let m = motor(name);
+    for speed in [0.5, 1.0] {
+        let mut w = [Window::default(); 2];
+        for (k, limit) in [true, false].into_iter().enumerate() {
+            let mut s = setup_with(&m, 2.0, true, InverterModel::Switched).unwrap();
+            if !limit {
+                // auto tuning's gains, then manual with the limit off
+                let (mut p, _) = tuning::active(&s.drive).unwrap();
+                p.tuning.mode = TuningMode::Manual;
+                p.speed.noise_limit = 0.0;
+                s.drive = p;
+            }
+            let r = run(
+                &s,
+                &m,
+                speed * m.n_rated_rpm(),
+                3.0,
+                |_| 0.0,
+                &[(2.8, 3.0)],
+                None,
+            )
+            .unwrap();
+            eprintln!("{name} {speed} noise limit {limit}: {:?}", r.windows[0]);
+            w[k] = r.windows[0];
+        }
+        assert!(held(&w[0], speed), "{name} at {speed}: {:?}", w[0]);
+        assert!(
+            w[1].fluct_pct >= 3.0 * w[0].fluct_pct,
+            "{name} at {speed}: {:.2} % without the limit against {:.2} % with it",
+            w[1].fluct_pct,
+            w[0].fluct_pct
+        );
+    }
+}
