@@ -1,5 +1,5 @@
 //! The speed estimate's noise, measured while the drive runs, and the speed PI's bandwidth it
-//! allows (`speed_ctrl.noise_limit`, docs/tuning.md §6 "Speed loop and sensor noise").
+//! allows (`speed_ctrl.noise_limit`; docs/tuning.md §5, "The speed estimate's noise").
 //!
 //! The speed PI's proportional part passes the estimate's noise to the q current at once:
 //! a noise of σ_ω (rad/s mechanical, per sample) becomes k_p·σ_ω of current. Behind a real
@@ -9,12 +9,15 @@
 //! α_d is ω̂ less a type-2 tracking filter of it (poles (s + α_d)², the high-pass s²/(s + α_d)²):
 //! a constant acceleration leaves no residual, so a start at the current limit is not taken for
 //! noise. The measure runs while the lock check passes (the noise of a converged estimate; a
-//! lost estimate is the supervision's matter, not the speed loop's). While the reference moves (a ramp, the start reference) or the speed error is beyond
-//! the PI's integration band (a step the proportional part meets at the current limit) the
-//! estimate's deviation from a smooth curve is the transient's, not noise, and the measure holds. When 3·k_p·σ_ω exceeds the limit L the PI's bandwidth is scaled down by
-//! s = L/(3·k_p·σ_ω) < 1 — k_p by s, k_i by s², the same damping for every inertia — so that the
-//! noise current's 3σ stays within L. The true speed's own motion above α_d counts as noise too:
-//! the measure errs towards the slower loop.
+//! lost estimate is the supervision's matter, not the speed loop's). While the reference moves
+//! (a ramp, the start reference) or the speed error is beyond the PI's integration band (a step
+//! the proportional part meets at the current limit) the estimate's deviation from a smooth
+//! curve is the transient's, not noise, and the measure holds.
+//!
+//! When 3·k_p·σ_ω exceeds the limit L the PI's bandwidth is scaled down by s = L/(3·k_p·σ_ω) < 1
+//! — k_p by s, k_i by s², the same damping for every inertia — so that the noise current's 3σ
+//! stays within L. The true speed's own motion above α_d counts as noise too: the measure errs
+//! towards the slower loop.
 
 use crate::numeric::control::params::{SpeedCtrlParams, SpeedErrorUnit};
 

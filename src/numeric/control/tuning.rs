@@ -261,7 +261,7 @@ fn speed_gains(q: &mut DriveParams, m: &MotorParams, alpha_s: f64, j_design: f64
     q.speed.i_max = 1.35 * m.i_rated;
     // the speed estimate's noise may take the headroom above the rated current (3σ of the P
     // part's noise current), at least a tenth of i_max: rated torque plus the noise does not
-    // saturate (docs/tuning.md §6)
+    // saturate (docs/tuning.md §5)
     q.speed.noise_limit = (q.speed.i_max - m.i_rated).max(0.1 * q.speed.i_max);
     // integrate fully wherever the P part alone is not saturated (beyond that the anti-windup
     // stops it anyway): a load that needs up to i_max is then removed at the loop's bandwidth

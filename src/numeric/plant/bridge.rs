@@ -566,14 +566,15 @@ mod tests {
         }
     }
 
-    /// The blocking voltage from the motor's own stator equation is the surface-magnet closed
-    /// form (u_y0 + u_z0)/2 + (3/2)·e_x, and the holding voltages at zero current are the
-    /// back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
-    #[test]
-    fn blocked_voltages_are_the_motor_s() {
+    /// The blocked-leg cases: the rotor at 120 rad/s and θ_e = 0.7 rad (salient with
+    /// `l_d`, `l_q` > 0), 12 A in a and −12 A in b, the band −1…301 V; returns the plant, the
+    /// electrical speed and the back-EMF per phase ψ_f ω_e (−sin θ_e, cos θ_e) (V).
+    fn blocked_case(l_d: f64, l_q: f64) -> (Plant, Band, f64, [f64; 3]) {
         let p = PlantParams {
             omega0: 120.0,
             theta0: 0.7,
+            l_d,
+            l_q,
             ..Default::default()
         };
         let mut plant = Plant::new(p).unwrap();
@@ -586,15 +587,31 @@ mod tests {
         };
         let we = p.pole_pairs as f64 * p.omega0;
         let e = inv_clarke(AlphaBeta::new(-p.theta0.sin(), p.theta0.cos()) * (p.psi_f * we));
+        (plant, band, we, e)
+    }
+
+    /// At zero current the holding voltages are the back-EMF `e`.
+    fn assert_holding_is_the_emf(plant: &mut Plant, band: Band, we: f64, e: [f64; 3]) {
+        let mut s = *plant.state();
+        s.i_ab = AlphaBeta::ZERO;
+        plant.set_state(s);
+        let u = holding_voltages(plant, band);
+        let psi_f = plant.params().psi_f;
+        for x in 0..3 {
+            assert!((u[x] - e[x]).abs() < 1e-9 * psi_f * we, "{u:?} vs {e:?}");
+        }
+    }
+
+    /// The blocking voltage from the motor's own stator equation is the surface-magnet closed
+    /// form (u_y0 + u_z0)/2 + (3/2)·e_x, and the holding voltages at zero current are the
+    /// back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
+    #[test]
+    fn blocked_voltages_are_the_motor_s() {
+        let (mut plant, band, we, e) = blocked_case(0.0, 0.0);
         let v = blocking_voltage(&plant, [band.lo, band.hi, 0.0], 2, band);
         let want = 0.5 * (band.lo + band.hi) + 1.5 * e[2];
         assert!((v - want).abs() < 1e-9 * want.abs(), "{v} vs {want}");
-        s.i_ab = AlphaBeta::ZERO;
-        plant.set_state(s);
-        let u = holding_voltages(&plant, band);
-        for x in 0..3 {
-            assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
-        }
+        assert_holding_is_the_emf(&mut plant, band, we, e);
     }
 
     /// With L_q = 2 L_d the blocked leg's voltage makes its current's derivative zero in the
@@ -605,22 +622,8 @@ mod tests {
     /// here); the holding voltages at zero current are still the back-EMF ψ_f ω_e (−sin θ_e, cos θ_e).
     #[test]
     fn blocked_voltages_with_a_salient_rotor() {
-        let p = PlantParams {
-            omega0: 120.0,
-            theta0: 0.7,
-            l_d: 0.1e-3,
-            l_q: 0.2e-3,
-            ..Default::default()
-        };
-        let mut plant = Plant::new(p).unwrap();
-        let mut s = *plant.state();
-        s.i_ab = clarke([12.0, -12.0, 0.0]);
-        plant.set_state(s);
-        let band = Band {
-            lo: -1.0,
-            hi: 301.0,
-        };
-        let we = p.pole_pairs as f64 * p.omega0;
+        let (mut plant, band, we, e) = blocked_case(0.1e-3, 0.2e-3);
+        let (p, s) = (*plant.params(), *plant.state());
         let didt = |u: [f64; 3]| {
             let (sin, cos) = p.theta0.sin_cos();
             let (ua, i) = (clarke(u), s.i_ab);
@@ -642,7 +645,6 @@ mod tests {
             d[2],
             d[0]
         );
-        let e = inv_clarke(AlphaBeta::new(-p.theta0.sin(), p.theta0.cos()) * (p.psi_f * we));
         let surface = 0.5 * (band.lo + band.hi) + 1.5 * e[2];
         assert!(
             (v - surface).abs() > 1.0,
@@ -653,12 +655,7 @@ mod tests {
         for x in 0..3 {
             assert!((c[x] - d[x]).abs() <= 1e-9 * d[0].abs(), "{c:?} vs {d:?}");
         }
-        s.i_ab = AlphaBeta::ZERO;
-        plant.set_state(s);
-        let u = holding_voltages(&plant, band);
-        for x in 0..3 {
-            assert!((u[x] - e[x]).abs() < 1e-9 * p.psi_f * we, "{u:?} vs {e:?}");
-        }
+        assert_holding_is_the_emf(&mut plant, band, we, e);
     }
 
     /// Gates off with L_q = 2 L_d, the rotor held at 100 rad/s (√3 ψ_f ω_e = 173 V below the

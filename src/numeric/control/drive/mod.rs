@@ -1261,18 +1261,18 @@ impl Drive {
         }
         // the speed estimate's noise while the PLL runs (I/f, hand-over, closed loop)
         if let (false, Some(sn)) = (PLAIN, &c.speed_noise) {
-            match cmd {
-                Command::OpenLoop { .. } => {
-                    sn.update(&mut st.speed_noise, st.pll.omega, None, st.lock_count > 0)
-                }
-                Command::Handover { .. } | Command::Closed => sn.update(
-                    &mut st.speed_noise,
-                    st.pll.omega,
-                    Some(st.speed_cmd),
-                    st.lock_count > 0,
-                ),
-                _ => sn.reset(&mut st.speed_noise, st.pll.omega),
-            }
+            // (in I/f the speed PI does not run: no reference to judge the error against)
+            let speed_ref = match cmd {
+                Command::OpenLoop { .. } => None,
+                Command::Handover { .. } | Command::Closed => Some(st.speed_cmd),
+                _ => return sn.reset(&mut st.speed_noise, st.pll.omega),
+            };
+            sn.update(
+                &mut st.speed_noise,
+                st.pll.omega,
+                speed_ref,
+                st.lock_count > 0,
+            );
         }
     }
 
@@ -1664,19 +1664,8 @@ fn open_loop_voltage(
         prm.current.kp
     };
     let m = &prm.motor;
-    if integral == Dq::default() {
-        return voltage_mode(
-            m.r_s,
-            r_v,
-            (m.ld(), m.lq()),
-            m.psi_f,
-            omega,
-            i_ref,
-            i,
-            u_max,
-        );
-    }
-    // the I/f integral on top, before the limit
+    // with the I/f integral, the limit applies to the sum
+    let plain = integral == Dq::default();
     let u = voltage_mode(
         m.r_s,
         r_v,
@@ -1685,8 +1674,11 @@ fn open_loop_voltage(
         omega,
         i_ref,
         i,
-        f64::INFINITY,
+        if plain { u_max } else { f64::INFINITY },
     );
+    if plain {
+        return u;
+    }
     limit_to_circle(Dq::new(u.d + integral.d, u.q + integral.q), u_max)
 }
 
