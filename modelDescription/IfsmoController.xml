@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{a7a1dd4a-1da4-5915-b9fe-3e14598f86a8}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{695ef97c-0d29-947a-d7d7-25ade2133bd5}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -468,322 +468,326 @@
       <Real unit="H"/>
     </ScalarVariable>
     <!-- index 72 -->
+    <ScalarVariable name="id.dead_time" valueReference="210" description="identified blanking time of the inverter, from its error voltage at standstill (0 until measured, when control.dead_time is given, without control.dead_time_comp, or below 0.05 % of control.Ts)" causality="output" variability="discrete" initial="calculated">
+      <Real unit="s"/>
+    </ScalarVariable>
+    <!-- index 73 -->
     <ScalarVariable name="id_stage" valueReference="87" description="stage of the self-commissioning" causality="output" variability="discrete" initial="calculated">
       <Enumeration declaredType="IdStage"/>
     </ScalarVariable>
-    <!-- index 73 -->
+    <!-- index 74 -->
     <ScalarVariable name="motor.R_s" valueReference="100" description="stator resistance assumed by the controller" causality="parameter" variability="tunable" initial="exact">
       <Real unit="Ohm" min="0.0" max="1000.0" start="0.205"/>
     </ScalarVariable>
-    <!-- index 74 -->
+    <!-- index 75 -->
     <ScalarVariable name="motor.L_s" valueReference="101" description="stator inductance assumed by the controller (must be &gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="H" min="1e-9" max="10.0" start="0.0001"/>
     </ScalarVariable>
-    <!-- index 75 -->
+    <!-- index 76 -->
     <ScalarVariable name="motor.psi_f" valueReference="102" description="permanent-magnet flux linkage assumed by the controller" causality="parameter" variability="tunable" initial="exact">
       <Real unit="Wb" min="1e-6" max="100.0" start="0.25"/>
     </ScalarVariable>
-    <!-- index 76 -->
+    <!-- index 77 -->
     <ScalarVariable name="motor.pole_pairs" valueReference="103" description="pole pairs p (omega_e = p*omega_m)" causality="parameter" variability="tunable" initial="exact">
       <Integer min="1" max="100" start="4"/>
     </ScalarVariable>
-    <!-- index 77 -->
+    <!-- index 78 -->
     <ScalarVariable name="motor.J" valueReference="104" description="rotor + load inertia; 0 = unknown (auto tuning then uses a speed controller designed for a wide inertia range)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="kg.m2" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 78 -->
+    <!-- index 79 -->
     <ScalarVariable name="motor.i_rated" valueReference="105" description="rated phase current, amplitude (peak = sqrt(2) x rms): sets the current limit (1.35 x) and the start-up currents in auto tuning" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="100000.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 79 -->
+    <!-- index 80 -->
     <ScalarVariable name="motor.n_rated" valueReference="106" description="rated mechanical speed: the speed range auto tuning designs the observer and the PLL for" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" displayUnit="rpm" min="1e-6" max="100000.0" start="104.71975511965977"/>
     </ScalarVariable>
-    <!-- index 80 -->
+    <!-- index 81 -->
     <ScalarVariable name="motor.L_d" valueReference="107" description="d-axis inductance of a salient (interior-PM) rotor; 0 = motor.L_s. Give both motor.L_d and motor.L_q, or neither; when given they win over motor.L_s" causality="parameter" variability="tunable" initial="exact">
       <Real unit="H" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 81 -->
+    <!-- index 82 -->
     <ScalarVariable name="motor.L_q" valueReference="108" description="q-axis inductance of a salient (interior-PM) rotor; 0 = motor.L_s (see motor.L_d)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="H" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 82 -->
+    <!-- index 83 -->
     <ScalarVariable name="tuning.mode" valueReference="156" description="auto: every gain derived from the motor data and control.Ts (values in use: the tuned.* outputs); manual: the gains as set" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="TuningMode" start="2"/>
     </ScalarVariable>
-    <!-- index 83 -->
+    <!-- index 84 -->
     <ScalarVariable name="tuning.current_bandwidth" valueReference="157" description="auto tuning: current-loop bandwidth, at most 0.25/control.Ts; 0 = 5 x the top electrical speed (1.25 x rated), at least 2pi x 50 Hz, at most 0.25/control.Ts" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.0" max="100000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 84 -->
+    <!-- index 85 -->
     <ScalarVariable name="tuning.speed_bandwidth" valueReference="158" description="auto tuning: speed-loop bandwidth; 0 = a fifth of the smaller of the current-loop and PLL bandwidths" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.0" max="100000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 85 -->
+    <!-- index 86 -->
     <ScalarVariable name="tuning.observer_bandwidth" valueReference="159" description="auto tuning: EMF-tracking bandwidth of the observer (the PLL gets half of it); 0 = 24 x the top electrical speed (1.25 x rated); at most 0.25/control.Ts" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.0" max="100000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 86 -->
+    <!-- index 87 -->
     <ScalarVariable name="observer.kind" valueReference="110" description="back-EMF observer: IFSMO, FSMO or SMO_LPF" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="ObserverKind" start="1"/>
     </ScalarVariable>
-    <!-- index 87 -->
+    <!-- index 88 -->
     <ScalarVariable name="observer.k" valueReference="111" description="current-observer switching gain k (Table 2); must exceed the back-EMF amplitude" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V" min="1e-6" max="100000.0" start="200.0"/>
     </ScalarVariable>
-    <!-- index 88 -->
+    <!-- index 89 -->
     <ScalarVariable name="observer.m" valueReference="112" description="EMF-observer gain m (Table 2); tracking bandwidth M = m/(k*L_s)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V" min="1e-6" max="100000.0" start="125.0"/>
     </ScalarVariable>
-    <!-- index 89 -->
+    <!-- index 90 -->
     <ScalarVariable name="observer.chi" valueReference="113" description="IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): weight chi (unit A^(1-gamma)); 0 gives s = i_err" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="1000.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 90 -->
+    <!-- index 91 -->
     <ScalarVariable name="observer.gamma" valueReference="114" description="IFSMO sliding surface s = i_err + chi*|i_err|^gamma*sgn(i_err): exponent gamma, 0 &lt; gamma &lt;= 1" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.001" max="1.0" start="0.6"/>
     </ScalarVariable>
-    <!-- index 91 -->
+    <!-- index 92 -->
     <ScalarVariable name="observer.Delta" valueReference="115" description="boundary-layer thickness Delta: below this current error the injection is smooth (tanh) instead of switching; the sampled observer needs Delta &gt; pi*k*T_s/(2*L_s); not given in the paper" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="1000000.0" start="50.0"/>
     </ScalarVariable>
-    <!-- index 92 -->
+    <!-- index 93 -->
     <ScalarVariable name="observer.fsmo_switch" valueReference="116" description="FSMO switching function: saturation sat(i_err/Delta) or sign" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="FsmoSwitch" start="1"/>
     </ScalarVariable>
-    <!-- index 93 -->
+    <!-- index 94 -->
     <ScalarVariable name="observer.lpf_ratio" valueReference="117" description="SMO_LPF: low-pass cut-off as a multiple of the estimated electrical speed" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.001" max="1000.0" start="2.0"/>
     </ScalarVariable>
-    <!-- index 94 -->
+    <!-- index 95 -->
     <ScalarVariable name="observer.lpf_min" valueReference="118" description="SMO_LPF: lowest low-pass cut-off" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="1000000.0" start="2000.0"/>
     </ScalarVariable>
-    <!-- index 95 -->
+    <!-- index 96 -->
     <ScalarVariable name="pll.lambda0" valueReference="120" description="PLL bandwidth lambda0 above the critical speed (poles s^2 + 2 lambda s + lambda^2)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="10000000.0" start="6000.0"/>
     </ScalarVariable>
-    <!-- index 96 -->
+    <!-- index 97 -->
     <ScalarVariable name="pll.omega_crit" valueReference="121" description="critical electrical speed omega_Delta below which lambda is scheduled down (Table 2: 10)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="100000.0" start="10.0"/>
     </ScalarVariable>
-    <!-- index 97 -->
+    <!-- index 98 -->
     <ScalarVariable name="pll.lambda_min" valueReference="122" description="floor of the scheduled PLL bandwidth (&lt;= pll.lambda0)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="10000000.0" start="200.0"/>
     </ScalarVariable>
-    <!-- index 98 -->
+    <!-- index 99 -->
     <ScalarVariable name="pll.shaping" valueReference="123" description="phase-error shaping: paper (eps + eps^3/3), asin or linear" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="PllShaping" start="2"/>
     </ScalarVariable>
-    <!-- index 99 -->
+    <!-- index 100 -->
     <ScalarVariable name="pll.omega_design" valueReference="124" description="FSMO fixed-gain PLL: electrical speed its gains are designed at" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="1000000.0" start="418.87902047863906"/>
     </ScalarVariable>
-    <!-- index 100 -->
+    <!-- index 101 -->
     <ScalarVariable name="pll.lambda_atan" valueReference="126" description="SMO_LPF: bandwidth of the angle tracker on atan2 of the filtered EMF" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.001" max="10000000.0" start="2000.0"/>
     </ScalarVariable>
-    <!-- index 101 -->
+    <!-- index 102 -->
     <ScalarVariable name="pll.midpoint" valueReference="125" description="phase detector at the middle of the sample interval (theta_est + omega_est*T_s/2): removes the omega*T_s/2 angle offset of the forward-Euler observer" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 102 -->
+    <!-- index 103 -->
     <ScalarVariable name="current_ctrl.kp" valueReference="130" description="current PI proportional gain k_pc (Table 2)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/A" min="0.0" max="10000.0" start="0.3"/>
     </ScalarVariable>
-    <!-- index 103 -->
+    <!-- index 104 -->
     <ScalarVariable name="current_ctrl.ki" valueReference="131" description="current PI integral gain k_ic (Table 2)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/(A.s)" min="0.0" max="1000000000.0" start="400.0"/>
     </ScalarVariable>
-    <!-- index 104 -->
+    <!-- index 105 -->
     <ScalarVariable name="current_ctrl.i_min" valueReference="208" description="smallest current vector magnitude in closed loop: the d axis supplies the rest, negative (no torque on a surface-mounted rotor); keeps the phase currents&apos; signs clear for the blanking compensation; 0 = off (not set by auto tuning; 4 * the tuned control.dead_time_band is the value the documentation derives)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="0.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 105 -->
+    <!-- index 106 -->
     <ScalarVariable name="current_ctrl.emf_feedforward" valueReference="132" description="add the estimated back-EMF and the omega*L_s cross-coupling as voltage feed-forward" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 106 -->
+    <!-- index 107 -->
     <ScalarVariable name="speed_ctrl.kp" valueReference="140" description="speed PI proportional gain K1 (A per rad/s of speed error)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A.s/rad" min="0.0" max="10000.0" start="0.5"/>
     </ScalarVariable>
-    <!-- index 107 -->
+    <!-- index 108 -->
     <ScalarVariable name="speed_ctrl.ki" valueReference="141" description="speed PI integral gain K2 (A per rad of integrated speed error)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A/rad" min="0.0" max="1000000000.0" start="62.5"/>
     </ScalarVariable>
-    <!-- index 108 -->
+    <!-- index 109 -->
     <ScalarVariable name="speed_ctrl.i_max" valueReference="142" description="limit of the q-current reference" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="100000.0" start="100.0"/>
     </ScalarVariable>
-    <!-- index 109 -->
+    <!-- index 110 -->
     <ScalarVariable name="speed_ctrl.error_unit" valueReference="143" description="unit of the speed error the speed PI acts on: mechanical rad/s, or electrical rad/s as printed in the paper (speed_ctrl.kp and ki then act pole_pairs times stronger)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="SpeedErrorUnit" start="1"/>
     </ScalarVariable>
-    <!-- index 110 -->
+    <!-- index 111 -->
     <ScalarVariable name="speed_ctrl.int_band" valueReference="144" description="speed-PI integration band b: the integrand is the error within the band, sgn(x)*b*(b/|x|)^2 beyond it (no wind-up during a start)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="1e-9" max="1000000.0" start="5.0"/>
     </ScalarVariable>
-    <!-- index 111 -->
+    <!-- index 112 -->
     <ScalarVariable name="speed_ctrl.ramp_rate" valueReference="145" description="slew-rate limit of the speed reference in closed loop (mechanical); 0 = none" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s2" min="0.0" max="1000000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 112 -->
+    <!-- index 113 -->
     <ScalarVariable name="speed_ctrl.noise_limit" valueReference="209" description="largest 3-sigma of q current the speed PI&apos;s proportional part may take from the speed estimate&apos;s noise: the drive measures that noise while it runs and scales the speed PI&apos;s bandwidth down until it holds (auto tuning: speed_ctrl.i_max - motor.i_rated, at least 0.1 * speed_ctrl.i_max); 0 = off" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="0.0" max="100000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 113 -->
+    <!-- index 114 -->
     <ScalarVariable name="speed_ctrl.accel_ff" valueReference="146" description="acceleration feed-forward J/K_t: the q-current reference gets this times the acceleration of the ramped speed reference; 0 = none" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A.s2/rad" min="0.0" max="1000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 114 -->
+    <!-- index 115 -->
     <ScalarVariable name="control.Ts" valueReference="150" description="sample period T_s of observer, PLL and controllers" causality="parameter" variability="fixed" initial="exact">
       <Real unit="s" displayUnit="us" min="1e-9" max="0.01" start="1e-6"/>
     </ScalarVariable>
-    <!-- index 115 -->
+    <!-- index 116 -->
     <ScalarVariable name="control.voltage_limit" valueReference="151" description="limit |u_alpha_beta| to u_dc/sqrt(3) (linear SVPWM)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="true"/>
     </ScalarVariable>
-    <!-- index 116 -->
+    <!-- index 117 -->
     <ScalarVariable name="control.delay_comp" valueReference="152" description="rotate the inverse-Park angle by omega_est*(0.5 + n_delay)*T_s" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 117 -->
+    <!-- index 118 -->
     <ScalarVariable name="control.n_delay" valueReference="153" description="computation delay in samples for the delay compensation (1 for this FMU)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.0" max="10.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 118 -->
-    <ScalarVariable name="control.dead_time" valueReference="154" description="blanking (dead) time of the inverter, at most a quarter of control.Ts; 0 = none" causality="parameter" variability="tunable" initial="exact">
+    <!-- index 119 -->
+    <ScalarVariable name="control.dead_time" valueReference="154" description="blanking (dead) time of the inverter, at most a quarter of control.Ts; 0 = none, or, with control.dead_time_comp in startup.mode = identify, identified at standstill (id.dead_time) and compensated from then on" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" displayUnit="us" min="0.0" max="0.001" start="0.0"/>
     </ScalarVariable>
-    <!-- index 119 -->
+    <!-- index 120 -->
     <ScalarVariable name="control.dead_time_comp" valueReference="155" description="compensate the blanking time in the duty cycles (false: the observer is fed the voltage the blanking leaves, the duties are not changed)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 120 -->
+    <!-- index 121 -->
     <ScalarVariable name="control.offset_cal" valueReference="207" description="measure the current sensors&apos; per-phase offsets at standstill (256 samples at zero voltage before the first pulse, and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="OffsetCalibration" start="1"/>
     </ScalarVariable>
-    <!-- index 121 -->
+    <!-- index 122 -->
     <ScalarVariable name="control.dead_time_band" valueReference="147" description="phase current over which the sign used for the blanking error goes from -1 to +1 (auto tuning: 5 % of motor.i_rated)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-9" max="100000.0" start="0.5"/>
     </ScalarVariable>
-    <!-- index 122 -->
+    <!-- index 123 -->
     <ScalarVariable name="startup.mode" valueReference="160" description="start-up sequence: direct (the paper&apos;s), if_ramp (unknown rotor angle) or identify (measure the motor first)" causality="parameter" variability="fixed" initial="exact">
       <Enumeration declaredType="StartupMode" start="1"/>
     </ScalarVariable>
-    <!-- index 123 -->
+    <!-- index 124 -->
     <ScalarVariable name="startup.lock_omega_min" valueReference="161" description="lock check: minimum |omega_est| (electrical)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" min="0.0" max="100000.0" start="20.0"/>
     </ScalarVariable>
-    <!-- index 124 -->
+    <!-- index 125 -->
     <ScalarVariable name="startup.lock_emf_tol" valueReference="162" description="lock check: allowed relative mismatch of |e_est| and psi_f*|omega_est|" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="10.0" start="0.25"/>
     </ScalarVariable>
-    <!-- index 125 -->
+    <!-- index 126 -->
     <ScalarVariable name="startup.lock_angle_tol" valueReference="163" description="lock check: allowed PLL phase error" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad" displayUnit="deg" min="1e-6" max="1.6" start="0.2"/>
     </ScalarVariable>
-    <!-- index 126 -->
+    <!-- index 127 -->
     <ScalarVariable name="startup.lock_time" valueReference="176" description="lock check: time it must pass before observer_locked is set (also the time after which an estimate 180 deg off is corrected)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.001"/>
     </ScalarVariable>
-    <!-- index 127 -->
+    <!-- index 128 -->
     <ScalarVariable name="startup.align_current" valueReference="164" description="if_ramp align: current magnitude along the align axis (voltage mode, damped by current_ctrl.kp as a virtual resistance; &lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="0.0" max="100000.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 128 -->
+    <!-- index 129 -->
     <ScalarVariable name="startup.virtual_resistance" valueReference="177" description="align and I/f: virtual resistance of the voltage-mode current control (damps the rotor&apos;s swing); 0 = current_ctrl.kp" causality="parameter" variability="tunable" initial="exact">
       <Real unit="Ohm" min="0.0" max="10000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 129 -->
+    <!-- index 130 -->
     <ScalarVariable name="startup.if_integral" valueReference="206" description="I/f: integral gain of the voltage-mode current control in the forced frame (holds the current a load angle&apos;s back-EMF would take away; slow beside the rotor&apos;s swing); 0 = none" causality="parameter" variability="tunable" initial="exact">
       <Real unit="V/(A.s)" min="0.0" max="1000000000.0" start="0.0"/>
     </ScalarVariable>
-    <!-- index 130 -->
+    <!-- index 131 -->
     <ScalarVariable name="startup.align_time" valueReference="165" description="if_ramp align: total time (first third 90 deg behind the final axis)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 131 -->
+    <!-- index 132 -->
     <ScalarVariable name="startup.ramp_current" valueReference="166" description="if_ramp I/f: magnitude of the forced current vector (&lt;= speed_ctrl.i_max)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="A" min="1e-6" max="100000.0" start="30.0"/>
     </ScalarVariable>
-    <!-- index 132 -->
+    <!-- index 133 -->
     <ScalarVariable name="startup.ramp_time" valueReference="167" description="if_ramp I/f: time of the raised-cosine speed ramp from 0 to the handover speed" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="100.0" start="0.06"/>
     </ScalarVariable>
-    <!-- index 133 -->
+    <!-- index 134 -->
     <ScalarVariable name="startup.handover_speed" valueReference="168" description="if_ramp: mechanical forced speed at which the convergence check runs (capped by |speed_ref|)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="rad/s" displayUnit="rpm" min="1e-6" max="100000.0" start="15.707963267948966"/>
     </ScalarVariable>
-    <!-- index 134 -->
+    <!-- index 135 -->
     <ScalarVariable name="startup.check_band" valueReference="169" description="convergence check: |omega_est - omega_forced| &lt;= band*|omega_forced| (MCSDK: 1/16)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="0.5" start="0.0625"/>
     </ScalarVariable>
-    <!-- index 135 -->
+    <!-- index 136 -->
     <ScalarVariable name="startup.check_time" valueReference="170" description="convergence check: time of consecutive passes before the handover (N = check_time/Ts)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 136 -->
+    <!-- index 137 -->
     <ScalarVariable name="startup.check_timeout" valueReference="171" description="convergence check: a start fails if it has not passed this long after the ramp" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="100.0" start="0.1"/>
     </ScalarVariable>
-    <!-- index 137 -->
+    <!-- index 138 -->
     <ScalarVariable name="startup.handover_time" valueReference="172" description="handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 138 -->
+    <!-- index 139 -->
     <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="LossOfLockAction" start="1"/>
     </ScalarVariable>
-    <!-- index 139 -->
+    <!-- index 140 -->
     <ScalarVariable name="startup.fault_time" valueReference="174" description="loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
-    <!-- index 140 -->
+    <!-- index 141 -->
     <ScalarVariable name="startup.max_restarts" valueReference="175" description="on_loss_of_lock = restart: stop after this many restarts (counted from enable)" causality="parameter" variability="tunable" initial="exact">
       <Integer min="0" max="1000" start="3"/>
     </ScalarVariable>
-    <!-- index 141 -->
+    <!-- index 142 -->
     <ScalarVariable name="startup.flying_start" valueReference="178" description="when a start (if_ramp) first catches a rotor that may still turn: off, auto (after the drive has run: later enables and restarts) or always" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="FlyingStart" start="2"/>
     </ScalarVariable>
-    <!-- index 142 -->
+    <!-- index 143 -->
     <ScalarVariable name="startup.safe_state" valueReference="179" description="the inverter&apos;s state in fault and while the rotor turns faster than the DC link can hold: gates_off or short_circuit" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="SafeState" start="1"/>
     </ScalarVariable>
-    <!-- index 143 -->
+    <!-- index 144 -->
     <ScalarVariable name="observer.ifsmo_switch" valueReference="190" description="IFSMO switching function: boundary_layer (eq. 6) or sign (the surface alone, which is then the FSMO&apos;s sign function)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="IfsmoSwitch" start="1"/>
     </ScalarVariable>
-    <!-- index 144 -->
+    <!-- index 145 -->
     <ScalarVariable name="observer.ifsmo_surface" valueReference="191" description="IFSMO sliding surface: power (eq. 7) or linear (s = i_err, the boundary layer alone, as chi = 0 also in auto tuning)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="IfsmoSurface" start="1"/>
     </ScalarVariable>
-    <!-- index 145 -->
+    <!-- index 146 -->
     <ScalarVariable name="pll.select" valueReference="192" description="PLL phase detector: by_observer, or normalised / fixed with either full-order observer (SMO_LPF keeps its atan2 tracker)" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="PllSelect" start="1"/>
     </ScalarVariable>
-    <!-- index 146 -->
+    <!-- index 147 -->
     <ScalarVariable name="speed_obs.enable" valueReference="200" description="speed observer: the PLL&apos;s loop filter replaced by the equation of motion, driven by the torque 1.5*p*psi_f*i_q and the PLL&apos;s angle error, with a load-torque state (needs motor.J &gt; 0)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 147 -->
+    <!-- index 148 -->
     <ScalarVariable name="speed_obs.bandwidth_ratio" valueReference="201" description="speed observer: its triple pole as a multiple of the PLL&apos;s scheduled bandwidth" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="0.001" max="1000.0" start="1.0"/>
     </ScalarVariable>
-    <!-- index 148 -->
+    <!-- index 149 -->
     <ScalarVariable name="speed_obs.load_feedforward" valueReference="205" description="speed observer: feed the estimated load torque forward into the q-current reference (it also holds the torque of an inertia error, so the speed loop sees the rotor it was designed for)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 149 -->
+    <!-- index 150 -->
     <ScalarVariable name="start_ref.enable" valueReference="202" description="closed-loop speed reference limited to the acceleration start_ref.current_ratio*speed_ctrl.i_max gives motor.J, jerk-limited, its torque current fed forward (needs motor.J &gt; 0; replaces speed_ctrl.ramp_rate)" causality="parameter" variability="tunable" initial="exact">
       <Boolean start="false"/>
     </ScalarVariable>
-    <!-- index 150 -->
+    <!-- index 151 -->
     <ScalarVariable name="start_ref.current_ratio" valueReference="203" description="start reference: share of speed_ctrl.i_max its acceleration may use (the rest is left to the speed PI)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="1" min="1e-6" max="1.0" start="0.8"/>
     </ScalarVariable>
-    <!-- index 151 -->
+    <!-- index 152 -->
     <ScalarVariable name="start_ref.jerk_time" valueReference="204" description="start reference: time from zero to full acceleration; 0 = 2*motor.L_s/current_ctrl.kp (two current-loop time constants)" causality="parameter" variability="tunable" initial="exact">
       <Real unit="s" min="0.0" max="10.0" start="0.0"/>
     </ScalarVariable>
@@ -856,6 +860,7 @@
       <Unknown index="70" dependencies=""/>
       <Unknown index="71" dependencies=""/>
       <Unknown index="72" dependencies=""/>
+      <Unknown index="73" dependencies=""/>
     </Outputs>
     <InitialUnknowns>
       <Unknown index="7" dependencies=""/>
@@ -924,6 +929,7 @@
       <Unknown index="70" dependencies=""/>
       <Unknown index="71" dependencies=""/>
       <Unknown index="72" dependencies=""/>
+      <Unknown index="73" dependencies=""/>
     </InitialUnknowns>
   </ModelStructure>
 </fmiModelDescription>

@@ -168,7 +168,8 @@ def main(argv=None):
             if done_at is not None and (k + 1) * t_s > done_at + 0.3:
                 break
         ident = {n: ctrl.slave.getReal([ctrl.vr(n)])[0]
-                 for n in ("id.R_s", "id.L_s", "id.L_d", "id.L_q", "id.psi_f", "id.J")}
+                 for n in ("id.R_s", "id.L_s", "id.L_d", "id.L_q", "id.psi_f", "id.J",
+                           "id.dead_time")}
         tuned = {}
         for v in ctrl.md.modelVariables:
             if v.name.startswith("tuned."):
@@ -188,6 +189,18 @@ def main(argv=None):
         profile = {"tuning.mode": "manual", "startup.mode": "if_ramp", "control.Ts": t_s,
                    "motor.R_s": ident["id.R_s"], "motor.L_s": ident["id.L_s"],
                    "motor.psi_f": ident["id.psi_f"], "motor.J": ident["id.J"]}
+        # the two axes apart where they differ by more than 10 % of their mean (a salient
+        # rotor), as the drive used them
+        l_d, l_q = ident["id.L_d"], ident["id.L_q"]
+        if abs(l_q - l_d) > 0.1 * 0.5 * (l_d + l_q):
+            profile["motor.L_d"], profile["motor.L_q"] = l_d, l_q
+        # the blanking time the drive used, identified or given, with its compensation
+        for k in ("control.dead_time", "control.dead_time_comp"):
+            if k in ctrl_params:
+                profile[k] = ctrl_params[k]
+        if ident["id.dead_time"] > 0.0:
+            profile["control.dead_time"] = ident["id.dead_time"]
+            profile["control.dead_time_comp"] = True
         for k in ("motor.pole_pairs", "motor.i_rated", "motor.n_rated"):
             profile[k] = ctrl_params[k]
         profile.update(tuned)

@@ -75,7 +75,10 @@ fn trace(h: &mut Fnv, tr: &Trace) {
     h.debug(&tr.events);
     h.f64(tr.i_peak);
     h.debug(&tr.non_finite);
-    h.debug(&tr.identified);
+    // as before the identified blanking time existed, where none was identified (so that a
+    // baseline from older code still compares)
+    let identified = format!("{:?}", tr.identified).replace(", dead_time: 0.0", "");
+    h.bytes(identified.as_bytes());
     h.debug(&tr.identified_at);
 }
 

@@ -677,6 +677,7 @@ pub static VARS: &[Var<Controller>] = &[
     identified!(84, "id.done", BOOL, None, "identification finished and the identified values are applied", |r| b(r.level >= 2)),
     identified!(85, "id.L_d", REAL, Some("H"), "identified d-axis inductance (0 until measured)", |r| r.l_d),
     identified!(86, "id.L_q", REAL, Some("H"), "identified q-axis inductance (0 until measured)", |r| r.l_q),
+    identified!(210, "id.dead_time", REAL, Some("s"), "identified blanking time of the inverter, from its error voltage at standstill (0 until measured, when control.dead_time is given, without control.dead_time_comp, or below 0.05 % of control.Ts)", |r| r.dead_time),
     crate::var!(Controller, Output, 87, "id_stage", VarType::Enumeration(&ID_STAGE), Discrete, None, None, None, None,
         "stage of the self-commissioning", |m| m.drive.state().ident.stage.code() as f64),
     // ---- parameters: motor data the controller assumes ----
@@ -808,7 +809,7 @@ pub static VARS: &[Var<Controller>] = &[
         "computation delay in samples for the delay compensation (1 for this FMU)",
         |p| p.control.n_delay, |p, v| p.control.n_delay = v),
     param!(154, "control.dead_time", REAL, Tunable, Some("s"), Some("us"), Some(0.0), Some(1e-3),
-        "blanking (dead) time of the inverter, at most a quarter of control.Ts; 0 = none",
+        "blanking (dead) time of the inverter, at most a quarter of control.Ts; 0 = none, or, with control.dead_time_comp in startup.mode = identify, identified at standstill (id.dead_time) and compensated from then on",
         |p| p.control.dead_time, |p, v| p.control.dead_time = v),
     param!(155, "control.dead_time_comp", BOOL, Tunable, None, None, None, None,
         "compensate the blanking time in the duty cycles (false: the observer is fed the voltage the blanking leaves, the duties are not changed)",

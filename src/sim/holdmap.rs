@@ -230,3 +230,119 @@ pub fn held(w: &Window, speed_frac: f64) -> bool {
     let angle = if speed_frac < 0.2 { 5.0 } else { 2.0 };
     w.locked && w.mean_err_pct.abs() <= 1.0 && w.fluct_pct <= 1.0 && w.angle_deg <= angle
 }
+
+/// A self-commissioning run behind the real inverter (see [`commission`]).
+#[derive(Clone, Debug)]
+pub struct Commissioning {
+    /// The identified values (0 where not measured).
+    pub identified: crate::numeric::control::ident::IdResult,
+    /// When identification finished (s), None if it did not.
+    pub done_at: Option<f64>,
+    /// The failure's message, if it stopped.
+    pub failure: Option<String>,
+    /// The last 0.2 s of the run, at the speed reference after identification, judged as the
+    /// hold map's windows ([`held`]).
+    pub then: Window,
+}
+
+impl Commissioning {
+    /// Relative errors (%) of R_s, L_d, L_q, ψ_f, J against the plant `truth`.
+    pub fn errors_pct(&self, truth: &PlantParams) -> [f64; 5] {
+        let r = &self.identified;
+        let rel = |a: f64, b: f64| 100.0 * (a - b) / b;
+        let (l_d, l_q) = truth.inductances();
+        [
+            rel(r.r_s, truth.r_s),
+            rel(r.l_d, l_d),
+            rel(r.l_q, l_q),
+            rel(r.psi_f, truth.psi_f),
+            rel(r.j, truth.j),
+        ]
+    }
+
+    /// Within the bounds a commissioning must meet: R_s and L_s within 5 %, ψ_f within 3 %,
+    /// J within 25 %, done within 3 s.
+    pub fn within_bounds(&self, truth: &PlantParams) -> bool {
+        let e = self.errors_pct(truth);
+        let (l_d, l_q) = truth.inductances();
+        let l_s = 100.0 * (self.identified.l_s() - 0.5 * (l_d + l_q)) / (0.5 * (l_d + l_q));
+        self.done_at.is_some_and(|t| t <= 3.0)
+            && e[0].abs() <= 5.0
+            && l_s.abs() <= 5.0
+            && e[3].abs() <= 3.0
+            && e[4].abs() <= 25.0
+    }
+}
+
+/// Self-commissioning (`startup.mode = identify`, only p, i_rated, n_rated known, and the
+/// inverter's blanking time if `blanking_known`, else identified; R_s, L_s, ψ_f at another
+/// motor's defaults, J unknown) behind the inverter of `s` from the rotor angle 2 rad, with the
+/// speed reference half the rated speed, for `duration` s.
+pub fn commission(
+    s: &Setup,
+    m: &Motor,
+    duration: f64,
+    blanking_known: bool,
+) -> Result<Commissioning, String> {
+    use crate::numeric::control::ident::{IdEvent, IdStage};
+    let mut p = s.drive;
+    if !blanking_known {
+        p.control.dead_time = 0.0;
+    }
+    crate::sim::zoo::as_identify(&mut p);
+    let plant = PlantParams {
+        theta0: 2.0,
+        ..s.plant
+    };
+    let t_s = p.control.t_s;
+    let mut drive = Drive::new(p).map_err(|e| e.to_string())?;
+    let mut sys = InverterPlant::new(plant, s.inv, s.sensor).map_err(|e| e.to_string())?;
+    let w_ref = 0.5 * m.n_rated();
+    let mut inp = DriveInputs {
+        u_dc: s.inv.u_dc,
+        speed_ref: w_ref,
+        ..Default::default()
+    };
+    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], true);
+    let samples = (duration / t_s).round() as usize;
+    let tail = samples.saturating_sub((0.2 / t_s) as usize);
+    let mut c = Commissioning {
+        identified: Default::default(),
+        done_at: None,
+        failure: None,
+        then: Window::default(),
+    };
+    let n_rated = m.n_rated();
+    let (mut sum, mut lo, mut hi, mut angle, mut locked, mut open) =
+        (0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0f64, true, true);
+    for k in 0..samples {
+        inp.i_abc = sys.i_meas();
+        let out = *drive.step(&inp).map_err(|e| e.to_string())?;
+        if let Some(IdEvent::Failed(f)) = drive.id_event() {
+            c.failure.get_or_insert(f.to_string());
+        }
+        sys.set_pwm_enable(pwm);
+        sys.step(u_abc, duty, 0.0, t_s);
+        (duty, u_abc, pwm) = (out.duty, out.u_abc, out.pwm_enable);
+        if c.done_at.is_none() && drive.state().ident.stage == IdStage::Done {
+            c.done_at = Some((k + 1) as f64 * t_s);
+        }
+        if k >= tail {
+            let w = sys.plant.state().omega_m;
+            (sum, lo, hi) = (sum + w, lo.min(w), hi.max(w));
+            angle = angle.max(wrap_pi(out.theta_est - sys.plant.theta_e()).abs());
+            locked &= out.observer_locked;
+            open &= out.startup_phase == crate::numeric::StartupPhase::OpenLoop;
+        }
+    }
+    let n = samples.saturating_sub(tail).max(1) as f64;
+    c.then = Window {
+        mean_err_pct: 100.0 * (sum / n - w_ref) / w_ref,
+        fluct_pct: 100.0 * (hi - lo) / n_rated,
+        angle_deg: angle.to_degrees(),
+        locked,
+        open_loop: open,
+    };
+    c.identified = *drive.identified();
+    Ok(c)
+}

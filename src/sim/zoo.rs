@@ -238,7 +238,7 @@ pub fn runs_identify(m: &Motor, t_s: f64, extra: &[(String, f64)]) -> Result<Vec
 }
 
 /// Forget what identification measures and identify it: see [`Motor::identify_params`].
-fn as_identify(p: &mut DriveParams) {
+pub(crate) fn as_identify(p: &mut DriveParams) {
     let def = crate::numeric::MotorParams::default();
     p.motor.r_s = def.r_s;
     p.motor.l_s = def.l_s;

@@ -63,3 +63,26 @@ def test_rotor_without_flux_fails_with_its_message(tmp_path):
     report = (tmp_path / "commission.md").read_text()
     assert "EMF too small to measure" in report
     assert "did not finish" in report
+
+
+def test_identifies_the_blanking_time_behind_a_switched_inverter(tmp_path):
+    """The 24 V motor behind the plant's switched inverter (10 kHz, 1 us of blanking, a 12-bit
+    ADC over +-2 i_max with 2 LSB rms of noise), the controller told neither the blanking time
+    nor the motor data: the blanking time within 5 %, every value within its bounds, and the
+    profile carries the time and its compensation."""
+    m = motor("bldc-24v")
+    lsb = 4 * 1.35 * m["controller"]["motor.i_rated"] / 4096
+    a = args(m, tmp_path, ["inverter.model=2", f"inverter.u_dc={m['controller']['u_dc']}",
+                           "inverter.dead_time=1e-6", f"sensor.lsb={lsb}",
+                           f"sensor.noise_rms={2 * lsb}"])
+    a += ["--controller", "control.dead_time_comp=1"]
+    assert commission.main(a) == 0
+    with open(tmp_path / "profile.json") as f:
+        prof = json.load(f)
+    assert abs(prof["control.dead_time"] - 1e-6) <= 0.05e-6, prof["control.dead_time"]
+    assert prof["control.dead_time_comp"] is True
+    p = m["plant"]
+    for key, truth, tol in [("motor.R_s", p["R_s"], 0.05), ("motor.L_s", p["L_s"], 0.05),
+                            ("motor.psi_f", p["psi_f"], 0.03), ("motor.J", p["J"], 0.25)]:
+        assert abs(prof[key] - truth) <= tol * truth, (key, prof[key], truth)
+    assert "| dead_time |" in (tmp_path / "commission.md").read_text()

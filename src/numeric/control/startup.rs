@@ -652,8 +652,14 @@ impl StartupCoeffs {
                 // the low-speed I/f holds it (its current follows the load)
                 st.low = true;
             }
-            // follow a changed target at the ramp's peak acceleration
-            let target = self.target(st.dir, speed_ref, st.omega_low);
+            // follow a changed target at the ramp's peak acceleration; a resumed spin (the
+            // identification's) is held at the speed its owner asks for: the rotor it spins
+            // may be heavier than the start-up's design, which must not decelerate it
+            let target = if st.resumed {
+                st.dir * speed_ref.abs() * self.p
+            } else {
+                self.target(st.dir, speed_ref, st.omega_low)
+            };
             (self.toward(st, target), 1.0)
         };
         // the identification's spin continues with its own current

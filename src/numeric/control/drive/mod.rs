@@ -416,7 +416,8 @@ impl Coeffs {
                 p.motor.pole_pairs as f64,
                 p.motor.i_rated,
                 p.motor.n_rated,
-                p.motor.j,
+                super::ident::Given::of(p),
+                p.control.dead_time_comp,
             ),
             speed_obs: p
                 .speed_obs
@@ -499,19 +500,20 @@ impl Drive {
         let (mut active, _) = configure(&params)?;
         // the identified values in use so far stay in use
         let r = self.state.ident.in_use;
+        let given = super::ident::Given::of(&params);
         if r.level > 0 && params.startup.mode == StartupMode::Identify {
-            active = configure(&identified(&active, &r))?.0;
+            active = configure(&identified(&active, &r, &given))?.0;
         }
         // the identification tests J unless the user gave it
-        self.install(active, params.motor.j);
+        self.install(active, given);
         Ok(())
     }
 
-    /// Use `active` from now on; `j_given` is the user's `motor.J` (the identification tests J
+    /// Use `active` from now on; `given` is what the user gave (the identification tests J
     /// unless it is given, whatever J the configuration in use was designed for).
-    fn install(&mut self, active: DriveParams, j_given: f64) {
+    fn install(&mut self, active: DriveParams, given: super::ident::Given) {
         self.coeffs = Coeffs::new(&active);
-        self.coeffs.ident.j_given = j_given;
+        self.coeffs.ident.given = given;
         self.active = active;
     }
 
@@ -521,9 +523,10 @@ impl Drive {
         let st = &mut self.state;
         let r = st.ident.result;
         st.ident.in_use = r;
-        match configure(&identified(&self.active, &r)) {
+        let given = self.coeffs.ident.given;
+        match configure(&identified(&self.active, &r, &given)) {
             Ok((active, _)) => {
-                self.install(active, self.coeffs.ident.j_given);
+                self.install(active, given);
                 None
             }
             Err(e) => {
@@ -548,8 +551,9 @@ impl Drive {
         self.state = state;
         let r = self.state.ident.in_use;
         if self.active.startup.mode == StartupMode::Identify && r.level > 0 {
-            if let Ok((active, _)) = configure(&identified(&self.active, &r)) {
-                self.install(active, self.coeffs.ident.j_given);
+            let given = self.coeffs.ident.given;
+            if let Ok((active, _)) = configure(&identified(&self.active, &r, &given)) {
+                self.install(active, given);
             }
         }
     }
@@ -915,7 +919,7 @@ impl Drive {
             Self::identify_standstill(prm, c, st, inp);
             return ControlFlow::Break(());
         }
-        ControlFlow::Continue(c.ident.hold_speed(id))
+        ControlFlow::Continue(c.ident.hold_speed(id, c.startup.omega_low(inp.u_dc)))
     }
 
     /// Phase 2 in the estimated frame (hand-over and closed loop): the speed PI (its reference
@@ -1085,7 +1089,13 @@ impl Drive {
     ) -> (f64, f64, f64) {
         let t_s = prm.control.t_s;
         let mut i_accel = 0.0;
-        let r = prm.speed.ramp_rate;
+        let mut r = prm.speed.ramp_rate;
+        if !PLAIN
+            && matches!(st.ident.stage, IdStage::InertiaUp | IdStage::InertiaDown)
+            && prm.startup.mode == StartupMode::Identify
+        {
+            r = r.min(c.ident.inertia_ramp(st.startup.omega_low));
+        }
         if r > 0.0 {
             let dv = r * t_s;
             let step = clamp(speed_ref_in - st.speed_cmd, -dv, dv);
@@ -1375,9 +1385,15 @@ impl Drive {
             }
             if identify && event.is_none() {
                 let closed = st.startup.phase == StartupPhase::ClosedLoop;
-                id_event =
-                    c.ident
-                        .closed(&mut st.ident, closed, locked, st.pll.omega, e_q, ctl.i_dq.q);
+                let x = super::ident::Spinning {
+                    closed,
+                    omega_low: st.startup.omega_low,
+                    locked,
+                    omega: st.pll.omega,
+                    e_q,
+                    i_q: ctl.i_dq.q,
+                };
+                id_event = c.ident.closed(&mut st.ident, &x);
             }
             (phase, event)
         } else {
@@ -1402,7 +1418,15 @@ impl Drive {
     ) -> &'a DriveOutputs {
         let i_ab = clarke(inp.i_abc);
         let (cmd, ev) = c.ident.step(&mut st.ident, i_ab, inp.u_dc);
-        let (u_abc, duty, _) = modulate(prm, true, cmd.u, || cmd.i_ref, inp.u_dc);
+        // an identified blanking time is compensated from the align on (the injection keeps
+        // the resistance test's voltage, which holds the blanking error in it)
+        let dead_time =
+            if c.ident.identifies_dead_time() && st.ident.stage as u32 >= IdStage::Align as u32 {
+                st.ident.result.dead_time
+            } else {
+                prm.control.dead_time
+            };
+        let (u_abc, duty, _) = modulate_with(prm, dead_time, cmd.u, || cmd.i_ref, inp.u_dc);
         st.reset_estimator();
         st.k += 1;
         let failed = st.ident.stage == IdStage::Failed;
@@ -1573,9 +1597,10 @@ pub fn mtpa_i_q_max(psi: f64, dl: f64, i_max: f64) -> f64 {
     (i_max * i_max - i_d * i_d).max(0.0).sqrt()
 }
 
-/// `p` with the motor data identified so far: R_s, L_s and ψ_f from level 1 on, J at level 2
-/// (when it was measured), auto tuning on.
-fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
+/// `p` with the motor data identified so far: R_s, L_s, ψ_f and (when asked for) the blanking
+/// time from level 1 on, J at level 2 (when it was measured), auto tuning on; `given` what the
+/// user gave.
+fn identified(p: &DriveParams, r: &IdResult, given: &super::ident::Given) -> DriveParams {
     let mut q = *p;
     q.tuning.mode = super::params::TuningMode::Auto;
     if r.level >= 1 {
@@ -1599,6 +1624,21 @@ fn identified(p: &DriveParams, r: &IdResult) -> DriveParams {
         q.motor.j =
             super::ident::TAU_LIGHT * q.motor.torque_constant() * q.motor.i_rated / q.motor.n_rated;
     }
+    if r.level >= 1 && given.dead_time <= 0.0 && p.control.dead_time_comp {
+        q.control.dead_time = r.dead_time;
+    }
+    // the flux and inertia tests spin without load, where the current would sit inside the
+    // blanking compensation's sign band: they keep the current vector at four bands; done,
+    // the drive runs with the user's
+    q.current.i_min = if r.level == 1
+        && q.control.dead_time_comp
+        && q.control.dead_time > 0.0
+        && given.i_min <= 0.0
+    {
+        4.0 * p.control.dead_time_band
+    } else {
+        given.i_min
+    };
     q
 }
 
@@ -1627,10 +1667,23 @@ fn modulate(
     i_next: impl FnOnce() -> AlphaBeta,
     u_dc: f64,
 ) -> ([f64; 3], [f64; 3], AlphaBeta) {
+    let dead_time = if blanking { prm.control.dead_time } else { 0.0 };
+    modulate_with(prm, dead_time, u_cmd, i_next, u_dc)
+}
+
+/// [`modulate`] for the blanking time `dead_time` (s) instead of the configuration's.
+#[inline]
+fn modulate_with(
+    prm: &DriveParams,
+    dead_time: f64,
+    u_cmd: AlphaBeta,
+    i_next: impl FnOnce() -> AlphaBeta,
+    u_dc: f64,
+) -> ([f64; 3], [f64; 3], AlphaBeta) {
     let (u_abc, mut duty) = svpwm(u_cmd, u_dc);
     let mut u_obs = u_cmd;
-    if blanking && prm.control.dead_time > 0.0 {
-        let d = prm.control.dead_time / prm.control.t_s;
+    if dead_time > 0.0 {
+        let d = dead_time / prm.control.t_s;
         let band = prm.control.dead_time_band;
         let sign = inv_clarke(i_next()).map(|i| (i / band).clamp(-1.0, 1.0));
         if prm.control.dead_time_comp {

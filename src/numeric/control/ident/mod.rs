@@ -204,6 +204,10 @@ pub struct IdResult {
     pub l_q: f64,
     pub psi_f: f64,
     pub j: f64,
+    /// The inverter's blanking time (s) from its error voltage at standstill, when asked for
+    /// (`control.dead_time = 0` with `control.dead_time_comp` on); 0 otherwise or below
+    /// [`DEAD_TIME_FLOOR`] of T_s.
+    pub dead_time: f64,
     pub level: u32,
 }
 
@@ -217,6 +221,24 @@ impl IdResult {
     pub fn salient(&self) -> bool {
         (self.l_q - self.l_d).abs() > 0.1 * self.l_s()
     }
+}
+
+/// What the drive saw in one closed-loop sample of the spinning tests.
+#[derive(Clone, Copy, Debug)]
+pub struct Spinning {
+    /// The start-up sequencer is in closed loop.
+    pub closed: bool,
+    /// The speed below which the drive does not trust its back-EMF estimate (rad/s
+    /// electrical; 0 without blanking compensation), see [`IdentCoeffs::w_test`].
+    pub omega_low: f64,
+    /// The lock flag.
+    pub locked: bool,
+    /// ω̂ (rad/s electrical).
+    pub omega: f64,
+    /// The EMF on the estimated q axis with the sign of ω̂ (V).
+    pub e_q: f64,
+    /// The measured q current (A).
+    pub i_q: f64,
 }
 
 /// Settle-then-measure of a ratio Σnum/Σden over windows: settled when two consecutive
@@ -384,6 +406,9 @@ pub struct IdentState {
     /// The values the drive's configuration in use was built from (`result` as it was when last
     /// applied; the drive applies a higher `result.level` at the start of the next sample).
     pub in_use: IdResult,
+    /// The blanking time's uncertainty (relative), reported with its value after the
+    /// resistance test.
+    pub dead_time_unc: f64,
 }
 
 impl IdentState {
@@ -432,25 +457,63 @@ pub struct IdentCoeffs {
     pub i_rated: f64,
     /// Rated electrical speed (rad/s).
     pub w_rated: f64,
-    /// `motor.J` as given (0 = identify it).
-    pub j_given: f64,
+    /// What the user gave, whatever the configuration in use holds after identified values
+    /// were applied.
+    pub given: Given,
+    /// `control.dead_time_comp`: with `given.dead_time = 0` the blanking time is identified.
+    pub dead_time_comp: bool,
     /// Averaging window (samples).
     n_win: u64,
     /// Time limit of one measurement (samples).
     n_timeout: u64,
 }
 
+/// The user's own values of what identification may measure or set for its tests.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Given {
+    /// `motor.J` (0 = identify it).
+    pub j: f64,
+    /// `current_ctrl.i_min` (0 = none; the closed-loop tests set their own behind a
+    /// compensated inverter).
+    pub i_min: f64,
+    /// `control.dead_time` (0 with `control.dead_time_comp` on = identify it).
+    pub dead_time: f64,
+}
+
+impl Given {
+    pub fn of(p: &super::params::DriveParams) -> Self {
+        Self {
+            j: p.motor.j,
+            i_min: p.current.i_min,
+            dead_time: p.control.dead_time,
+        }
+    }
+}
+
+/// A blanking time below this fraction of T_s is reported as none (the error voltage of the
+/// resistance levels at the resolution of their settling; blanking in real inverters is
+/// 0.5–3 % of the carrier period).
+pub const DEAD_TIME_FLOOR: f64 = 5e-4;
+
 /// Relative agreement of two consecutive windows that counts as settled.
 const SETTLE_TOL: f64 = 0.005;
 
 impl IdentCoeffs {
-    pub fn new(t_s: f64, p: f64, i_rated: f64, n_rated: f64, j_given: f64) -> Self {
+    pub fn new(
+        t_s: f64,
+        p: f64,
+        i_rated: f64,
+        n_rated: f64,
+        given: Given,
+        dead_time_comp: bool,
+    ) -> Self {
         Self {
             t_s,
             p,
             i_rated,
             w_rated: p * n_rated,
-            j_given,
+            given,
+            dead_time_comp,
             n_win: ((5e-3 / t_s).ceil() as u64).max(50),
             n_timeout: ((0.6 / t_s).ceil() as u64).max(2000),
         }
@@ -460,9 +523,31 @@ impl IdentCoeffs {
         1.35 * self.i_rated
     }
 
-    /// Forced/held test speed (rad/s electrical, unsigned).
+    /// The blanking time is identified: not given, and its compensation asked for.
+    pub fn identifies_dead_time(&self) -> bool {
+        self.given.dead_time <= 0.0 && self.dead_time_comp
+    }
+
+    /// Forced test speed of the spin (rad/s electrical, unsigned).
     pub fn w_spin(&self) -> f64 {
         0.2 * self.w_rated
+    }
+
+    /// Held speed of the closed-loop tests (rad/s electrical, unsigned): the spin's, or a
+    /// quarter above `omega_low` (the speed below which the drive does not trust its back-EMF
+    /// estimate behind this inverter, rad/s electrical) where that is higher; at most
+    /// 0.35·ω_rated, so that the inertia test's span to 0.5·ω_rated stays.
+    pub fn w_test(&self, omega_low: f64) -> f64 {
+        (1.25 * omega_low).clamp(self.w_spin(), 0.35 * self.w_rated)
+    }
+
+    /// The inertia test's largest reference slew rate (rad/s² mechanical): the middle half of
+    /// its span, where the speed is regressed, takes at least four settle windows, so that the
+    /// regression sees the speed estimate settled on the ramp rather than its lag turning over
+    /// (a light rotor follows the drive's own ramp through that half in a few milliseconds).
+    pub fn inertia_ramp(&self, omega_low: f64) -> f64 {
+        let half_span = 0.5 * (0.5 * self.w_rated - self.w_test(omega_low)) / self.p;
+        half_span / (4.0 * self.n_win as f64 * self.t_s)
     }
 
     fn fail(&self, st: &mut IdentState, e: IdFail) -> Option<IdEvent> {
@@ -572,7 +657,9 @@ impl IdentCoeffs {
         };
         let flow = match st.stage {
             IdStage::Pulse => self.pulse_sample(st, i, n, u_max, &mut out),
-            IdStage::Level1 | IdStage::Level2 => self.level_sample(st, i, n, u_max, &mut out),
+            IdStage::Level1 | IdStage::Level2 => {
+                self.level_sample(st, i, n, (u_max, u_dc), &mut out)
+            }
             IdStage::InjectD | IdStage::InjectQ => self.inject_sample(st, i, n, &mut out),
             IdStage::Align | IdStage::Spin => self.spin_sample(st, i, n, u_max, &mut out),
             _ => ControlFlow::Continue(AlphaBeta::ZERO),
@@ -740,7 +827,7 @@ impl IdentCoeffs {
         st: &mut IdentState,
         i: AlphaBeta,
         n: u64,
-        u_max: f64,
+        (u_max, u_dc): (f64, f64),
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
         let (u, rise) = self.level_voltage(st, i, n, u_max, out);
@@ -761,7 +848,7 @@ impl IdentCoeffs {
             ));
         }
         if let Some(m) = self.level_window(st, i, rise, out.i_ref) {
-            self.level_settled(st, m, u_max, out)?;
+            self.level_settled(st, m, (u_max, u_dc), out)?;
         }
         // (the first level twice as long: a rotor that starts near the unstable 180° of
         // the test axis creeps out of it slowly when the voltage mode damps it heavily)
@@ -896,7 +983,7 @@ impl IdentCoeffs {
         &self,
         st: &mut IdentState,
         m: Measured,
-        u_max: f64,
+        (u_max, u_dc): (f64, f64),
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>)> {
         st.clear_sums();
@@ -928,6 +1015,36 @@ impl IdentCoeffs {
                 ));
             }
             st.result.r_s = r;
+            // the inverter's error voltage: what the levels' line ū = R_s·ī + u₀ leaves at
+            // zero current; with the current along α (phase a positive, b and c negative) each
+            // leg loses sgn(i)·u_dc·t_d/T_s, whose α component is (4/3)·u_dc·t_d/T_s
+            if self.identifies_dead_time() {
+                let u0 = u_mean - r * i_mean;
+                let t_d = 0.75 * u0 * self.t_s / u_dc;
+                if t_d > 0.25 * self.t_s {
+                    out.ev = self.fail(
+                        st,
+                        IdFail::Implausible {
+                            name: "dead_time",
+                            value: t_d,
+                            limit: 0.25 * self.t_s,
+                        },
+                    );
+                    return ControlFlow::Break((
+                        IdCommand {
+                            u: AlphaBeta::ZERO,
+                            i_ref: out.i_ref,
+                        },
+                        out.ev,
+                    ));
+                }
+                st.result.dead_time = if t_d >= DEAD_TIME_FLOOR * self.t_s {
+                    t_d
+                } else {
+                    0.0
+                };
+                st.dead_time_unc = (m.unc * u_mean / u0).abs();
+            }
             st.u_bias = u_mean;
             st.i1 = i_mean;
             // the spread of the level-2 ratio, scaled to the difference
@@ -960,6 +1077,15 @@ impl IdentCoeffs {
         n: u64,
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
+        if st.stage == IdStage::InjectD && n == 0 && self.identifies_dead_time() {
+            // (the resistance test's own event took its last sample)
+            out.ev = Some(IdEvent::Measured {
+                name: "dead_time",
+                value: st.result.dead_time,
+                unc: st.dead_time_unc,
+                time: self.time(st.n_total),
+            });
+        }
         // the level-2 voltage frozen (its current stays), a square wave on top. It
         // starts with half a half-period, so the triangle has no DC offset.
         let nh = st.n_half as u64;
@@ -1185,9 +1311,9 @@ impl IdentCoeffs {
 
     /// The mechanical speed (rad/s) the closed loop holds in this sample while identification
     /// runs there (None: the user's speed reference).
-    pub fn hold_speed(&self, st: &IdentState) -> Option<f64> {
+    pub fn hold_speed(&self, st: &IdentState, omega_low: f64) -> Option<f64> {
         let w = match st.stage {
-            IdStage::Handover | IdStage::Psi | IdStage::InertiaDown => self.w_spin(),
+            IdStage::Handover | IdStage::Psi | IdStage::InertiaDown => self.w_test(omega_low),
             IdStage::InertiaUp => 0.5 * self.w_rated,
             _ => return None,
         };
@@ -1195,28 +1321,18 @@ impl IdentCoeffs {
     }
 
     /// One closed-loop sample of the spinning tests (stages Handover … InertiaDown), after the
-    /// observer and PLL advanced: `closed` whether the start-up sequencer is in closed loop,
-    /// `locked` the lock flag, `omega` ω̂ (rad/s electrical), `e_q` the EMF on the estimated q
-    /// axis with the sign of ω̂ (V), `i_q` the measured q current (A). Returns the stage's
-    /// event; the stage becomes Done when everything is measured (the drive then
-    /// applies `result` at level 2).
-    pub fn closed(
-        &self,
-        st: &mut IdentState,
-        closed: bool,
-        locked: bool,
-        omega: f64,
-        e_q: f64,
-        i_q: f64,
-    ) -> Option<IdEvent> {
+    /// observer and PLL advanced (see [`Spinning`]). Returns the stage's event; the stage
+    /// becomes Done when everything is measured (the drive then applies `result` at level 2).
+    pub fn closed(&self, st: &mut IdentState, x: &Spinning) -> Option<IdEvent> {
         let n = st.n;
         st.n += 1;
         st.n_total += 1;
         match st.stage {
-            IdStage::Handover => self.handover_sample(st, n, closed),
-            IdStage::Psi => self.flux_sample(st, n, locked, omega, e_q),
+            IdStage::Handover => self.handover_sample(st, n, x.closed),
+            IdStage::Psi => self.flux_sample(st, n, x.locked, x.omega, x.e_q),
             IdStage::InertiaUp | IdStage::InertiaDown => {
-                self.inertia_sample(st, n, locked, omega, i_q)
+                let w_lo = self.w_test(x.omega_low);
+                self.inertia_sample(st, n, w_lo, x.locked, x.omega, x.i_q)
             }
             _ => None,
         }
@@ -1265,8 +1381,8 @@ impl IdentCoeffs {
                 unc: m.unc,
                 time: self.time(st.n_total),
             });
-            if self.j_given > 0.0 {
-                st.result.j = self.j_given;
+            if self.given.j > 0.0 {
+                st.result.j = self.given.j;
                 st.result.level = 2;
                 st.enter(IdStage::Done);
             } else {
@@ -1290,6 +1406,7 @@ impl IdentCoeffs {
         &self,
         st: &mut IdentState,
         n: u64,
+        w_lo: f64,
         locked: bool,
         omega: f64,
         i_q: f64,
@@ -1303,7 +1420,7 @@ impl IdentCoeffs {
         }
         // ω̂_m(t) regressed on a line and i_q averaged while the speed crosses the
         // middle half of the span (the speed PI then follows the ramp steadily)
-        let (w_lo, w_hi) = (self.w_spin(), 0.5 * self.w_rated);
+        let w_hi = 0.5 * self.w_rated;
         let x = (omega.abs() - w_lo) / (w_hi - w_lo);
         if (0.25..=0.75).contains(&x) && omega * st.dir > 0.0 {
             let t = n as f64 * self.t_s;
@@ -1442,11 +1559,14 @@ impl crate::numeric::persist::Persist for IdentState {
             &mut self.result.l_q,
             &mut self.result.psi_f,
             &mut self.result.j,
+            &mut self.result.dead_time,
             &mut self.in_use.r_s,
             &mut self.in_use.l_d,
             &mut self.in_use.l_q,
             &mut self.in_use.psi_f,
             &mut self.in_use.j,
+            &mut self.in_use.dead_time,
+            &mut self.dead_time_unc,
         ] {
             f(x);
         }
