@@ -9,12 +9,12 @@
 //! | stage | what is applied | what is measured |
 //! |---|---|---|
 //! | Pulse | ±U for one sample along α, then β; U doubles until the current answers | apparent inductance L_app = U·T_s/Δi (sets the gains of the stages below); no answer = open phase |
-//! | Level1, Level2 | DC current 0.2·i_rated, then 0.4·i_rated along α (PI from L_app) | R_s = Δū/Δī between the two levels (the inverter's constant drop cancels) |
+//! | Level1, Level2 | DC current 0.2·i_rated, then 0.4·i_rated along α (PI from L_app) | R_s = Δū/Δī between the two levels (the inverter's constant drop cancels); when asked for, the blanking time t_d = 3·u₀·T_s/(4·u_dc) from the error voltage u₀ = ū − R_s·ī |
 //! | InjectD, InjectQ | the Level2 voltage frozen, plus a square wave ±U_h along α, then β | L from the ripple amplitude a = (U_h/R_s)·tanh(N·T_s·R_s/(2L)) |
 //! | Align, Spin | a current vector 0.5·i_rated: aligned, then an I/f ramp to 0.2·n_rated | ψ_f ≈ mean |e|/|ω_f|, e = u − R_s·i − L_s·di/dt |
-//! | Handover | the start-up sequencer's I/f check and handover, tuned from the values so far | – |
-//! | Psi | sensorless closed loop holding 0.2·n_rated | ψ_f = mean ê_q / mean |ω̂| (i_d = 0: no L_s error) |
-//! | InertiaUp, InertiaDown | i_q = ±0.5·i_rated until 0.5·n_rated, then back to 0.2·n_rated | J = K_t·Δi_q/Δ(dω/dt) (a constant load cancels) |
+//! | Handover | the start-up sequencer's I/f check and handover at the test speed (0.2·n_rated, or 1.25·ω_low behind a compensated inverter), tuned from the values so far | – |
+//! | Psi | sensorless closed loop holding the test speed | ψ_f = mean ê_q / mean |ω̂| (i_d ≈ 0: no L_s error in first order) |
+//! | InertiaUp, InertiaDown | a speed ramp to 0.5·n_rated and back to the test speed, its rate limited so that the regression takes four windows | J = K_t·Δi_q/Δ(dω/dt) (a constant load cancels) |
 //!
 //! Each measurement settles first (consecutive windows agree), then averages four windows; the
 //! uncertainty reported is the difference between the estimates of the first and the second
