@@ -10,30 +10,46 @@ use ifsmo_fmu::model::Model;
 use ifsmo_fmu::numeric::{Drive, DriveInputs, DriveParams, Plant, PlantParams};
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::ffi::c_int;
-use std::sync::atomic::{AtomicUsize, Ordering::SeqCst};
+use std::sync::atomic::{AtomicIsize, AtomicUsize, Ordering::SeqCst};
 
 mod common;
 use common::{new_instance, vrs};
 
 struct Counting;
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
-static BYTES: AtomicUsize = AtomicUsize::new(0);
+static BYTES: AtomicIsize = AtomicIsize::new(0);
+
+thread_local! {
+    /// Only the test's own thread is counted: the test harness's threads allocate when they
+    /// like (a run under load counted two allocations of theirs inside the sample loop).
+    static COUNTED: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn counted() -> bool {
+    COUNTED.try_with(|c| c.get()).unwrap_or(false)
+}
 
 // SAFETY: forwards to the system allocator and only counts.
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, SeqCst);
-        BYTES.fetch_add(l.size(), SeqCst);
+        if counted() {
+            ALLOCS.fetch_add(1, SeqCst);
+            BYTES.fetch_add(l.size() as isize, SeqCst);
+        }
         unsafe { System.alloc(l) }
     }
     unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        BYTES.fetch_sub(l.size(), SeqCst);
+        if counted() {
+            BYTES.fetch_sub(l.size() as isize, SeqCst);
+        }
         unsafe { System.dealloc(p, l) }
     }
     unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, SeqCst);
-        BYTES.fetch_add(n, SeqCst);
-        BYTES.fetch_sub(l.size(), SeqCst);
+        if counted() {
+            ALLOCS.fetch_add(1, SeqCst);
+            BYTES.fetch_add(n as isize, SeqCst);
+            BYTES.fetch_sub(l.size() as isize, SeqCst);
+        }
         unsafe { System.realloc(p, l, n) }
     }
 }
@@ -45,11 +61,12 @@ static A: Counting = Counting;
 fn instance<M: Model>() -> (fmi2Component, usize) {
     let before = BYTES.load(SeqCst);
     let c = new_instance::<M>("a", &[]);
-    (c, BYTES.load(SeqCst) - before)
+    (c, (BYTES.load(SeqCst) - before).max(0) as usize)
 }
 
 #[test]
 fn no_allocation_per_step_and_small_instances() {
+    COUNTED.with(|c| c.set(true));
     // core: drive + plant in closed loop
     let mut d = Drive::new(DriveParams::default()).unwrap();
     let mut p = Plant::new(PlantParams::default()).unwrap();
@@ -79,7 +96,7 @@ fn no_allocation_per_step_and_small_instances() {
     for k in 0..60_000u64 {
         if k == 1000 {
             // The first samples raise a logged event (the start-up phase becomes closed_loop
-            // once the current sensors' offsets are measured, 256 samples): a log message
+            // once the current sensors' offsets are measured, 64 samples or more): a log message
             // allocates, by design. From here on nothing may.
             at_start = ALLOCS.load(SeqCst) - before;
             before = ALLOCS.load(SeqCst);
@@ -142,7 +159,8 @@ fn no_allocation_per_step_and_small_instances() {
     // start-up parameters in both configurations and three more variables: 5506 B.
     // 5.75 KiB: a salient rotor (L_d, L_q in both configurations, the per-axis current gain,
     // the observer's last inputs) and the speed estimate's noise measure (its state and
-    // coefficients, the noise limit in both configurations): 5702 B
+    // coefficients, the noise limit in both configurations): 5702 B; the identified blanking
+    // time (its value twice and its uncertainty, what the user gave, a new output): 5810 B
     assert!(
         c_bytes <= 5888,
         "controller instance holds {c_bytes} B of heap (budget 5.75 KiB)"

@@ -340,13 +340,22 @@ fn restart_after_loss_of_lock_catches() {
                 break;
             }
         }
-        let at_restart = tr.last().unwrap().speed;
         tr.extend(sim.run(1.0, w, true));
         let caught = tr.iter().any(|x| x.phase == StartupPhase::Catch);
-        let after = &tr[tr
+        // the speed the catch found: the rotor's when the catch hands on (the dropout's last
+        // wrong voltages may still act in the catch's first samples)
+        let found = tr
             .iter()
-            .position(|x| x.phase == StartupPhase::Catch)
-            .unwrap_or(0)..];
+            .skip_while(|x| x.phase != StartupPhase::Catch)
+            .position(|x| x.phase != StartupPhase::Catch)
+            .map_or(0, |i| {
+                i + tr
+                    .iter()
+                    .position(|x| x.phase == StartupPhase::Catch)
+                    .unwrap()
+            });
+        let at_restart = tr[found].speed;
+        let after = &tr[found..];
         let aligned = after.iter().any(|x| x.phase == StartupPhase::Align);
         let slowest = after.iter().fold(f64::INFINITY, |a, x| a.min(x.speed));
         eprintln!(

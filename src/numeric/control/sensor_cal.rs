@@ -16,13 +16,21 @@
 //! starts with the offsets it has (none yet, or those of an earlier window) rather than let the
 //! load run the rotor away — the next window at rest, while disabled, measures them.
 //!
-//! Window length: the offset left after averaging N samples of noise σ is σ/√N; N = 256 leaves
-//! σ/16 (0.2 LSB at 3 LSB rms). Limit: 10 % of the current limit i_max, several times what real
-//! sensors show (about 1 % of an ADC range of ±2·i_max is 0.04·i_max) and far below a current
-//! that flows.
+//! Window length: the offset left after averaging N samples of noise σ is σ/√N. A window ends
+//! once every phase's mean is known to 10⁻³·i_max (about one LSB of a 12-bit ADC over ±2·i_max)
+//! by its own scatter, σ̂/√N ≤ 10⁻³·i_max, after at least 64 samples (the scatter σ̂ it judges
+//! by is then itself known to about 1/√(2·64) ≈ 9 %) and at most 256: up to about 4 LSB rms
+//! that is the 64, at 10 LSB about 100. The first window delays the first pulse, and while
+//! it runs the switches are open: a rotor under an active load (a hoist) is free. 256 samples
+//! at 100 µs let the 400 W servo's light rotor reach −87 % of its rated speed under 30 % of its
+//! rated torque before the align began (docs/holdmap.md). Limit: 10 % of the current limit
+//! i_max, several times what real sensors show (about 1 % of an ADC range of ±2·i_max is
+//! 0.04·i_max) and far below a current that flows.
 
-/// Samples per calibration window.
+/// Samples per calibration window, at most.
 pub const WINDOW: u32 = 256;
+/// Samples per calibration window, at least.
+pub const MIN_WINDOW: u32 = 64;
 
 /// Calibration coefficients.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -31,6 +39,8 @@ pub struct SensorCalCoeffs {
     pub n: u32,
     /// Largest plausible offset and largest deviation from the mean at rest (A).
     pub limit: f64,
+    /// A window ends once each phase's mean is known to this (A, its standard error).
+    pub precision: f64,
 }
 
 /// Calibration state.
@@ -72,6 +82,7 @@ impl SensorCalCoeffs {
         Self {
             n: WINDOW,
             limit: 0.1 * i_max,
+            precision: 1e-3 * i_max,
         }
     }
 
@@ -100,14 +111,14 @@ impl SensorCalCoeffs {
                 st.sumsq[x] += d * d;
             }
             st.n += 1;
-            if st.n >= self.n {
+            if st.n >= self.n || (st.n >= MIN_WINDOW && self.known(st)) {
+                let n = st.n as f64;
                 st.n = 0;
-                let mean = st.sum.map(|s| s / self.n as f64);
+                let mean = st.sum.map(|s| s / n);
                 if let Some(x) = (0..3).find(|&x| mean[x].abs() > self.limit) {
                     return CalStep::Implausible(x, mean[x]);
                 }
                 // the variance about the mean, from the sums about the first sample
-                let n = self.n as f64;
                 st.noise = (0..3)
                     .map(|x| {
                         let d = mean[x] - st.first[x];
@@ -125,6 +136,17 @@ impl SensorCalCoeffs {
         } else {
             CalStep::Hold(i)
         }
+    }
+
+    /// Every phase's mean in the window so far is known to within [`SensorCalCoeffs::precision`]
+    /// (its standard error, from the window's own scatter).
+    fn known(&self, st: &SensorCalState) -> bool {
+        let n = st.n as f64;
+        (0..3).all(|x| {
+            let d = st.sum[x] / n - st.first[x];
+            let var = (st.sumsq[x] / n - d * d).max(0.0);
+            var <= self.precision * self.precision * n
+        })
     }
 
     /// The measured currents less the offsets in use.
@@ -183,27 +205,40 @@ mod tests {
         (h as f64 / 65_536.0 - 0.5) * 2e-3
     }
 
-    /// Per-phase offsets at rest are measured to well within the noise, the enabled drive waits
-    /// for the first window, and the corrected currents then read the true current.
-    #[test]
-    fn measures_offsets_before_the_first_pulse() {
-        let c = SensorCalCoeffs::new(10.0);
+    /// Calibrate with the noise `noise(k, x)·scale` on the offsets; returns the samples held
+    /// (the drive waiting) and the state.
+    fn calibrate(c: &SensorCalCoeffs, off: [f64; 3], scale: f64) -> (u32, SensorCalState) {
         let mut st = SensorCalState::default();
-        let off = [0.05, -0.03, 0.0];
         let mut held = 0;
         for k in 0..c.n {
-            let i = [0, 1, 2].map(|x| off[x] + noise(k, x));
+            let i = [0, 1, 2].map(|x| off[x] + scale * noise(k, x));
             match c.step(&mut st, i, true) {
                 CalStep::Hold(_) => held += 1,
-                CalStep::Run(_) => {}
+                CalStep::Run(_) => break,
                 CalStep::Implausible(..) => panic!("implausible"),
             }
         }
-        assert_eq!(held, c.n - 1, "the last sample of the window already runs");
+        (held, st)
+    }
+
+    /// Per-phase offsets at rest are measured to within the precision, the enabled drive waits
+    /// for the first window (as short as the noise allows), and the corrected currents then
+    /// read the true current.
+    #[test]
+    fn measures_offsets_before_the_first_pulse() {
+        let c = SensorCalCoeffs::new(10.0);
+        let off = [0.05, -0.03, 0.0];
+        let (held, mut st) = calibrate(&c, off, 1.0);
+        // ±1 mA of noise against a precision of 10 mA: the shortest window
+        assert_eq!(
+            held,
+            MIN_WINDOW - 1,
+            "the last sample of the window already runs"
+        );
         assert!(st.valid);
         for (x, want) in off.iter().enumerate() {
             assert!(
-                (st.offset[x] - want).abs() < 1e-4,
+                (st.offset[x] - want).abs() < 0.1 * c.precision,
                 "phase {x}: {}",
                 st.offset[x]
             );
@@ -211,7 +246,25 @@ mod tests {
         let CalStep::Run(i) = c.step(&mut st, [1.0 + off[0], -0.5 + off[1], -0.5], true) else {
             panic!("must run once calibrated")
         };
-        assert!((i[0] - 1.0).abs() < 1e-4 && (i[1] + 0.5).abs() < 1e-4);
+        assert!((i[0] - 1.0).abs() < 1e-3 && (i[1] + 0.5).abs() < 1e-3);
+    }
+
+    /// A noisier sensor makes the window longer, until its mean is known to the precision: ±0.2 A
+    /// of noise (0.115 A rms) needs (0.115/0.01)² ≈ 130 samples.
+    #[test]
+    fn a_noisier_sensor_is_averaged_longer() {
+        let c = SensorCalCoeffs::new(10.0);
+        let off = [0.05, -0.03, 0.0];
+        let (held, st) = calibrate(&c, off, 200.0);
+        assert!(st.valid);
+        assert!((100..c.n - 1).contains(&held), "held {held}");
+        for (x, want) in off.iter().enumerate() {
+            assert!(
+                (st.offset[x] - want).abs() < 3.0 * c.precision,
+                "phase {x}: {}",
+                st.offset[x]
+            );
+        }
     }
 
     /// A window with current flowing (a rotor turned by its load against the zero vector) is
