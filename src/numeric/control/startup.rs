@@ -692,9 +692,9 @@ impl StartupCoeffs {
 
     /// Continue an I/f spin begun elsewhere (the identification's) after the ramp: forced angle
     /// `theta` and speed `omega` (rad, rad/s electrical), direction `dir`, the spin's current
-    /// `i` (A, kept, without the I/f integral); the convergence check
-    /// runs from the next sample and the forced speed moves to the target at the ramp's peak
-    /// acceleration.
+    /// `i` (A, kept, without the I/f integral); the convergence check runs from the next
+    /// sample and the forced speed moves to the speed reference its owner gives (not the
+    /// start-up's own hand-over speed) at the ramp's peak acceleration.
     pub fn resume_open_loop(
         &self,
         st: &mut StartupState,
