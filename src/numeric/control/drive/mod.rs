@@ -417,7 +417,6 @@ impl Coeffs {
                 p.motor.i_rated,
                 p.motor.n_rated,
                 super::ident::Given::of(p),
-                p.control.dead_time_comp,
             ),
             speed_obs: p
                 .speed_obs
@@ -1420,12 +1419,13 @@ impl Drive {
         let (cmd, ev) = c.ident.step(&mut st.ident, i_ab, inp.u_dc);
         // an identified blanking time is compensated from the align on (the injection keeps
         // the resistance test's voltage, which holds the blanking error in it)
-        let dead_time =
-            if c.ident.identifies_dead_time() && st.ident.stage as u32 >= IdStage::Align as u32 {
-                st.ident.result.dead_time
-            } else {
-                prm.control.dead_time
-            };
+        let dead_time = if c.ident.given.identifies_dead_time()
+            && st.ident.stage as u32 >= IdStage::Align as u32
+        {
+            st.ident.result.dead_time
+        } else {
+            prm.control.dead_time
+        };
         let (u_abc, duty, _) = modulate_with(prm, dead_time, cmd.u, || cmd.i_ref, inp.u_dc);
         st.reset_estimator();
         st.k += 1;
@@ -1624,7 +1624,7 @@ fn identified(p: &DriveParams, r: &IdResult, given: &super::ident::Given) -> Dri
         q.motor.j =
             super::ident::TAU_LIGHT * q.motor.torque_constant() * q.motor.i_rated / q.motor.n_rated;
     }
-    if r.level >= 1 && given.dead_time <= 0.0 && p.control.dead_time_comp {
+    if r.level >= 1 && given.identifies_dead_time() {
         q.control.dead_time = r.dead_time;
     }
     // the flux and inertia tests spin without load, where the current would sit inside the

@@ -460,8 +460,6 @@ pub struct IdentCoeffs {
     /// What the user gave, whatever the configuration in use holds after identified values
     /// were applied.
     pub given: Given,
-    /// `control.dead_time_comp`: with `given.dead_time = 0` the blanking time is identified.
-    pub dead_time_comp: bool,
     /// Averaging window (samples).
     n_win: u64,
     /// Time limit of one measurement (samples).
@@ -478,6 +476,8 @@ pub struct Given {
     pub i_min: f64,
     /// `control.dead_time` (0 with `control.dead_time_comp` on = identify it).
     pub dead_time: f64,
+    /// `control.dead_time_comp`.
+    pub dead_time_comp: bool,
 }
 
 impl Given {
@@ -486,7 +486,13 @@ impl Given {
             j: p.motor.j,
             i_min: p.current.i_min,
             dead_time: p.control.dead_time,
+            dead_time_comp: p.control.dead_time_comp,
         }
+    }
+
+    /// The blanking time is identified: not given, and its compensation asked for.
+    pub fn identifies_dead_time(&self) -> bool {
+        self.dead_time <= 0.0 && self.dead_time_comp
     }
 }
 
@@ -499,21 +505,13 @@ pub const DEAD_TIME_FLOOR: f64 = 5e-4;
 const SETTLE_TOL: f64 = 0.005;
 
 impl IdentCoeffs {
-    pub fn new(
-        t_s: f64,
-        p: f64,
-        i_rated: f64,
-        n_rated: f64,
-        given: Given,
-        dead_time_comp: bool,
-    ) -> Self {
+    pub fn new(t_s: f64, p: f64, i_rated: f64, n_rated: f64, given: Given) -> Self {
         Self {
             t_s,
             p,
             i_rated,
             w_rated: p * n_rated,
             given,
-            dead_time_comp,
             n_win: ((5e-3 / t_s).ceil() as u64).max(50),
             n_timeout: ((0.6 / t_s).ceil() as u64).max(2000),
         }
@@ -521,11 +519,6 @@ impl IdentCoeffs {
 
     fn i_max(&self) -> f64 {
         1.35 * self.i_rated
-    }
-
-    /// The blanking time is identified: not given, and its compensation asked for.
-    pub fn identifies_dead_time(&self) -> bool {
-        self.given.dead_time <= 0.0 && self.dead_time_comp
     }
 
     /// Forced test speed of the spin (rad/s electrical, unsigned).
@@ -555,6 +548,24 @@ impl IdentCoeffs {
         // (nothing reads them again; zero, they serialise as every other stage's)
         st.clear_sums();
         Some(IdEvent::Failed(e))
+    }
+
+    /// End identification with `e` in a standstill or spin sample: zero voltage from this
+    /// sample on, the failure as the sample's event.
+    fn stop<T>(
+        &self,
+        st: &mut IdentState,
+        out: &mut StepOut,
+        e: IdFail,
+    ) -> ControlFlow<(IdCommand, Option<IdEvent>), T> {
+        out.ev = self.fail(st, e);
+        ControlFlow::Break((
+            IdCommand {
+                u: AlphaBeta::ZERO,
+                i_ref: out.i_ref,
+            },
+            out.ev,
+        ))
     }
 
     fn time(&self, n: u64) -> f64 {
@@ -703,21 +714,15 @@ impl IdentCoeffs {
         };
         let comp = |x: AlphaBeta| if axis == 0 { x.alpha } else { x.beta };
         if i.norm() > self.i_max() {
-            out.ev = self.fail(
+            return self.stop(
                 st,
+                out,
                 IdFail::OverCurrent {
                     u: st.amp,
                     i: i.norm(),
                     limit: self.i_max(),
                 },
             );
-            return ControlFlow::Break((
-                IdCommand {
-                    u: AlphaBeta::ZERO,
-                    i_ref: out.i_ref,
-                },
-                out.ev,
-            ));
         }
         if c == 1 {
             st.pulse.i_start = comp(i);
@@ -832,20 +837,8 @@ impl IdentCoeffs {
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
         let (u, rise) = self.level_voltage(st, i, n, u_max, out);
         if u.norm() >= u_max * 0.999 && n > self.n_win {
-            out.ev = self.fail(
-                st,
-                IdFail::VoltageLimit {
-                    i: out.i_ref.alpha,
-                    u_max,
-                },
-            );
-            return ControlFlow::Break((
-                IdCommand {
-                    u: AlphaBeta::ZERO,
-                    i_ref: out.i_ref,
-                },
-                out.ev,
-            ));
+            let i = out.i_ref.alpha;
+            return self.stop(st, out, IdFail::VoltageLimit { i, u_max });
         }
         if let Some(m) = self.level_window(st, i, rise, out.i_ref) {
             self.level_settled(st, m, (u_max, u_dc), out)?;
@@ -998,45 +991,33 @@ impl IdentCoeffs {
         } else {
             let r = (u_mean - st.u1) / (i_mean - st.i1);
             if r.is_nan() || r <= 0.0 {
-                out.ev = self.fail(
+                return self.stop(
                     st,
+                    out,
                     IdFail::Implausible {
                         name: "R_s",
                         value: r,
                         limit: 0.0,
                     },
                 );
-                return ControlFlow::Break((
-                    IdCommand {
-                        u: AlphaBeta::ZERO,
-                        i_ref: out.i_ref,
-                    },
-                    out.ev,
-                ));
             }
             st.result.r_s = r;
             // the inverter's error voltage: what the levels' line ū = R_s·ī + u₀ leaves at
             // zero current; with the current along α (phase a positive, b and c negative) each
             // leg loses sgn(i)·u_dc·t_d/T_s, whose α component is (4/3)·u_dc·t_d/T_s
-            if self.identifies_dead_time() {
+            if self.given.identifies_dead_time() {
                 let u0 = u_mean - r * i_mean;
                 let t_d = 0.75 * u0 * self.t_s / u_dc;
                 if t_d > 0.25 * self.t_s {
-                    out.ev = self.fail(
+                    return self.stop(
                         st,
+                        out,
                         IdFail::Implausible {
                             name: "dead_time",
                             value: t_d,
                             limit: 0.25 * self.t_s,
                         },
                     );
-                    return ControlFlow::Break((
-                        IdCommand {
-                            u: AlphaBeta::ZERO,
-                            i_ref: out.i_ref,
-                        },
-                        out.ev,
-                    ));
                 }
                 st.result.dead_time = if t_d >= DEAD_TIME_FLOOR * self.t_s {
                     t_d
@@ -1077,7 +1058,7 @@ impl IdentCoeffs {
         n: u64,
         out: &mut StepOut,
     ) -> ControlFlow<(IdCommand, Option<IdEvent>), AlphaBeta> {
-        if st.stage == IdStage::InjectD && n == 0 && self.identifies_dead_time() {
+        if st.stage == IdStage::InjectD && n == 0 && self.given.identifies_dead_time() {
             // (the resistance test's own event took its last sample)
             out.ev = Some(IdEvent::Measured {
                 name: "dead_time",
@@ -1123,20 +1104,14 @@ impl IdentCoeffs {
                 let (ratio, l) = l_of(0.5 * (a0 + a1));
                 const RATIO_MAX: f64 = 0.98;
                 if ratio.is_nan() || ratio >= RATIO_MAX {
-                    out.ev = self.fail(
+                    return self.stop(
                         st,
+                        out,
                         IdFail::InductanceUnresolved {
                             ratio,
                             limit: RATIO_MAX,
                         },
                     );
-                    return ControlFlow::Break((
-                        IdCommand {
-                            u: AlphaBeta::ZERO,
-                            i_ref: out.i_ref,
-                        },
-                        out.ev,
-                    ));
                 }
                 let unc = ((l_of(a0).1 - l_of(a1).1) / l).abs();
                 st.bins = [0.0; 2 * N_HALF_MAX];
