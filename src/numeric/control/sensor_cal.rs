@@ -118,12 +118,8 @@ impl SensorCalCoeffs {
                 if let Some(x) = (0..3).find(|&x| mean[x].abs() > self.limit) {
                     return CalStep::Implausible(x, mean[x]);
                 }
-                // the variance about the mean, from the sums about the first sample
                 st.noise = (0..3)
-                    .map(|x| {
-                        let d = mean[x] - st.first[x];
-                        (st.sumsq[x] / n - d * d).max(0.0).sqrt()
-                    })
+                    .map(|x| variance(st, x, n).sqrt())
                     .fold(0.0, f64::max);
                 st.offset = mean;
                 st.valid = true;
@@ -142,11 +138,7 @@ impl SensorCalCoeffs {
     /// (its standard error, from the window's own scatter).
     fn known(&self, st: &SensorCalState) -> bool {
         let n = st.n as f64;
-        (0..3).all(|x| {
-            let d = st.sum[x] / n - st.first[x];
-            let var = (st.sumsq[x] / n - d * d).max(0.0);
-            var <= self.precision * self.precision * n
-        })
+        (0..3).all(|x| variance(st, x, n) <= self.precision * self.precision * n)
     }
 
     /// The measured currents less the offsets in use.
@@ -158,6 +150,13 @@ impl SensorCalCoeffs {
             i_abc[2] - st.offset[2],
         ]
     }
+}
+
+/// Phase `x`'s variance about its mean over the `n` samples of the window so far (A²), from the
+/// sums about its first sample.
+fn variance(st: &SensorCalState, x: usize, n: f64) -> f64 {
+    let d = st.sum[x] / n - st.first[x];
+    (st.sumsq[x] / n - d * d).max(0.0)
 }
 
 // ---- Saved state (FMU state serialisation): the window's count and the two flags, then the
