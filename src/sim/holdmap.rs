@@ -128,7 +128,22 @@ pub fn run(
     duration: f64,
     load: impl Fn(f64) -> f64,
     windows: &[(f64, f64)],
+    trace: Option<&mut String>,
+) -> Result<Run, String> {
+    run_observed(s, m, n_ref, duration, load, windows, trace, |_, _| {})
+}
+
+/// [`run`], with `observe(drive, t)` after every sample of the drive (`t` the sample's end, s).
+#[allow(clippy::too_many_arguments)]
+pub fn run_observed(
+    s: &Setup,
+    m: &Motor,
+    n_ref: f64,
+    duration: f64,
+    load: impl Fn(f64) -> f64,
+    windows: &[(f64, f64)],
     mut trace: Option<&mut String>,
+    mut observe: impl FnMut(&Drive, f64),
 ) -> Result<Run, String> {
     let t_s = s.drive.control.t_s;
     let mut drive = Drive::new(s.drive).map_err(|e| e.to_string())?;
@@ -154,6 +169,7 @@ pub fn run(
         let t = k as f64 * t_s;
         inp.i_abc = sys.i_meas();
         let out = *drive.step(&inp).map_err(|e| e.to_string())?;
+        observe(&drive, t + t_s);
         sys.set_pwm_enable(pwm);
         sys.step(u_abc, duty, load(t), t_s);
         (duty, u_abc, pwm) = (out.duty, out.u_abc, out.pwm_enable);
@@ -285,64 +301,43 @@ pub fn commission(
     blanking_known: bool,
 ) -> Result<Commissioning, String> {
     use crate::numeric::control::ident::{IdEvent, IdStage};
-    let mut p = s.drive;
+    let mut drive = s.drive;
     if !blanking_known {
-        p.control.dead_time = 0.0;
+        drive.control.dead_time = 0.0;
     }
-    crate::sim::zoo::as_identify(&mut p);
-    let plant = PlantParams {
-        theta0: 2.0,
-        ..s.plant
+    crate::sim::zoo::as_identify(&mut drive);
+    let setup = Setup {
+        drive,
+        plant: PlantParams {
+            theta0: 2.0,
+            ..s.plant
+        },
+        ..*s
     };
-    let t_s = p.control.t_s;
-    let mut drive = Drive::new(p).map_err(|e| e.to_string())?;
-    let mut sys = InverterPlant::new(plant, s.inv, s.sensor).map_err(|e| e.to_string())?;
-    let w_ref = 0.5 * m.n_rated();
-    let mut inp = DriveInputs {
-        u_dc: s.inv.u_dc,
-        speed_ref: w_ref,
-        ..Default::default()
-    };
-    let (mut duty, mut u_abc, mut pwm) = ([0.5; 3], [0.0; 3], true);
-    let samples = (duration / t_s).round() as usize;
-    let tail = samples.saturating_sub((0.2 / t_s) as usize);
     let mut c = Commissioning {
         identified: Default::default(),
         done_at: None,
         failure: None,
         then: Window::default(),
     };
-    let n_rated = m.n_rated();
-    let (mut sum, mut lo, mut hi, mut angle, mut locked, mut open) =
-        (0.0, f64::INFINITY, f64::NEG_INFINITY, 0.0f64, true, true);
-    for k in 0..samples {
-        inp.i_abc = sys.i_meas();
-        let out = *drive.step(&inp).map_err(|e| e.to_string())?;
-        if let Some(IdEvent::Failed(f)) = drive.id_event() {
-            c.failure.get_or_insert(f.to_string());
-        }
-        sys.set_pwm_enable(pwm);
-        sys.step(u_abc, duty, 0.0, t_s);
-        (duty, u_abc, pwm) = (out.duty, out.u_abc, out.pwm_enable);
-        if c.done_at.is_none() && drive.state().ident.stage == IdStage::Done {
-            c.done_at = Some((k + 1) as f64 * t_s);
-        }
-        if k >= tail {
-            let w = sys.plant.state().omega_m;
-            (sum, lo, hi) = (sum + w, lo.min(w), hi.max(w));
-            angle = angle.max(wrap_pi(out.theta_est - sys.plant.theta_e()).abs());
-            locked &= out.observer_locked;
-            open &= out.startup_phase == crate::numeric::StartupPhase::OpenLoop;
-        }
-    }
-    let n = samples.saturating_sub(tail).max(1) as f64;
-    c.then = Window {
-        mean_err_pct: 100.0 * (sum / n - w_ref) / w_ref,
-        fluct_pct: 100.0 * (hi - lo) / n_rated,
-        angle_deg: angle.to_degrees(),
-        locked,
-        open_loop: open,
-    };
-    c.identified = *drive.identified();
+    let r = run_observed(
+        &setup,
+        m,
+        0.5 * m.n_rated_rpm(),
+        duration,
+        |_| 0.0,
+        &[(duration - 0.2, duration)],
+        None,
+        |d, t| {
+            if let Some(IdEvent::Failed(f)) = d.id_event() {
+                c.failure.get_or_insert(f.to_string());
+            }
+            if c.done_at.is_none() && d.state().ident.stage == IdStage::Done {
+                c.done_at = Some(t);
+            }
+            c.identified = *d.identified();
+        },
+    )?;
+    c.then = r.windows[0];
     Ok(c)
 }
