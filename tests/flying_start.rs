@@ -344,16 +344,15 @@ fn restart_after_loss_of_lock_catches() {
         let caught = tr.iter().any(|x| x.phase == StartupPhase::Catch);
         // the speed the catch found: the rotor's when the catch hands on (the dropout's last
         // wrong voltages may still act in the catch's first samples)
-        let found = tr
+        let start = tr
             .iter()
-            .skip_while(|x| x.phase != StartupPhase::Catch)
-            .position(|x| x.phase != StartupPhase::Catch)
-            .map_or(0, |i| {
-                i + tr
-                    .iter()
-                    .position(|x| x.phase == StartupPhase::Catch)
-                    .unwrap()
-            });
+            .position(|x| x.phase == StartupPhase::Catch)
+            .unwrap_or(0);
+        let found = start
+            + tr[start..]
+                .iter()
+                .position(|x| x.phase != StartupPhase::Catch)
+                .unwrap_or(0);
         let at_restart = tr[found].speed;
         let after = &tr[found..];
         let aligned = after.iter().any(|x| x.phase == StartupPhase::Align);

@@ -5,7 +5,6 @@
 //! (`ifsmo_fmu::sim::holdmap::commission`). docs/commissioning.md has the tables.
 
 use ifsmo_fmu::numeric::InverterModel;
-use ifsmo_fmu::numeric::PlantParams;
 use ifsmo_fmu::sim::holdmap::{commission, held, run, setup_with, Commissioning, Setup};
 use ifsmo_fmu::sim::holdmap_map::load_motors;
 use ifsmo_fmu::sim::zoo::Motor;
@@ -36,9 +35,32 @@ fn datasheet_holds(s: &Setup, m: &Motor) -> bool {
     held(&r.windows[0], 0.5)
 }
 
-fn check(c: &Commissioning, truth: &PlantParams, what: &str) {
-    assert!(c.failure.is_none(), "{what}");
-    assert!(c.within_bounds(truth), "{what}");
+/// Commission every zoo motor on both inverter models at 2 LSB (all but the paper motor on the
+/// textbook model: the miss, docs/commissioning.md), the blanking time told or not; the
+/// failure-free completion within the bounds is checked, then `judge(motor, model, setup,
+/// commissioning)`.
+fn each_commissioning(
+    blanking_known: bool,
+    mut judge: impl FnMut(&Motor, InverterModel, &Setup, &Commissioning),
+) {
+    for model in [InverterModel::Switched, InverterModel::Textbook] {
+        for m in &motors() {
+            if model == InverterModel::Textbook && m.name == "paper" {
+                continue;
+            }
+            let s = setup_with(m, 2.0, true, model).unwrap();
+            let c = commission(&s, m, 4.0, blanking_known).unwrap();
+            let e = c.errors_pct(&s.plant);
+            let what = format!(
+                "{} on {model:?}: R_s, L_d, L_q, psi_f, J {e:+.2?} %, {c:?}",
+                m.name
+            );
+            println!("{what}");
+            assert!(c.failure.is_none(), "{what}");
+            assert!(c.within_bounds(&s.plant), "{what}");
+            judge(m, model, &s, &c);
+        }
+    }
 }
 
 /// The blanking time told (`control.dead_time`): every zoo motor (24 V to 540 V, 18 µH to
@@ -46,74 +68,56 @@ fn check(c: &Commissioning, truth: &PlantParams, what: &str) {
 /// paper motor on the textbook model: R_s and L_s within 5 %, ψ_f within 3 %, J within 25 %,
 /// done within 3 s; then, at half the rated speed without load, held as the hold map judges it
 /// (locked, mean within 1 %, fluctuation within 1 % of the rated speed, angle within 2°)
-/// wherever the drive with the datasheet values holds it on the same inverter. The paper motor on the textbook model is the miss
-/// (docs/commissioning.md).
+/// wherever the drive with the datasheet values holds it on the same inverter. The paper motor
+/// on the textbook model is the miss (docs/commissioning.md).
 #[test]
 fn commissions_behind_a_real_inverter() {
-    for model in [InverterModel::Switched, InverterModel::Textbook] {
-        let mut compared = 0;
-        for m in &motors() {
-            let name = m.name.as_str();
-            if model == InverterModel::Textbook && name == "paper" {
-                continue;
-            }
-            let s = setup_with(m, 2.0, true, model).unwrap();
-            let c = commission(&s, m, 4.0, true).unwrap();
-            let e = c.errors_pct(&s.plant);
-            let what = format!("{name} on {model:?}: R_s, L_d, L_q, psi_f, J {e:+.2?} %, {c:?}");
-            println!("{what}");
-            check(&c, &s.plant, &what);
-            if datasheet_holds(&s, m) {
-                compared += 1;
-                assert!(held(&c.then, 0.5), "{what}");
-            }
+    let mut compared = [0, 0];
+    each_commissioning(true, |m, model, s, c| {
+        if datasheet_holds(s, m) {
+            compared[(model == InverterModel::Textbook) as usize] += 1;
+            assert!(held(&c.then, 0.5), "{} on {model:?}: {c:?}", m.name);
         }
-        // (the datasheet drive holds that point on six motors behind the switched inverter and
-        // on two behind the textbook model: docs/holdmap.md)
-        let least = if model == InverterModel::Switched {
-            5
-        } else {
-            1
-        };
-        assert!(compared >= least, "{model:?}: {compared} motors compared");
-    }
+    });
+    // (the datasheet drive holds that point on six motors behind the switched inverter and on
+    // two behind the textbook model: docs/holdmap.md)
+    assert!(
+        compared[0] >= 5,
+        "switched: {} motors compared",
+        compared[0]
+    );
+    assert!(
+        compared[1] >= 1,
+        "textbook: {} motors compared",
+        compared[1]
+    );
 }
 
 /// The blanking time not told (`control.dead_time = 0`, its compensation on): identified from
 /// the resistance test's error voltage within 5 % on every zoo motor on the switched inverter
 /// and all but the paper motor on the textbook model (as above), every other value within its
-/// bounds, and the drive then holds half the rated speed
-/// wherever the drive with the datasheet values and the blanking time told holds it (with the
-/// angle error within 3° rather than 2°).
+/// bounds, and the drive then holds half the rated speed wherever the drive with the datasheet
+/// values and the blanking time told holds it (with the angle error within 3° rather than 2°).
 #[test]
 fn identifies_the_blanking_time_behind_a_real_inverter() {
-    for model in [InverterModel::Switched, InverterModel::Textbook] {
-        for m in &motors() {
-            let name = m.name.as_str();
-            if model == InverterModel::Textbook && name == "paper" {
-                continue;
-            }
-            let s = setup_with(m, 2.0, true, model).unwrap();
-            let c = commission(&s, m, 4.0, false).unwrap();
-            let e = c.errors_pct(&s.plant);
-            let t_d = c.identified.dead_time / s.inv.dead_time - 1.0;
-            let what = format!(
-                "{name} on {model:?}: blanking {:+.2} %, R_s, L_d, L_q, psi_f, J {e:+.2?} %, {c:?}",
-                100.0 * t_d
-            );
-            println!("{what}");
-            check(&c, &s.plant, &what);
-            assert!(t_d.abs() < 0.05, "{what}");
-            if datasheet_holds(&s, m) {
-                // the speed held as the hold map judges it, the angle within 3° (the 2.2 kW
-                // machine sits at 1.4–2.0° with its datasheet values or identified ones, across
-                // runs that differ only in timing)
-                let w = &c.then;
-                assert!(w.locked && w.mean_err_pct.abs() <= 1.0, "{what}");
-                assert!(w.fluct_pct <= 1.0 && w.angle_deg <= 3.0, "{what}");
-            }
+    each_commissioning(false, |m, model, s, c| {
+        let t_d = c.identified.dead_time / s.inv.dead_time - 1.0;
+        let what = format!(
+            "{} on {model:?}: blanking {:+.2} %, {c:?}",
+            m.name,
+            100.0 * t_d
+        );
+        println!("{what}");
+        assert!(t_d.abs() < 0.05, "{what}");
+        if datasheet_holds(s, m) {
+            // the speed held as the hold map judges it, the angle within 3° (the 2.2 kW
+            // machine sits at 1.4–2.0° with its datasheet values or identified ones, across
+            // runs that differ only in timing)
+            let w = &c.then;
+            assert!(w.locked && w.mean_err_pct.abs() <= 1.0, "{what}");
+            assert!(w.fluct_pct <= 1.0 && w.angle_deg <= 3.0, "{what}");
         }
-    }
+    });
 }
 
 /// The tables of docs/commissioning.md: every zoo motor, `IDN` LSB rms of noise (2), on the
