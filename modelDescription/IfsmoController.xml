@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{695ef97c-0d29-947a-d7d7-25ade2133bd5}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{16dd43b5-3502-c769-f3f9-d96097d59a70}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -664,7 +664,7 @@
       <Boolean start="false"/>
     </ScalarVariable>
     <!-- index 121 -->
-    <ScalarVariable name="control.offset_cal" valueReference="207" description="measure the current sensors&apos; per-phase offsets at standstill (256 samples at zero voltage before the first pulse, and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="control.offset_cal" valueReference="207" description="measure the current sensors&apos; per-phase offsets at standstill (64 to 256 samples at zero voltage with the switches open, as many as the noise needs, before the first pulse and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="OffsetCalibration" start="1"/>
     </ScalarVariable>
     <!-- index 122 -->

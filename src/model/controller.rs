@@ -815,7 +815,7 @@ pub static VARS: &[Var<Controller>] = &[
         "compensate the blanking time in the duty cycles (false: the observer is fed the voltage the blanking leaves, the duties are not changed)",
         |p| b(p.control.dead_time_comp), |p, v| p.control.dead_time_comp = v != 0.0),
     param!(207, "control.offset_cal", VarType::Enumeration(&OFFSET_CAL), Tunable, None, None, None, None,
-        "measure the current sensors' per-phase offsets at standstill (256 samples at zero voltage before the first pulse, and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault",
+        "measure the current sensors' per-phase offsets at standstill (64 to 256 samples at zero voltage with the switches open, as many as the noise needs, before the first pulse and again while enable is false) and subtract them; an offset beyond 10 % of speed_ctrl.i_max is a fault",
         |p| p.control.offset_cal.code() as f64, |p, v| p.control.offset_cal = decode(v, OffsetCal::Auto)),
     param!(147, "control.dead_time_band", REAL, Tunable, Some("A"), None, Some(1e-9), Some(1e5),
         "phase current over which the sign used for the blanking error goes from -1 to +1 (auto tuning: 5 % of motor.i_rated)",

@@ -20,7 +20,7 @@ pub(super) const SER_MAGIC: &[u8; 8] = b"IFSMOFMU";
 /// Version 7: the controller's state adds a salient rotor's last observer inputs.
 /// Version 8: the controller's state adds the speed estimate's noise measure.
 /// Older versions are refused, not converted.
-pub(super) const SER_VERSION: u32 = 9;
+pub(super) const SER_VERSION: u32 = 10;
 
 /// A saved FMU state (fmi2GetFMUstate).
 #[repr(C)]

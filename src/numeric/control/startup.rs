@@ -101,6 +101,10 @@ coded_enum! {
         /// A current sensor reads more at rest than a sensor's offset can be
         /// ([`FaultEvent::offset`] says which phase and how much).
         SensorOffset = 5,
+        /// In the low-speed I/f the rotor no longer follows the forced vector: its estimated
+        /// back-EMF is that of a rotor well faster than the forced speed (a load above what
+        /// the I/f current carries pulled it out).
+        PullOut = 6,
     }
 }
 
@@ -158,6 +162,7 @@ impl core::fmt::Display for FaultEvent {
             FaultKind::LossOfLock => "loss of lock: the speed/angle estimate is no longer trustworthy (EMF inconsistent with the speed or PLL error large)",
             FaultKind::Stall => "stall: speed controller saturated at speed_ctrl.i_max and the speed error is not decreasing (load above the torque limit?)",
             FaultKind::FailedStart => "failed start: the observer did not pass the convergence check within startup.check_timeout",
+            FaultKind::PullOut => "pull-out: in the low-speed I/f the estimated back-EMF is that of a rotor turning at least twice as fast as the forced vector and faster than the speed where the estimate is trusted (a load above what the I/f current carries)",
             FaultKind::Identification => "identification failed (the preceding message says which measurement and why)",
             FaultKind::SensorOffset => {
                 let (x, v, lim) = self.offset.unwrap_or((0, f64::NAN, f64::NAN));
@@ -210,6 +215,9 @@ pub struct StartupState {
     /// ω̂ − ω_f (rad/s electrical) and |ê| − ψ_f·|ω̂| (V).
     pub dw_mean: f64,
     pub de_mean: f64,
+    /// In the low-speed I/f, the mean |ê| (V, exponential, time constant check_time/2): the
+    /// pull-out check.
+    pub e_low: f64,
     /// Integral of the I/f current control in the forced frame (V), `startup.if_integral`.
     pub if_int_d: f64,
     pub if_int_q: f64,
@@ -279,7 +287,7 @@ pub struct Observation {
     pub angle_vs_forced: f64,
     /// Speed PI saturated at ±i_max in the direction of its error.
     pub saturated: bool,
-    /// |speed error| of the speed PI (its unit).
+    /// |p·ω_ref − ω̂| (rad/s electrical) against the user's speed reference (in closed loop).
     pub speed_err: f64,
 }
 
@@ -318,6 +326,10 @@ pub struct StartupCoeffs {
 const LOW_RATIO: f64 = 5.0;
 /// Largest load angle of the low-speed I/f's current vector against the torque it takes over.
 const LOW_ANGLE: f64 = PI / 3.0;
+/// The pull-out check of the low-speed I/f ([`StartupCoeffs::pull_out_speed`]): an EMF of a
+/// rotor at more than these multiples of the forced speed and of ω_low.
+const PULL_OUT_FORCED: f64 = 2.0;
+const PULL_OUT_LOW: f64 = 1.5;
 
 fn samples(t: f64, t_s: f64) -> u64 {
     (t / t_s).round() as u64
@@ -379,6 +391,7 @@ impl StartupCoeffs {
         Self::enter(st, StartupPhase::OpenLoop);
         st.dw_mean = 0.0;
         st.de_mean = 0.0;
+        st.e_low = 0.0;
         st.if_int_d = 0.0;
         st.if_int_q = 0.0;
     }
@@ -405,6 +418,14 @@ impl StartupCoeffs {
     /// Whether the estimate can be checked at the forced speed `omega_f` (rad/s electrical).
     fn observable(&self, omega: f64) -> bool {
         omega.abs() >= 2.0 * self.params.lock_omega_min
+    }
+
+    /// The electrical speed (rad/s) above which a rotor's EMF in the low-speed I/f says it has
+    /// pulled out: twice the forced speed, and half again the speed where the estimate is
+    /// trusted (below ω_low the EMF estimate is off by about the residual of the blanking
+    /// voltage, at most a fifth of ψ_f·ω_low, so a rotor that follows stays below 1.2·ψ_f·ω_low).
+    fn pull_out_speed(&self, st: &StartupState) -> f64 {
+        (PULL_OUT_FORCED * st.omega_f.abs()).max(PULL_OUT_LOW * st.omega_low)
     }
 
     /// Whether the convergence check may hand over at the forced speed `omega` (rad/s
@@ -502,11 +523,16 @@ impl StartupCoeffs {
         None
     }
 
-    /// In closed loop, whether the reference asks for the low-speed I/f (below 0.8·ω_low).
-    pub fn wants_low_speed(&self, st: &StartupState, speed_ref: f64) -> bool {
+    /// In closed loop, whether the low-speed I/f takes over: the reference (rad/s mechanical)
+    /// below 0.8·ω_low and the estimated speed `omega_hat` (rad/s electrical) below ω_low. A
+    /// faster rotor (one caught after a pull-out, a reversal's deceleration) is brought down by
+    /// the closed loop's own torque first, to where the estimate stops being trusted: a forced
+    /// vector does not brake a loaded rotor.
+    pub fn wants_low_speed(&self, st: &StartupState, speed_ref: f64, omega_hat: f64) -> bool {
         st.phase == StartupPhase::ClosedLoop
             && st.omega_low > 0.0
             && (speed_ref * self.p).abs() < 0.8 * st.omega_low
+            && omega_hat.abs() < st.omega_low
     }
 
     /// Decide the command of this sample (and make the time-driven transitions).
@@ -744,8 +770,16 @@ impl StartupCoeffs {
             } else {
                 st.i_ol + self.a_check * (want - st.i_ol)
             };
+            st.e_low += self.a_check * (o.e_mag - st.e_low);
         }
         let fault = match st.phase {
+            StartupPhase::OpenLoop
+                if st.low
+                    && s.on_loss_of_lock != LossOfLockAction::Ignore
+                    && st.e_low > self.psi_f * self.pull_out_speed(st) =>
+            {
+                Some(FaultKind::PullOut)
+            }
             StartupPhase::OpenLoop if self.trusted(st, st.omega_f) => {
                 // The speed and EMF errors are judged on their means over about check_time/2:
                 // the PLL's speed and the EMF estimate carry the current sensors' noise, which a
@@ -869,6 +903,7 @@ impl crate::numeric::persist::Persist for StartupState {
             &mut self.stall_err0,
             &mut self.dw_mean,
             &mut self.de_mean,
+            &mut self.e_low,
             &mut self.if_int_d,
             &mut self.if_int_q,
         ] {
@@ -1012,5 +1047,64 @@ mod tests {
                 assert_eq!(c.pre(&mut st, w_ref), Command::Off);
             }
         }
+    }
+
+    /// In the low-speed I/f a rotor that follows the forced vector (its EMF that of the forced
+    /// speed, plus the blanking residual) never trips the pull-out check; one whose EMF is that
+    /// of three times the trusted speed does, within a few of the check's time constants, and
+    /// the reaction is the restart (through the catch).
+    #[test]
+    fn low_speed_pull_out() {
+        let c = coeffs().with_low_speed(1e-6, 100e-6, 40.0);
+        let u_dc = 300.0;
+        let mut st = StartupState {
+            omega_low: c.omega_low(u_dc),
+            spun: true,
+            ..Default::default()
+        };
+        let w_low = st.omega_low;
+        assert!(w_low > 0.0);
+        let w_ref = 0.5 * w_low / c.p; // mechanical, below 0.8·ω_low
+        st.phase = StartupPhase::ClosedLoop;
+        assert!(
+            !c.wants_low_speed(&st, w_ref, 2.0 * w_low),
+            "a fast rotor is braked first"
+        );
+        assert!(c.wants_low_speed(&st, w_ref, 0.9 * w_low));
+        c.enter_low_speed(&mut st, 0.0, 0.9 * w_low, 1.0);
+        let follow = |st: &StartupState| Observation {
+            e_mag: c.psi_f * st.omega_f.abs() + 0.2 * c.psi_f * w_low,
+            ..obs(w_ref)
+        };
+        for _ in 0..20_000 {
+            c.pre(&mut st, w_ref);
+            let o = follow(&st);
+            assert_eq!(
+                c.post(&mut st, &o),
+                None,
+                "a following rotor is no pull-out"
+            );
+        }
+        assert!(st.low && st.phase == StartupPhase::OpenLoop);
+        // τ = check_time/2: the mean crosses 1.5·ψ_f·ω_low from below at EMF 3·ψ_f·ω_low
+        // after τ·ln 2
+        let n_tau = 0.5 * c.params.check_time / c.t_s;
+        let mut n = 0;
+        let ev = loop {
+            c.pre(&mut st, w_ref);
+            let o = Observation {
+                e_mag: 3.0 * c.psi_f * w_low,
+                ..obs(w_ref)
+            };
+            n += 1;
+            if let Some(ev) = c.post(&mut st, &o) {
+                break ev;
+            }
+            assert!(n as f64 <= 3.0 * n_tau, "no pull-out after {n} samples");
+        };
+        assert_eq!(ev.kind, FaultKind::PullOut);
+        assert_eq!(ev.action, FaultAction::Restart);
+        assert_eq!(st.phase, StartupPhase::Catch);
+        assert!(ev.to_string().starts_with("pull-out"));
     }
 }

@@ -1354,7 +1354,9 @@ impl Drive {
                 speed_ref: speed_ref_in,
                 saturated: speed_loop
                     .is_some_and(|(i_q, x1)| i_q.abs() >= prm.speed.i_max && i_q * x1 > 0.0),
-                speed_err: speed_loop.map_or(0.0, |(_, x1)| x1.abs()),
+                // against the user's reference, not the ramped one: a rotor that decelerates
+                // at the limit toward it (after a catch) is no stall while the ramp runs ahead
+                speed_err: speed_loop.map_or(0.0, |_| (speed_ref_in * c.p - st.pll.omega).abs()),
             };
             let phase = st.startup.phase;
             let event = c.startup.post(&mut st.startup, &o);
@@ -1369,7 +1371,8 @@ impl Drive {
             if !PLAIN
                 && !identify
                 && event.is_none()
-                && c.startup.wants_low_speed(&st.startup, speed_ref_in)
+                && c.startup
+                    .wants_low_speed(&st.startup, speed_ref_in, st.pll.omega)
             {
                 // below the speed where the back-EMF is trusted: the low-speed I/f takes over
                 // the torque from the next sample (the lock flag false meanwhile)
