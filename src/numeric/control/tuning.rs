@@ -295,11 +295,17 @@ fn surface_chi(gamma: f64, i_rated: f64, delta: f64, a: f64) -> f64 {
 /// current vector (i at electrical angle δ) induces ΔE = ψ_f·δ' and a current ΔE/(R_s + r_v)
 /// whose torque damps the swing: δ'' + 1.5·p²·ψ_f²/(J·(R_s + r_v))·δ' + ω_p²·δ = 0,
 /// ω_p² = p·K_t·i/J. r_v gives ζ = 0.7, within (0, α_c·L_s] (the current loop's own stiffness).
+/// That damping current flows through the stator's inductance too: ΔE/(R + jω_p·L_d), whose
+/// part in phase with ΔE (the damping one) is R/(R² + ω_p²·L_d²) per volt, largest at
+/// R = ω_p·L_d. Where ζ = 0.7 would ask for less (a low-resistance traction machine), the
+/// current would lag the swing by more than 45°, stiffen it rather than damp it, and follow
+/// neither the EMF nor the blanking residual: R_s + r_v is then ω_p·L_d, the most damping an
+/// R-L stator gives.
 fn virtual_resistance(m: &MotorParams, j: f64, i: f64, alpha_c: f64) -> f64 {
     let omega_p = (m.p() * m.torque_constant() * i / j).sqrt();
     let r_total = 1.5 * m.p() * m.p() * m.psi_f * m.psi_f / (2.0 * 0.7 * j * omega_p);
     let r_max = alpha_c * m.ld();
-    (r_total - m.r_s).clamp(1e-3 * r_max, r_max)
+    (r_total.max(omega_p * m.ld()) - m.r_s).clamp(1e-3 * r_max, r_max)
 }
 
 /// Integral gain k_i of the I/f current control: without it the voltage mode holds the current
