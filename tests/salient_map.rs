@@ -45,10 +45,11 @@ impl Window {
 }
 
 fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
-    let model = if real {
-        InverterModel::Switched
-    } else {
-        InverterModel::Averaged
+    // SAL_MODEL=textbook: the real inverter's blanking as the textbook model has it
+    let model = match (real, std::env::var("SAL_MODEL").as_deref()) {
+        (false, _) => InverterModel::Averaged,
+        (true, Ok("textbook")) => InverterModel::Textbook,
+        (true, _) => InverterModel::Switched,
     };
     let mut s = setup_with(m, if real { 2.0 } else { 0.0 }, true, model).unwrap();
     if let Ok(v) = std::env::var("SAL_P") {
