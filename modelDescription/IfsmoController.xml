@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{16dd43b5-3502-c769-f3f9-d96097d59a70}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
+<fmiModelDescription fmiVersion="2.0" modelName="IfsmoController" guid="{25ea1ebe-fc2d-51de-3522-f0599fecec21}" description="Sensorless SPMSM drive controller: improved full-order sliding-mode observer (Xu et al., IEEE Access 9, 2021), normalised gain-scheduled PLL, PI current and speed control, SVPWM" author="ifsmo-fmu developers" version="0.1.0" license="MIT" generationTool="ifsmo-fmu 0.1.0" variableNamingConvention="structured" numberOfEventIndicators="0">
   <CoSimulation modelIdentifier="IfsmoController" needsExecutionTool="false" canHandleVariableCommunicationStepSize="true" canInterpolateInputs="false" maxOutputDerivativeOrder="0" canRunAsynchronuously="false" canBeInstantiatedOnlyOncePerProcess="false" canNotUseMemoryManagementFunctions="true" canGetAndSetFMUstate="true" canSerializeFMUstate="true" providesDirectionalDerivative="false"/>
   <UnitDefinitions>
     <Unit name="A">
@@ -63,7 +63,7 @@
         <Item name="open_loop" value="2" description="open-loop I/f ramp"/>
         <Item name="handover" value="3" description="blend to closed loop"/>
         <Item name="closed_loop" value="4" description="sensorless closed loop"/>
-        <Item name="fault" value="5" description="stopped after loss of lock, stall, failed start or failed identification: the safe state (startup.safe_state) until enable = false"/>
+        <Item name="fault" value="5" description="stopped after loss of lock, stall, pull-out, failed start or failed identification: the safe state (startup.safe_state) until enable = false"/>
         <Item name="identify" value="6" description="self-commissioning at standstill and in its own I/f spin (startup.mode = identify)"/>
         <Item name="catch" value="7" description="flying start: gates off and short zero-vector pulses find the speed, direction and angle of a rotor that may still turn; then closed loop at that speed, the low-speed I/f, or the start from rest"/>
         <Item name="coast" value="8" description="the rotor turns faster than the DC link can hold (current flows through the diodes with the gates off): the safe state until it has slowed down, then the catch again"/>
@@ -133,7 +133,7 @@
         <Item name="identify" value="3" description="measure R_s, L_s, psi_f (and J when motor.J = 0) with the motor connected, auto-tune from them, then start as if_ramp; needs only motor.pole_pairs, motor.i_rated, motor.n_rated"/>
       </Enumeration>
     </SimpleType>
-    <SimpleType name="LossOfLockAction" description="reaction to loss of lock, stall or a failed start">
+    <SimpleType name="LossOfLockAction" description="reaction to loss of lock, stall, pull-out or a failed start">
       <Enumeration>
         <Item name="ignore" value="1" description="no supervision: keep running closed loop (the paper&apos;s behaviour)"/>
         <Item name="restart" value="2" description="log a warning and re-enter the start-up sequence; stop after startup.max_restarts"/>
@@ -736,7 +736,7 @@
       <Real unit="s" min="0.0" max="10.0" start="0.01"/>
     </ScalarVariable>
     <!-- index 139 -->
-    <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
+    <ScalarVariable name="startup.on_loss_of_lock" valueReference="173" description="reaction to loss of lock, stall, pull-out (in the low-speed I/f) or failed start: ignore, restart or stop" causality="parameter" variability="tunable" initial="exact">
       <Enumeration declaredType="LossOfLockAction" start="1"/>
     </ScalarVariable>
     <!-- index 140 -->

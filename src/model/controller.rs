@@ -137,7 +137,7 @@ pub static STARTUP_PHASE: EnumType = EnumType {
         (
             "fault",
             StartupPhase::Fault as i32,
-            "stopped after loss of lock, stall, failed start or failed identification: the safe state (startup.safe_state) until enable = false",
+            "stopped after loss of lock, stall, pull-out, failed start or failed identification: the safe state (startup.safe_state) until enable = false",
         ),
         (
             "identify",
@@ -236,7 +236,7 @@ pub static ID_STAGE: EnumType = EnumType {
 
 pub static LOSS_OF_LOCK: EnumType = EnumType {
     name: "LossOfLockAction",
-    description: "reaction to loss of lock, stall or a failed start",
+    description: "reaction to loss of lock, stall, pull-out or a failed start",
     items: &[
         (
             "ignore",
@@ -868,7 +868,7 @@ pub static VARS: &[Var<Controller>] = &[
         "handover: time over which the open-loop d-current is blended out (speed PI preset to the open-loop torque current)",
         |p| p.startup.handover_time, |p, v| p.startup.handover_time = v),
     param!(173, "startup.on_loss_of_lock", VarType::Enumeration(&LOSS_OF_LOCK), Tunable, None, None, None, None,
-        "reaction to loss of lock, stall or failed start: ignore, restart or stop",
+        "reaction to loss of lock, stall, pull-out (in the low-speed I/f) or failed start: ignore, restart or stop",
         |p| p.startup.on_loss_of_lock.code() as f64, |p, v| p.startup.on_loss_of_lock = decode(v, LossOfLockAction::Ignore)),
     param!(174, "startup.fault_time", REAL, Tunable, Some("s"), None, Some(0.0), Some(10.0),
         "loss of lock (observer_locked false while |speed_ref| is observable) or stall (speed PI saturated, error not decreasing) must last this long",
