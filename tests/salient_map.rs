@@ -51,7 +51,9 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         (true, Ok("textbook")) => InverterModel::Textbook,
         (true, _) => InverterModel::Switched,
     };
-    let mut s = setup_with(m, if real { 2.0 } else { 0.0 }, true, model).unwrap();
+    // SAL_LSB=x: the sensor noise behind the real inverter (LSB rms, 2 by default)
+    let lsb: f64 = std::env::var("SAL_LSB").map_or(2.0, |v| v.parse().expect("SAL_LSB: a number"));
+    let mut s = setup_with(m, if real { lsb } else { 0.0 }, true, model).unwrap();
     if let Ok(v) = std::env::var("SAL_P") {
         let mut extra = vec![
             ("control.dead_time".to_string(), s.drive.control.dead_time),
