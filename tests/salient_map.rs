@@ -66,6 +66,16 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
         }
         s.drive = m.drive_params(s.drive.control.t_s, &extra).unwrap();
     }
+    // SAL_NODT=1: no blanking in the plant, none compensated (the PWM, sampling and noise alone)
+    if std::env::var("SAL_NODT").is_ok() {
+        s.inv.dead_time = 0.0;
+        s.drive = m
+            .drive_params(
+                s.drive.control.t_s,
+                &[("control.offset_cal".to_string(), 2.0)],
+            )
+            .unwrap();
+    }
     if !real {
         // nothing to compensate or calibrate
         s.drive = m.drive_params(s.drive.control.t_s, &[]).unwrap();
