@@ -77,8 +77,16 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
             .unwrap();
     }
     if !real {
-        // nothing to compensate or calibrate
-        s.drive = m.drive_params(s.drive.control.t_s, &[]).unwrap();
+        // nothing to compensate or calibrate (SAL_P's settings apply here too)
+        let extra: Vec<(String, f64)> = std::env::var("SAL_P").map_or(Vec::new(), |v| {
+            v.split(',')
+                .map(|kv| {
+                    let (k, x) = kv.split_once('=').expect("SAL_P: name=value,...");
+                    (k.to_string(), x.parse().expect("SAL_P: a number"))
+                })
+                .collect()
+        });
+        s.drive = m.drive_params(s.drive.control.t_s, &extra).unwrap();
         s.inv.dead_time = 0.0;
         s.sensor.lsb = 0.0;
         s.sensor.offset_abc = [0.0; 3];
