@@ -54,42 +54,33 @@ fn run(m: &Motor, real: bool, speed: f64, load: f64) -> String {
     // SAL_LSB=x: the sensor noise behind the real inverter (LSB rms, 2 by default)
     let lsb: f64 = std::env::var("SAL_LSB").map_or(2.0, |v| v.parse().expect("SAL_LSB: a number"));
     let mut s = setup_with(m, if real { lsb } else { 0.0 }, true, model).unwrap();
-    if let Ok(v) = std::env::var("SAL_P") {
-        let mut extra = vec![
-            ("control.dead_time".to_string(), s.drive.control.dead_time),
-            ("control.dead_time_comp".to_string(), 1.0),
-            ("control.offset_cal".to_string(), 2.0),
-        ];
-        for kv in v.split(',') {
+    // SAL_NODT=1: no blanking in the plant, none compensated (the PWM, sampling and noise alone)
+    let no_blanking = !real || std::env::var("SAL_NODT").is_ok();
+    if no_blanking {
+        s.inv.dead_time = 0.0;
+    }
+    if !real {
+        // nothing to compensate or calibrate
+        s.sensor.lsb = 0.0;
+        s.sensor.offset_abc = [0.0; 3];
+    }
+    // SAL_P=name=value,...: controller settings on top of the inverter's own
+    let user = std::env::var("SAL_P").ok();
+    if no_blanking || user.is_some() {
+        let mut extra: Vec<(String, f64)> = match (real, no_blanking) {
+            (false, _) => Vec::new(),
+            (true, true) => vec![("control.offset_cal".to_string(), 2.0)],
+            (true, false) => vec![
+                ("control.dead_time".to_string(), s.drive.control.dead_time),
+                ("control.dead_time_comp".to_string(), 1.0),
+                ("control.offset_cal".to_string(), 2.0),
+            ],
+        };
+        for kv in user.iter().flat_map(|v| v.split(',')) {
             let (k, x) = kv.split_once('=').expect("SAL_P: name=value,...");
             extra.push((k.to_string(), x.parse().expect("SAL_P: a number")));
         }
         s.drive = m.drive_params(s.drive.control.t_s, &extra).unwrap();
-    }
-    // SAL_NODT=1: no blanking in the plant, none compensated (the PWM, sampling and noise alone)
-    if std::env::var("SAL_NODT").is_ok() {
-        s.inv.dead_time = 0.0;
-        s.drive = m
-            .drive_params(
-                s.drive.control.t_s,
-                &[("control.offset_cal".to_string(), 2.0)],
-            )
-            .unwrap();
-    }
-    if !real {
-        // nothing to compensate or calibrate (SAL_P's settings apply here too)
-        let extra: Vec<(String, f64)> = std::env::var("SAL_P").map_or(Vec::new(), |v| {
-            v.split(',')
-                .map(|kv| {
-                    let (k, x) = kv.split_once('=').expect("SAL_P: name=value,...");
-                    (k.to_string(), x.parse().expect("SAL_P: a number"))
-                })
-                .collect()
-        });
-        s.drive = m.drive_params(s.drive.control.t_s, &extra).unwrap();
-        s.inv.dead_time = 0.0;
-        s.sensor.lsb = 0.0;
-        s.sensor.offset_abc = [0.0; 3];
     }
     let t_s = s.drive.control.t_s;
     let mut drive = Drive::new(s.drive).unwrap();
